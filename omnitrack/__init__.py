@@ -1,0 +1,26 @@
+"""omnitrack: the omnidirectional robot with a displaced mass center of Andreev & Peregudova (2020),
+its four tracking controllers, their conditions and a fast closed-loop simulator.
+
+Importing omnitrack loads numpy and scipy only; numba is loaded by the first simulation,
+sympy only by :mod:`omnitrack.symbolic`, matplotlib only by :mod:`omnitrack.plotting`.
+"""
+from .conditions import ConditionReport, theorem1_condition, theorem2_condition
+from .controllers import (CONTROLLERS, BoundedController, ControlParts, CylindricalController,
+                          PDPlusController, UnboundedController, make_controller)
+from .model import (forward_dynamics, gyro_damping_matrix, input_matrix, input_matrix_inverse,
+                    kinetic_energy, mass_matrix, wheel_rate_matrix)
+from .parameters import RobotParameters
+from .reference import CallableReference, HarmonicReference, ReferenceBounds, estimate_bounds
+from .simulation import (BatchResult, SimulationError, SimulationResult, SolverStats, simulate)
+from .wheels import WheelLevelModel
+
+__all__ = [
+    "RobotParameters", "HarmonicReference", "CallableReference", "ReferenceBounds", "estimate_bounds",
+    "mass_matrix", "gyro_damping_matrix", "input_matrix", "input_matrix_inverse", "wheel_rate_matrix",
+    "forward_dynamics", "kinetic_energy", "WheelLevelModel",
+    "UnboundedController", "BoundedController", "PDPlusController", "CylindricalController",
+    "ControlParts", "CONTROLLERS", "make_controller",
+    "ConditionReport", "theorem1_condition", "theorem2_condition",
+    "simulate", "SimulationResult", "BatchResult", "SolverStats", "SimulationError",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,264 @@
+"""Compiled closed-loop integrator: Dormand-Prince 8(5,3) on the augmented state.
+
+This module imports numba and is imported only when a simulation first needs it, so that
+``import omnitrack`` stays light. The method, its coefficients (taken from scipy), the error
+norm and the step-size control are those of :class:`scipy.integrate.DOP853`, and the dense output
+is its 7th-order interpolant; the right-hand side is ``_kernels.closed_loop_derivative`` with a
+harmonic reference. In the batch entry point every trajectory has its own adaptive step, so each
+one meets ``rtol``/``atol`` on its own, exactly as if integrated alone.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+from scipy.integrate._ivp import dop853_coefficients as _coef
+
+from . import _kernels
+
+for _function in _kernels.KERNELS:
+    register_jitable(_function)
+
+N_STAGES = 12
+A = np.ascontiguousarray(_coef.A[:N_STAGES, :N_STAGES])
+B = np.ascontiguousarray(_coef.B)
+C = np.ascontiguousarray(_coef.C[:N_STAGES])
+E3 = np.ascontiguousarray(_coef.E3)
+E5 = np.ascontiguousarray(_coef.E5)
+D = np.ascontiguousarray(_coef.D)
+A_EXTRA = np.ascontiguousarray(_coef.A[N_STAGES + 1:])
+C_EXTRA = np.ascontiguousarray(_coef.C[N_STAGES + 1:])
+
+SAFETY = 0.9
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+ERROR_EXPONENT = -1.0 / 8.0
+
+# Status codes, also read by ``simulation.py``.
+OK = 0
+STEP_TOO_SMALL = 1
+NONFINITE = 2
+BLOWUP = 3
+MAX_STEPS = 4
+
+# Columns of the per-trajectory statistics array.
+STAT_STATUS, STAT_T_END, STAT_NFEV, STAT_NSTEPS, STAT_NREJECTED, STAT_T_SETTLE = range(6)
+N_STATS = 6
+
+
+@numba.njit(cache=True)
+def _rhs(t, y, par, ref, kind, gains, out):
+    r1, r2, r3 = _kernels.harmonic_reference(t, ref)
+    d = _kernels.closed_loop_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
+                                        par, kind, gains)
+    for i in range(_kernels.N_AUG):
+        out[i] = d[i]
+
+
+@numba.njit(cache=True)
+def _error_norm(K, h, scale):
+    n = scale.size
+    err5 = 0.0
+    err3 = 0.0
+    for i in range(n):
+        s5 = 0.0
+        s3 = 0.0
+        for j in range(N_STAGES + 1):
+            s5 += K[j, i] * E5[j]
+            s3 += K[j, i] * E3[j]
+        s5 /= scale[i]
+        s3 /= scale[i]
+        err5 += s5 * s5
+        err3 += s3 * s3
+    if err5 == 0.0 and err3 == 0.0:
+        return 0.0
+    return abs(h) * err5 / np.sqrt((err5 + 0.01 * err3) * n)
+
+
+@numba.njit(cache=True)
+def _error_norm_of_e(y, t, ref):
+    r1, r2, r3 = _kernels.harmonic_reference(t, ref)
+    e1 = y[0] - r1[0]
+    e2 = y[1] - r2[0]
+    e3 = y[2] - r3[0]
+    return np.sqrt(e1 * e1 + e2 * e2 + e3 * e3)
+
+
+@numba.njit(cache=True)
+def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, kind, gains,
+                  settle_tol, max_steps, blowup, stats):
+    """Integrate one trajectory from ``t0`` to ``tf``; fills ``y_eval`` and ``stats``."""
+    n = y0.size
+    K = np.empty((N_STAGES + 4, n))
+    y = y0.copy()
+    y_new = np.empty(n)
+    ytmp = np.empty(n)
+    scale = np.empty(n)
+    F = np.empty((7, n))
+    f = np.empty(n)
+    t = t0
+    _rhs(t, y, par, ref, kind, gains, f)
+    nfev = 1
+    nsteps = 0
+    nrejected = 0
+    status = OK
+    t_settle = t0
+    if settle_tol > 0.0 and _error_norm_of_e(y, t, ref) < settle_tol:
+        t_settle = -1.0  # never above the tolerance so far (the caller reports t0)
+
+    n_eval = t_eval.size
+    i_eval = 0
+    while i_eval < n_eval and t_eval[i_eval] <= t0:
+        for i in range(n):
+            y_eval[i_eval, i] = y[i]
+        i_eval += 1
+
+    # Initial step, as scipy.integrate._ivp.common.select_initial_step (order 7).
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(n):
+        scale[i] = atol + abs(y[i]) * rtol
+        d0 += (y[i] / scale[i]) ** 2
+        d1 += (f[i] / scale[i]) ** 2
+    d0 = np.sqrt(d0 / n)
+    d1 = np.sqrt(d1 / n)
+    interval = tf - t0
+    if d0 < 1e-5 or d1 < 1e-5:
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    for i in range(n):
+        ytmp[i] = y[i] + h0 * f[i]
+    _rhs(t + h0, ytmp, par, ref, kind, gains, K[1])
+    nfev += 1
+    d2 = 0.0
+    for i in range(n):
+        d2 += ((K[1, i] - f[i]) / scale[i]) ** 2
+    d2 = np.sqrt(d2 / n) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    h_abs = min(100.0 * h0, h1, interval, max_step)
+
+    while t < tf and status == OK:
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs > max_step:
+            h_abs = max_step
+        elif h_abs < min_step:
+            h_abs = min_step
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                status = STEP_TOO_SMALL
+                break
+            t_new = t + h_abs
+            if t_new > tf:
+                t_new = tf
+            h = t_new - t
+            h_abs = abs(h)
+            for i in range(n):
+                K[0, i] = f[i]
+            for s in range(1, N_STAGES):
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += A[s, j] * K[j, i]
+                    ytmp[i] = y[i] + h * acc
+                _rhs(t + C[s] * h, ytmp, par, ref, kind, gains, K[s])
+            for i in range(n):
+                acc = 0.0
+                for j in range(N_STAGES):
+                    acc += B[j] * K[j, i]
+                y_new[i] = y[i] + h * acc
+            _rhs(t_new, y_new, par, ref, kind, gains, K[N_STAGES])
+            nfev += N_STAGES
+            for i in range(n):
+                scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+            err = _error_norm(K, h, scale)
+            if err < 1.0:
+                if err == 0.0:
+                    factor = MAX_FACTOR
+                else:
+                    factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                break
+            # A step that produced NaN or inf is rejected like one with a large error.
+            if err != err:
+                h_abs *= MIN_FACTOR
+            else:
+                h_abs *= max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+            rejected = True
+            nrejected += 1
+        if status != OK:
+            break
+
+        # Dense output for the requested times inside (t, t_new].
+        if i_eval < n_eval and t_eval[i_eval] <= t_new:
+            for s in range(3):
+                stage = N_STAGES + 1 + s
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(stage):
+                        acc += A_EXTRA[s, j] * K[j, i]
+                    ytmp[i] = y[i] + h * acc
+                _rhs(t + C_EXTRA[s] * h, ytmp, par, ref, kind, gains, K[stage])
+            nfev += 3
+            for i in range(n):
+                dy = y_new[i] - y[i]
+                F[0, i] = dy
+                F[1, i] = h * f[i] - dy
+                F[2, i] = 2.0 * dy - h * (K[N_STAGES, i] + f[i])
+                for p in range(4):
+                    acc = 0.0
+                    for j in range(N_STAGES + 4):
+                        acc += D[p, j] * K[j, i]
+                    F[3 + p, i] = h * acc
+            while i_eval < n_eval and t_eval[i_eval] <= t_new:
+                x = (t_eval[i_eval] - t) / h
+                for i in range(n):
+                    acc = 0.0
+                    for p in range(7):
+                        acc += F[6 - p, i]
+                        if p % 2 == 0:
+                            acc *= x
+                        else:
+                            acc *= 1.0 - x
+                    y_eval[i_eval, i] = y[i] + acc
+                i_eval += 1
+
+        t = t_new
+        for i in range(n):
+            y[i] = y_new[i]
+            f[i] = K[N_STAGES, i]
+        nsteps += 1
+        for i in range(6):
+            if not np.isfinite(y[i]):
+                status = NONFINITE
+            elif abs(y[i]) > blowup:
+                status = BLOWUP
+        if settle_tol > 0.0 and _error_norm_of_e(y, t, ref) >= settle_tol:
+            t_settle = t
+        if status == OK and nsteps >= max_steps and t < tf:
+            status = MAX_STEPS
+
+    stats[STAT_STATUS] = status
+    stats[STAT_T_END] = t
+    stats[STAT_NFEV] = nfev
+    stats[STAT_NSTEPS] = nsteps
+    stats[STAT_NREJECTED] = nrejected
+    stats[STAT_T_SETTLE] = t_settle
+    for i in range(n):
+        y0[i] = y[i]
+
+
+@numba.njit(cache=True, parallel=True)
+def integrate_batch(Y, t0, tf, rtol, atol, max_step, t_eval, Y_eval, PAR, ref, kind, GAINS,
+                    settle_tol, max_steps, blowup, STATS):
+    """Integrate every row of ``Y`` (overwritten with the final states), in parallel."""
+    for k in numba.prange(Y.shape[0]):
+        integrate_one(Y[k], t0, tf, rtol, atol, max_step, t_eval, Y_eval[k], PAR[k], ref, kind,
+                      GAINS[k], settle_tol, max_steps, blowup, STATS[k])

@@ -1,0 +1,162 @@
+"""Arithmetic kernels shared by the numpy code and the compiled integrator.
+
+Each function takes and returns plain floats, or numpy arrays of one common shape, and uses only
+arithmetic and numpy ufuncs. Called from Python they work element-wise on arrays; the compiled
+integrator (``_compiled.py``) registers them with numba, so both paths run the same equations.
+
+Parameter vector ``par`` (see ``RobotParameters.kernel_vector``): ``m, m2, Is, m0d, alpha, h, a``.
+Harmonic reference vector ``ref`` (15 floats): offsets, rates, amplitudes, frequencies, phases,
+three of each; component i is ``off_i + rate_i t + amp_i cos(freq_i t + phase_i)``.
+Controller gains ``gains`` (7 floats): ``gamma1..3, mu1..3, variant``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+# Controller kinds, shared with ``controllers.py``.
+UNBOUNDED = 0
+BOUNDED = 1
+PDPLUS = 2
+CYLINDRICAL = 3
+
+# Readings of the garbled third component of (4.10), shared with ``controllers.py``.
+CYL_SIN = 0        # -gamma3 sin(e3)
+CYL_SIN_HALF = 1   # -gamma3 sin(e3 / 2)
+CYL_TWO_SIN_HALF = 2  # -2 gamma3 sin(e3 / 2)
+
+N_AUG = 11  # q (3), q' (3), and five running integrals, see ``closed_loop_derivative``
+
+
+def displaced_mass_terms(q3, m0d, alpha):
+    """``s(q3), c(q3) = m0 d sin(alpha + q3), m0 d cos(alpha + q3)``."""
+    angle = alpha + q3
+    return m0d * np.sin(angle), m0d * np.cos(angle)
+
+
+def solve_mass_matrix(q3, f1, f2, f3, par):
+    """Closed-form solution of ``A(q3) x = f`` for the mass matrix of (2.6).
+
+    Rows 1-2 give ``x1 = (f1 + s x3)/m`` and ``x2 = (f2 - c x3)/m``; row 3 then gives ``x3``
+    with the constant pivot ``Is - (m0 d)^2 / m`` (since ``s^2 + c^2 = (m0 d)^2``).
+    """
+    m = par[0]
+    Is = par[2]
+    m0d = par[3]
+    s, c = displaced_mass_terms(q3, m0d, par[4])
+    x3 = (f3 + (s * f1 - c * f2) / m) / (Is - m0d * m0d / m)
+    return (f1 + s * x3) / m, (f2 - c * x3) / m, x3
+
+
+def mass_matrix_times(q3, x1, x2, x3, par):
+    """``A(q3) x`` for the mass matrix of (2.6)."""
+    m = par[0]
+    s, c = displaced_mass_terms(q3, par[3], par[4])
+    return m * x1 - s * x3, m * x2 + c * x3, -s * x1 + c * x2 + par[2] * x3
+
+
+def gyro_damping_times(q3, w, x1, x2, x3, par):
+    """``B(q3, w) x`` for the matrix B of (2.6), with ``w`` in the place of the angular rate."""
+    m2 = par[1]
+    h = par[5]
+    a = par[6]
+    s, c = displaced_mass_terms(q3, par[3], par[4])
+    return (h * x1 + m2 * w * x2 - c * w * x3,
+            -m2 * w * x1 + h * x2 - s * w * x3,
+            2.0 * a * a * h * x3)
+
+
+def inverse_input(q3, v1, v2, v3, a):
+    """``U = P(q3)^-1 v`` with ``P^-1 = P^T diag(2/3, 2/3, 1/(3 a^2))``, Eq. (3.1)."""
+    third = 2.0 * np.pi / 3.0
+    common = -v3 / (3.0 * a)
+    u1 = (2.0 / 3.0) * (np.sin(q3) * v1 - np.cos(q3) * v2) + common
+    u2 = (2.0 / 3.0) * (np.sin(q3 + third) * v1 - np.cos(q3 + third) * v2) + common
+    u3 = (2.0 / 3.0) * (np.sin(q3 + 2.0 * third) * v1 - np.cos(q3 + 2.0 * third) * v2) + common
+    return u1, u2, u3
+
+
+def inverse_input_norm2(v1, v2, v3, a):
+    """``||P^-1 v||^2 = (2/3)(v1^2 + v2^2) + v3^2 / (3 a^2)``; independent of q3."""
+    return (2.0 / 3.0) * (v1 * v1 + v2 * v2) + v3 * v3 / (3.0 * a * a)
+
+
+def _harmonic_component(t, off, rate, amp, freq, phase):
+    arg = freq * t + phase
+    cs = np.cos(arg)
+    return off + rate * t + amp * cs, rate - amp * freq * np.sin(arg), -amp * freq * freq * cs
+
+
+def harmonic_reference(t, ref):
+    """Values, first and second derivatives of a harmonic reference at time ``t``."""
+    return (_harmonic_component(t, ref[0], ref[3], ref[6], ref[9], ref[12]),
+            _harmonic_component(t, ref[1], ref[4], ref[7], ref[10], ref[13]),
+            _harmonic_component(t, ref[2], ref[5], ref[8], ref[11], ref[14]))
+
+
+def feedforward(q3, r1, r2, r3, par):
+    """``U0 = A(q3) q0'' + B(q3, q30') q0'``, Eq. (3.2), with ``r_i = (q0_i, q0_i', q0_i'')``."""
+    a1, a2, a3 = mass_matrix_times(q3, r1[2], r2[2], r3[2], par)
+    b1, b2, b3 = gyro_damping_times(q3, r3[1], r1[1], r2[1], r3[1], par)
+    return a1 + b1, a2 + b2, a3 + b3
+
+
+def third_cylindrical(e3, variant):
+    """The angle term of (4.10) under the selected reading of its garbled argument."""
+    if variant == CYL_SIN_HALF:
+        return np.sin(0.5 * e3)
+    if variant == CYL_TWO_SIN_HALF:
+        return 2.0 * np.sin(0.5 * e3)
+    return np.sin(e3)
+
+
+def stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains):
+    """Velocity terms U1 and position terms U2 of the four controllers, Eqs. (3.2), (3.17), (4.7), (4.10)."""
+    g1 = gains[0]
+    g2 = gains[1]
+    g3 = gains[2]
+    zero = 0.0 * e1
+    if kind == UNBOUNDED:
+        return (-gains[3] * de1, -gains[4] * de2, -gains[5] * de3,
+                -g1 * e1, -g2 * e2, -g3 * e3)
+    if kind == BOUNDED:
+        return zero, zero, zero, -g1 * np.arctan(e1), -g2 * np.arctan(e2), -g3 * np.arctan(e3)
+    if kind == PDPLUS:
+        return zero, zero, zero, -g1 * e1, -g2 * e2, -g3 * e3
+    return (zero, zero, zero, -g1 * np.arctan(e1), -g2 * np.arctan(e2),
+            -g3 * third_cylindrical(e3, int(gains[6])))
+
+
+def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, par, kind, gains):
+    """Time derivative of the augmented closed-loop state.
+
+    The state is ``q, q'`` and five running integrals: ``||U||^2`` (ISI), ``||e||^2``,
+    ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2``. Returns the eleven derivatives.
+    """
+    e1 = q1 - r1[0]
+    e2 = q2 - r2[0]
+    e3 = q3 - r3[0]
+    de1 = dq1 - r1[1]
+    de2 = dq2 - r2[1]
+    de3 = dq3 - r3[1]
+    f01, f02, f03 = feedforward(q3, r1, r2, r3, par)
+    u11, u12, u13, u21, u22, u23 = stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains)
+    s1 = u11 + u21
+    s2 = u12 + u22
+    s3 = u13 + u23
+    v1 = f01 + s1
+    v2 = f02 + s2
+    v3 = f03 + s3
+    b1, b2, b3 = gyro_damping_times(q3, dq3, dq1, dq2, dq3, par)
+    dd1, dd2, dd3 = solve_mass_matrix(q3, v1 - b1, v2 - b2, v3 - b3, par)
+    a = par[6]
+    return (dq1, dq2, dq3, dd1, dd2, dd3,
+            inverse_input_norm2(v1, v2, v3, a),
+            e1 * e1 + e2 * e2 + e3 * e3,
+            de1 * de1 + de2 * de2 + de3 * de3,
+            inverse_input_norm2(f01, f02, f03, a),
+            inverse_input_norm2(s1, s2, s3, a))
+
+
+KERNELS = (displaced_mass_terms, solve_mass_matrix, mass_matrix_times, gyro_damping_times,
+           inverse_input, inverse_input_norm2, _harmonic_component, harmonic_reference, feedforward, third_cylindrical,
+           stabilizing_terms, closed_loop_derivative)

@@ -1,0 +1,244 @@
+r"""The four tracking controllers compared in the paper.
+
+All four share the structure :math:`U = P^{-1}(q_3)\,(U^{(0)} + U^{(1)} + U^{(2)})` with the
+feedforward of (3.2)
+
+.. math::
+
+    U^{(0)} = A(q_3)\,\ddot q^{(0)}(t) + B\big(q_3, \dot q^{(0)}_3(t)\big)\,\dot q^{(0)}(t)
+
+(the actual angle, the reference angular rate) and differ in the stabilizing terms
+:math:`U^{(1)}` (velocity) and :math:`U^{(2)}` (position), with :math:`e = q - q^{(0)}(t)`:
+
+=================================  ==========================  ======================================
+controller                         :math:`U^{(1)}_j`           :math:`U^{(2)}_j`
+=================================  ==========================  ======================================
+``unbounded``, (3.1)-(3.2)         :math:`-\mu_j \dot e_j`     :math:`-\gamma_j e_j`
+``bounded``, (3.16)-(3.17)         0                           :math:`-\gamma_j \arctan e_j`
+``pdplus``, (4.7), of [24]         0                           :math:`-\gamma_j e_j`
+``cylindrical``, (4.9)-(4.10)      0                           :math:`-\gamma_j \arctan e_j` (j=1,2),
+                                                               :math:`-\gamma_3 \sin(\cdot)` (j=3)
+=================================  ==========================  ======================================
+
+The argument of the sine in (4.10) is garbled in the only copy of the paper; ``third`` selects
+the reading (see :class:`CylindricalController`).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import ClassVar
+
+import numpy as np
+
+from . import _kernels
+from ._validation import vector3
+from .parameters import RobotParameters
+
+__all__ = ["ControlParts", "UnboundedController", "BoundedController", "PDPlusController",
+           "CylindricalController", "CONTROLLERS", "make_controller"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlParts:
+    """A controller's output at given states, split into its parts.
+
+    ``U0``, ``U1``, ``U2`` are the generalized forces of (3.1) (before :math:`P^{-1}`); the
+    properties give their sums and the wheel inputs :math:`U = P^{-1}(\\ldots)`.
+    All arrays have shape ``(..., 3)``.
+    """
+
+    U0: np.ndarray
+    U1: np.ndarray
+    U2: np.ndarray
+    P_inverse: np.ndarray
+
+    @property
+    def force(self) -> np.ndarray:
+        """Generalized force ``U0 + U1 + U2 = P U`` applied to (2.6)."""
+        return self.U0 + self.U1 + self.U2
+
+    @property
+    def stabilizing(self) -> np.ndarray:
+        """Generalized stabilizing force ``U1 + U2``."""
+        return self.U1 + self.U2
+
+    def _inputs(self, v):
+        return np.einsum("...ij,...j->...i", self.P_inverse, v)
+
+    @property
+    def U(self) -> np.ndarray:
+        """Wheel inputs :math:`U = P^{-1}(U^{(0)} + U^{(1)} + U^{(2)})`."""
+        return self._inputs(self.force)
+
+    @property
+    def U_feedforward(self) -> np.ndarray:
+        """Wheel inputs of the feedforward alone, :math:`P^{-1} U^{(0)}`."""
+        return self._inputs(self.U0)
+
+    @property
+    def U_stabilizing(self) -> np.ndarray:
+        """Wheel inputs of the stabilizing terms alone, :math:`P^{-1}(U^{(1)} + U^{(2)})`."""
+        return self._inputs(self.stabilizing)
+
+
+class _Controller:
+    """Shared evaluation of the feedforward and the stabilizing terms."""
+
+    name: ClassVar[str]
+    kind: ClassVar[int]
+    equation: ClassVar[str]
+
+    def gains_vector(self) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def parts(self, t, q, dq, params: RobotParameters, reference) -> ControlParts:
+        """Feedforward and stabilizing terms at times ``t`` and states ``q, dq`` (shape (..., 3))."""
+        from .model import input_matrix_inverse
+
+        q = np.asarray(q, dtype=float)
+        dq = np.asarray(dq, dtype=float)
+        q0, dq0, ddq0 = reference.evaluate(t)
+        par = params.kernel_vector()
+        refs = tuple((q0[..., i], dq0[..., i], ddq0[..., i]) for i in range(3))
+        U0 = _kernels.feedforward(q[..., 2], *refs, par)
+        e = q - q0
+        de = dq - dq0
+        terms = _kernels.stabilizing_terms(self.kind, e[..., 0], e[..., 1], e[..., 2],
+                                           de[..., 0], de[..., 1], de[..., 2], self.gains_vector())
+        shape = np.broadcast_shapes(q.shape, q0.shape)
+
+        def stack(values):
+            return np.stack([np.broadcast_to(v, shape[:-1]) for v in values], axis=-1)
+
+        return ControlParts(U0=stack(U0), U1=stack(terms[:3]), U2=stack(terms[3:]),
+                            P_inverse=input_matrix_inverse(np.broadcast_to(q[..., 2], shape[:-1]), params))
+
+    def __call__(self, t, q, dq, params: RobotParameters, reference) -> np.ndarray:
+        """Wheel inputs :math:`U` at ``(t, q, q')``."""
+        return self.parts(t, q, dq, params, reference).U
+
+    def describe(self) -> dict:
+        """Name, equation and gains as a plain dict (for records and JSON)."""
+        out = {"controller": self.name, "equation": self.equation}
+        out.update({k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()})
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class UnboundedController(_Controller):
+    r"""PD+ with feedforward, Eqs. (3.1)-(3.2): :math:`U^{(1)} = -\mu \dot e`, :math:`U^{(2)} = -\gamma e`.
+
+    Parameters
+    ----------
+    gamma : sequence of 3 positive floats
+        Position gains, N/m (N·m for the angle).
+    mu : sequence of 3 non-negative floats
+        Velocity gains, N·s/m (N·m·s for the angle).
+
+    Examples
+    --------
+    >>> from omnitrack import RobotParameters, HarmonicReference
+    >>> ctrl = UnboundedController(gamma=(25, 25, 20), mu=(35, 35, 20))
+    >>> ref = HarmonicReference.paper()
+    >>> q0, dq0, _ = ref.evaluate(0.0)
+    >>> parts = ctrl.parts(0.0, q0 + [1.0, 0.0, 0.0], dq0, RobotParameters.paper(), ref)
+    >>> parts.U2.tolist()
+    [-25.0, -0.0, -0.0]
+    """
+
+    gamma: tuple
+    mu: tuple
+    name: ClassVar[str] = "unbounded"
+    kind: ClassVar[int] = _kernels.UNBOUNDED
+    equation: ClassVar[str] = "(3.1)-(3.2)"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gamma", vector3(self.gamma, "gamma", positive=True))
+        object.__setattr__(self, "mu", vector3(self.mu, "mu", nonnegative=True))
+
+    def gains_vector(self) -> np.ndarray:
+        return np.array(self.gamma + self.mu + (0.0,))
+
+
+@dataclasses.dataclass(frozen=True)
+class _PositionFeedbackController(_Controller):
+    gamma: tuple
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gamma", vector3(self.gamma, "gamma", positive=True))
+
+    def gains_vector(self) -> np.ndarray:
+        return np.array(self.gamma + (0.0, 0.0, 0.0, 0.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundedController(_PositionFeedbackController):
+    r"""Bounded position feedback with feedforward, Eqs. (3.16)-(3.17):
+    :math:`U^{(2)}_j = -\gamma_j \arctan e_j`, no velocity feedback."""
+
+    name: ClassVar[str] = "bounded"
+    kind: ClassVar[int] = _kernels.BOUNDED
+    equation: ClassVar[str] = "(3.16)-(3.17)"
+
+
+@dataclasses.dataclass(frozen=True)
+class PDPlusController(_PositionFeedbackController):
+    r"""The "PD+"-like controller (4.7) of [24] of the paper: :math:`U^{(2)}_j = -\gamma_j e_j`,
+    no velocity feedback."""
+
+    name: ClassVar[str] = "pdplus"
+    kind: ClassVar[int] = _kernels.PDPLUS
+    equation: ClassVar[str] = "(4.7)"
+
+
+_THIRD_READINGS = {"sin": _kernels.CYL_SIN, "sin_half": _kernels.CYL_SIN_HALF,
+                   "two_sin_half": _kernels.CYL_TWO_SIN_HALF}
+
+
+@dataclasses.dataclass(frozen=True)
+class CylindricalController(_Controller):
+    r"""The controller (4.9)-(4.10) of [6] of the paper, built in a cylindrical phase space.
+
+    :math:`U^{(2)}_j = -\gamma_j \arctan e_j` for j = 1, 2 and, for the angle, one of the
+    readings of the garbled third component:
+
+    - ``"sin"`` (default): :math:`U^{(2)}_3 = -\gamma_3 \sin e_3`, 2π-periodic in the angle;
+    - ``"sin_half"``: :math:`-\gamma_3 \sin(e_3/2)`;
+    - ``"two_sin_half"``: :math:`-2\gamma_3 \sin(e_3/2)`.
+
+    The reproduction ledger of the book compares them against Table 2.
+    """
+
+    gamma: tuple
+    third: str = "sin"
+    name: ClassVar[str] = "cylindrical"
+    kind: ClassVar[int] = _kernels.CYLINDRICAL
+    equation: ClassVar[str] = "(4.9)-(4.10)"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gamma", vector3(self.gamma, "gamma", positive=True))
+        if self.third not in _THIRD_READINGS:
+            raise ValueError(f"`third` must be one of {sorted(_THIRD_READINGS)}, got {self.third!r}.")
+
+    def gains_vector(self) -> np.ndarray:
+        return np.array(self.gamma + (0.0, 0.0, 0.0, float(_THIRD_READINGS[self.third])))
+
+
+CONTROLLERS = {cls.name: cls for cls in (UnboundedController, BoundedController, PDPlusController,
+                                         CylindricalController)}
+
+
+def make_controller(name: str, gamma, mu=None, **options):
+    """Build a controller by its name (``unbounded``, ``bounded``, ``pdplus``, ``cylindrical``).
+
+    ``mu`` is required by ``unbounded`` and refused by the others.
+    """
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}.")
+    if name == "unbounded":
+        if mu is None:
+            raise ValueError("the `unbounded` controller needs velocity gains `mu`.")
+        return UnboundedController(gamma=gamma, mu=mu)
+    if mu is not None:
+        raise ValueError(f"the `{name}` controller has no velocity gains; `mu` must not be given.")
+    return CONTROLLERS[name](gamma=gamma, **options)

@@ -1,0 +1,469 @@
+r"""Closed-loop simulation of the robot (2.6) under one of the controllers.
+
+:func:`simulate` is the one entry point. It integrates the augmented state
+
+.. math::
+
+    \big(q,\; \dot q,\; \textstyle\int_0^t \|U\|^2,\; \int_0^t \|e\|^2,\; \int_0^t \|\dot e\|^2,\;
+    \int_0^t \|P^{-1}U^{(0)}\|^2,\; \int_0^t \|P^{-1}(U^{(1)}+U^{(2)})\|^2\big),
+
+so the performance indices of section 4,
+
+.. math::
+
+    \mathrm{ISI} = \int_0^T \|U(t)\|^2 dt, \qquad
+    \mathrm{RMSE}(x) = \Big(\frac1T \int_0^T \|x(t)\|^2 dt\Big)^{1/2},
+
+are integrated to the solver's tolerance rather than summed afterwards. With a
+:class:`~omnitrack.HarmonicReference` (the paper's ellipse among them) the compiled DOP853 of
+``_compiled.py`` runs; with a :class:`~omnitrack.CallableReference`, scipy's DOP853 runs the
+same equations.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Sequence
+
+import numpy as np
+
+from . import _kernels
+from ._validation import positive_float, states
+from .controllers import ControlParts
+from .parameters import RobotParameters
+from .reference import CallableReference, HarmonicReference
+
+__all__ = ["simulate", "SimulationResult", "BatchResult", "SolverStats", "SimulationError",
+           "DEFAULT_RTOL", "DEFAULT_ATOL"]
+
+#: Default tolerances. They converge ISI, RMSE(e) and RMSE(e') of the paper's set-ups to about
+#: 9 significant digits (``tests/test_simulation.py`` checks at least 6 against 1e-12).
+DEFAULT_RTOL = 1e-10
+DEFAULT_ATOL = 1e-10
+
+# Status codes of the compiled integrator (kept equal to ``_compiled``'s without importing it).
+_OK, _STEP_TOO_SMALL, _NONFINITE, _BLOWUP, _MAX_STEPS = range(5)
+_STATUS_TEXT = {
+    _STEP_TOO_SMALL: "the step size fell below 10 ulp of t (the solution varies too fast to follow)",
+    _NONFINITE: "the state became non-finite (NaN or inf)",
+    _BLOWUP: "the state exceeded the blow-up bound `blowup` in magnitude",
+    _MAX_STEPS: "the step limit `max_steps` was reached",
+}
+_I_ISI, _I_E, _I_DE, _I_FF, _I_STAB = range(6, 11)
+
+
+class SimulationError(RuntimeError):
+    """The integration failed: the message says what happened and at which time."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverStats:
+    """What the integrator did: backend, tolerances, evaluations, steps and its final message."""
+
+    backend: str
+    rtol: float
+    atol: float
+    nfev: int
+    nsteps: int
+    nrejected: int
+    message: str
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationResult:
+    """One closed-loop run, on the output grid ``t`` (dense output of the integrator).
+
+    The indices (``isi``, ``rmse_e``, ``rmse_de``, ...) and the final values come from the
+    integrated state at ``t_final``; the inputs ``controls`` are recomputed on the grid from the
+    controller, as python-control does.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+    q, dq, e, de : ndarray, shape (n, 3)
+        State, its rate, and the tracking errors ``q - q0(t)``, ``q' - q0'(t)``.
+    controls : ControlParts
+        ``U0``, ``U1``, ``U2`` and the wheel inputs ``controls.U`` on the grid.
+    running : ndarray, shape (n, 5)
+        Running integrals of ``||U||^2, ||e||^2, ||e'||^2, ||P^-1 U0||^2, ||P^-1 (U1+U2)||^2``.
+    q_final, dq_final, e_final, de_final : ndarray, shape (3,)
+    isi, rmse_e, rmse_de : float
+        The indices of section 4 over ``[0, t_final]``.
+    isi_feedforward, isi_stabilizing : float
+        ISI of the feedforward inputs alone and of the stabilizing inputs alone (the ISI of
+        their sum is not the sum of these: a cross term remains).
+    t_settle : float
+        Time after which ``||e||`` stays below ``settle_tol`` (judged at the integrator's step
+        points; ``inf`` if it is above at ``t_final``).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    e: np.ndarray
+    de: np.ndarray
+    controls: ControlParts
+    running: np.ndarray
+    q_final: np.ndarray
+    dq_final: np.ndarray
+    e_final: np.ndarray
+    de_final: np.ndarray
+    isi: float
+    rmse_e: float
+    rmse_de: float
+    isi_feedforward: float
+    isi_stabilizing: float
+    t_settle: float
+    settle_tol: float
+    t_final: float
+    params: RobotParameters
+    controller: object
+    reference: object
+    stats: SolverStats
+
+    @property
+    def U(self) -> np.ndarray:
+        """Wheel inputs :math:`U = P^{-1}(U^{(0)}+U^{(1)}+U^{(2)})` on the grid, shape (n, 3)."""
+        return self.controls.U
+
+    def summary(self) -> dict:
+        """The final values and indices as plain Python numbers (what the CLI prints)."""
+        return {
+            "controller": self.controller.describe(),
+            "t_final": self.t_final,
+            "q_final": self.q_final.tolist(), "dq_final": self.dq_final.tolist(),
+            "e_final": self.e_final.tolist(), "de_final": self.de_final.tolist(),
+            "isi": self.isi, "rmse_e": self.rmse_e, "rmse_de": self.rmse_de,
+            "isi_feedforward": self.isi_feedforward, "isi_stabilizing": self.isi_stabilizing,
+            "t_settle": self.t_settle if np.isfinite(self.t_settle) else None,
+            "settle_tol": self.settle_tol,
+            "h": self.params.h,
+            "solver": dataclasses.asdict(self.stats),
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchResult:
+    """N closed-loop runs from N initial conditions, integrated in one call.
+
+    Every array has the batch as its first axis. A run that failed (``status != 0``, see
+    ``messages``) has NaN in its indices and final values; ``ok`` masks the runs that reached
+    ``t_final``. ``y`` holds the augmented states on the grid ``t`` when one was requested.
+    """
+
+    q0: np.ndarray
+    dq0: np.ndarray
+    q_final: np.ndarray
+    dq_final: np.ndarray
+    e_final: np.ndarray
+    de_final: np.ndarray
+    isi: np.ndarray
+    rmse_e: np.ndarray
+    rmse_de: np.ndarray
+    isi_feedforward: np.ndarray
+    isi_stabilizing: np.ndarray
+    t_settle: np.ndarray
+    settle_tol: float
+    status: np.ndarray
+    t_end: np.ndarray
+    nfev: np.ndarray
+    nsteps: np.ndarray
+    nrejected: np.ndarray
+    t: np.ndarray
+    y: np.ndarray | None
+    t_final: float
+    params: object
+    controller: object
+    reference: object
+    backend: str
+    rtol: float
+    atol: float
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Runs that reached ``t_final`` without a solver failure."""
+        return self.status == _OK
+
+    @property
+    def settled(self) -> np.ndarray:
+        """Runs whose error stays below ``settle_tol`` from some time on (``t_settle`` finite)."""
+        return self.ok & np.isfinite(self.t_settle)
+
+    @property
+    def messages(self) -> list:
+        """One line per run: ``"ok"`` or what failed and when."""
+        return ["ok" if s == _OK else f"{_STATUS_TEXT[int(s)]} at t = {te:.6g} s"
+                for s, te in zip(self.status, self.t_end)]
+
+    def __len__(self) -> int:
+        return self.q0.shape[0]
+
+
+# --------------------------------------------------------------------------- input checking
+def _check_tolerances(rtol, atol):
+    rtol = positive_float(rtol, "rtol")
+    atol = positive_float(atol, "atol")
+    if rtol < 100 * np.finfo(float).eps:
+        raise ValueError(f"`rtol` must be at least 100 * machine epsilon (2.2e-14), got {rtol!r}.")
+    return rtol, atol
+
+
+def _check_t_eval(t_eval, n_points, t_final, default_points):
+    if t_eval is not None and n_points is not None:
+        raise ValueError("give either `t_eval` or `n_points`, not both.")
+    if t_eval is None:
+        n = default_points if n_points is None else n_points
+        if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 0:
+            raise ValueError(f"`n_points` must be a non-negative integer, got {n!r}.")
+        return np.linspace(0.0, t_final, int(n)) if n >= 2 else np.array([t_final] * int(n))
+    t_eval = np.asarray(t_eval, dtype=float)
+    if t_eval.ndim != 1:
+        raise ValueError(f"`t_eval` must be one-dimensional, got shape {t_eval.shape}.")
+    if not np.all(np.isfinite(t_eval)):
+        raise ValueError("`t_eval` must be finite.")
+    if np.any(np.diff(t_eval) < 0):
+        raise ValueError("Values in `t_eval` must be sorted in increasing order.")
+    if t_eval.size and (t_eval[0] < 0 or t_eval[-1] > t_final):
+        raise ValueError("Values in `t_eval` are not within [0, `t_final`].")
+    return t_eval
+
+
+def _as_list(value, n, name, types):
+    if isinstance(value, types):
+        return [value] * n, False
+    if isinstance(value, Sequence) and not isinstance(value, str):
+        if len(value) != n:
+            raise ValueError(f"`{name}` has {len(value)} entries but there are {n} initial conditions.")
+        for item in value:
+            if not isinstance(item, types):
+                raise TypeError(f"every entry of `{name}` must be a {types[0].__name__}, got {item!r}.")
+        return list(value), True
+    raise TypeError(f"`{name}` must be a {types[0].__name__} or a sequence of them, got {value!r}.")
+
+
+def _check_controllers(controller, n):
+    from .controllers import _Controller
+    items, many = _as_list(controller, n, "controller", (_Controller,))
+    kinds = {type(c) for c in items}
+    if len(kinds) > 1:
+        raise ValueError("all entries of `controller` must be of one controller type, got "
+                         + ", ".join(sorted(k.__name__ for k in kinds)) + ".")
+    return items, many
+
+
+# --------------------------------------------------------------------------- integration
+def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, atol, max_step,
+               settle_tol, max_steps, blowup):
+    """Integrate N augmented states; the one place that calls an integrator.
+
+    Returns the final states (N, 11), states on ``t_eval`` (N, n_eval, 11), the statistics
+    (N, 6: status, t_end, nfev, nsteps, nrejected, t_settle) and the backend name.
+    """
+    n = y0.shape[0]
+    y = np.ascontiguousarray(y0, dtype=float).copy()
+    y_eval = np.zeros((n, t_eval.size, _kernels.N_AUG))
+    stats = np.zeros((n, 6))
+    if ref_vec is not None:
+        from . import _compiled
+        _compiled.integrate_batch(y, 0.0, t_final, rtol, atol, max_step, t_eval, y_eval, par, ref_vec,
+                                  kind, gains, settle_tol, max_steps, blowup, stats)
+        return y, y_eval, stats, "compiled DOP853"
+    return _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
+                            settle_tol, blowup, y_eval, stats)
+
+
+def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
+                     settle_tol, blowup, y_eval, stats):
+    from scipy.integrate import solve_ivp
+
+    n = y.shape[0]
+    par_t = [par[:, i] for i in range(par.shape[1])]
+    gains_t = [gains[:, i] for i in range(gains.shape[1])]
+
+    def rhs(t, flat):
+        s = flat.reshape(n, _kernels.N_AUG)
+        q0, dq0, ddq0 = reference.evaluate(t)
+        refs = tuple((q0[i], dq0[i], ddq0[i]) for i in range(3))
+        d = _kernels.closed_loop_derivative(*(s[:, i] for i in range(6)), *refs, par_t, kind, gains_t)
+        return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
+
+    def blew_up(t, flat):
+        return blowup - np.max(np.abs(flat.reshape(n, _kernels.N_AUG)[:, :6]))
+
+    blew_up.terminal = True
+    sol = solve_ivp(rhs, (0.0, t_final), y.ravel(), method="DOP853", rtol=rtol, atol=atol,
+                    max_step=max_step, dense_output=True, events=blew_up)
+    t_end = float(sol.t[-1])
+    final = sol.y[:, -1].reshape(n, _kernels.N_AUG)
+    if sol.status == 1:
+        status = _BLOWUP
+    elif sol.status < 0:
+        status = _NONFINITE if not np.all(np.isfinite(final)) else _STEP_TOO_SMALL
+    else:
+        status = _OK
+    if t_eval.size and sol.sol is not None:
+        inside = t_eval <= t_end
+        y_eval[:, inside, :] = sol.sol(t_eval[inside]).T.reshape(-1, n, _kernels.N_AUG).transpose(1, 0, 2)
+    # Settling time judged at the solver's own step points, as in the compiled path.
+    q0_steps = reference.evaluate(sol.t)[0]
+    err = np.linalg.norm(sol.y.T.reshape(-1, n, _kernels.N_AUG)[:, :, :3] - q0_steps[:, None, :], axis=2)
+    above = err >= settle_tol
+    t_settle = np.where(above.any(axis=0), sol.t[np.where(above.any(axis=0), len(sol.t) - 1
+                                                            - np.argmax(above[::-1], axis=0), 0)], -1.0)
+    y[:] = final
+    stats[:, 0] = status
+    stats[:, 1] = t_end
+    stats[:, 2] = sol.nfev
+    stats[:, 3] = len(sol.t) - 1
+    stats[:, 4] = 0
+    stats[:, 5] = t_settle
+    return y, y_eval, stats, "scipy DOP853"
+
+
+def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | Sequence | None = None,
+             reference=None, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, t_eval=None,
+             n_points: int | None = None, max_step: float = np.inf, settle_tol: float = 0.01,
+             max_steps: int = 10_000_000, blowup: float = 1e12, on_failure: str = "raise"):
+    """Simulate the closed loop (2.6) from ``(q0, dq0)`` at ``t = 0`` until ``t_final``.
+
+    Parameters
+    ----------
+    controller : controller or sequence of controllers
+        One of :class:`~omnitrack.UnboundedController`, :class:`~omnitrack.BoundedController`,
+        :class:`~omnitrack.PDPlusController`, :class:`~omnitrack.CylindricalController`; in the
+        batch mode, a sequence of N controllers of one type (for gain sweeps).
+    q0, dq0 : array_like, shape (3,) or (N, 3)
+        Initial configuration ``(x, y, psi)`` and its rate (absolute, not errors). Shape (N, 3)
+        selects the batch mode; a (3,) partner is broadcast.
+    t_final : float
+        Horizon T > 0, s.
+    params : RobotParameters or sequence of them, optional
+        The paper's (4.1) by default; in the batch mode a sequence of N gives each run its own.
+    reference : HarmonicReference or CallableReference, optional
+        The ellipse (4.2) by default.
+    rtol, atol : float
+        Tolerances of the DOP853 error control (every run of a batch meets them on its own).
+    t_eval : array_like, optional
+        Output times in ``[0, t_final]``. Default: 2001 equally spaced points for one run, none
+        for a batch.
+    n_points : int, optional
+        Number of equally spaced output points instead of ``t_eval``.
+    max_step : float
+        Largest step the integrator may take.
+    settle_tol : float
+        Tolerance of ``||e||`` for the settling time ``t_settle``.
+    max_steps : int
+        Step limit per run.
+    blowup : float
+        A state component larger than this in magnitude counts as a blow-up.
+    on_failure : {"raise", "record"}
+        For a batch: raise on any failed run, or record failures in ``status``.
+        A single run always raises.
+
+    Returns
+    -------
+    SimulationResult or BatchResult
+
+    Raises
+    ------
+    SimulationError
+        When the solver fails, the state becomes non-finite or blows up; the message says
+        which and at what time.
+
+    Examples
+    --------
+    >>> from omnitrack import BoundedController, simulate
+    >>> res = simulate(BoundedController(gamma=(32, 32, 1.5)), q0=(101, -98, -2.21),
+    ...                dq0=(25, -15, 20), t_final=120.0)
+    >>> f"{res.isi:.6e}"
+    '2.076628e+07'
+    >>> bool(abs(res.e_final).max() < 1e-3)
+    True
+    """
+    t_final = positive_float(t_final, "t_final")
+    rtol, atol = _check_tolerances(rtol, atol)
+    max_step = positive_float(max_step, "max_step") if np.isfinite(max_step) else np.inf
+    if not (isinstance(max_step, float) and max_step > 0):
+        raise ValueError(f"`max_step` must be positive, got {max_step!r}.")
+    settle_tol = positive_float(settle_tol, "settle_tol")
+    blowup = positive_float(blowup, "blowup")
+    if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+        raise ValueError(f"`max_steps` must be a positive integer, got {max_steps!r}.")
+    if on_failure not in ("raise", "record"):
+        raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
+    q0 = states(q0, "q0")
+    dq0 = states(dq0, "dq0")
+    batch = q0.ndim == 2 or dq0.ndim == 2
+    if batch:
+        try:
+            q0, dq0 = (np.array(a) for a in np.broadcast_arrays(np.atleast_2d(q0), np.atleast_2d(dq0)))
+        except ValueError:
+            raise ValueError(f"`q0` and `dq0` have incompatible batch shapes {q0.shape} and {dq0.shape}.") from None
+    else:
+        q0, dq0 = q0[None, :], dq0[None, :]
+    n = q0.shape[0]
+
+    if params is None:
+        params = RobotParameters.paper()
+    param_list, many_params = _as_list(params, n, "params", (RobotParameters,))
+    if not batch and many_params:
+        raise ValueError("a sequence of `params` needs q0 of shape (N, 3).")
+    controllers, many_ctrl = _check_controllers(controller, n)
+    if not batch and many_ctrl:
+        raise ValueError("a sequence of controllers needs q0 of shape (N, 3).")
+    if reference is None:
+        reference = HarmonicReference.paper()
+    if not isinstance(reference, (HarmonicReference, CallableReference)):
+        raise TypeError(f"`reference` must be a HarmonicReference or a CallableReference, got {reference!r}.")
+    t_eval = _check_t_eval(t_eval, n_points, t_final, 0 if batch else 2001)
+
+    par = np.array([p.kernel_vector() for p in param_list])
+    gains = np.array([c.gains_vector() for c in controllers])
+    kind = controllers[0].kind
+    y0 = np.zeros((n, _kernels.N_AUG))
+    y0[:, :3] = q0
+    y0[:, 3:6] = dq0
+    ref_vec = reference.kernel_vector() if isinstance(reference, HarmonicReference) else None
+    y_final, y_eval, stats, backend = _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind,
+                                                 gains, rtol, atol, max_step, settle_tol,
+                                                 int(max_steps), blowup)
+    status = stats[:, 0].astype(int)
+    failed = np.flatnonzero(status != _OK)
+    if failed.size and (not batch or on_failure == "raise"):
+        k = failed[0]
+        where = "" if not batch else f"run {k} of {n} (q0={q0[k].tolist()}, dq0={dq0[k].tolist()}; {failed.size} runs failed): "
+        raise SimulationError(f"simulation failed: {where}{_STATUS_TEXT[status[k]]} at t = {stats[k, 1]:.6g} s.")
+
+    q0_T, dq0_T, _ = reference.evaluate(t_final)
+    t_settle = np.where(stats[:, 5] < 0, 0.0, stats[:, 5])
+    t_settle = np.where(stats[:, 5] >= t_final * (1 - 1e-15), np.inf, t_settle)
+    finals = dict(q_final=y_final[:, :3], dq_final=y_final[:, 3:6],
+                  e_final=y_final[:, :3] - q0_T, de_final=y_final[:, 3:6] - dq0_T,
+                  isi=y_final[:, _I_ISI], rmse_e=np.sqrt(y_final[:, _I_E] / t_final),
+                  rmse_de=np.sqrt(y_final[:, _I_DE] / t_final), isi_feedforward=y_final[:, _I_FF],
+                  isi_stabilizing=y_final[:, _I_STAB])
+
+    if batch:
+        if failed.size:
+            for key, value in finals.items():
+                value[failed] = np.nan
+        return BatchResult(q0=q0, dq0=dq0, **finals, t_settle=t_settle, settle_tol=settle_tol,
+                           status=status, t_end=stats[:, 1], nfev=stats[:, 2].astype(int),
+                           nsteps=stats[:, 3].astype(int), nrejected=stats[:, 4].astype(int),
+                           t=t_eval, y=y_eval if t_eval.size else None, t_final=t_final,
+                           params=params, controller=controller, reference=reference,
+                           backend=backend, rtol=rtol, atol=atol)
+
+    yk = y_eval[0]
+    q, dq = yk[:, :3], yk[:, 3:6]
+    q_ref, dq_ref, _ = reference.evaluate(t_eval)
+    controls = controllers[0].parts(t_eval, q, dq, param_list[0], reference)
+    solver = SolverStats(backend=backend, rtol=rtol, atol=atol, nfev=int(stats[0, 2]),
+                         nsteps=int(stats[0, 3]), nrejected=int(stats[0, 4]),
+                         message="The solver successfully reached the end of the integration interval.")
+    return SimulationResult(t=t_eval, q=q, dq=dq, e=q - q_ref, de=dq - dq_ref, controls=controls,
+                            running=yk[:, 6:], **{k: (v[0] if v.ndim == 2 else float(v[0])) for k, v in finals.items()},
+                            t_settle=float(t_settle[0]), settle_tol=settle_tol, t_final=t_final,
+                            params=param_list[0], controller=controllers[0], reference=reference,
+                            stats=solver)
+
+
