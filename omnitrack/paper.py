@@ -31,7 +31,7 @@ class Setup:
     source: str
 
     def simulate(self, **options):
-        """Run this set-up with :func:`omnitrack.simulate` (options passed on)."""
+        """Run this set-up with :func:`omnitrack.simulation.simulate` (options passed on)."""
         from .simulation import simulate
         return simulate(self.controller, self.q0, self.dq0, self.t_final, **options)
 

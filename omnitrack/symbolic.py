@@ -45,7 +45,7 @@ def world_frame_matrices(angle=q3, rate=dq3) -> dict:
 
 
 def substitute_parameters(expr, params):
-    """Substitute the values of a :class:`~omnitrack.RobotParameters` into a sympy expression."""
+    """Substitute the values of a :class:`~omnitrack.parameters.RobotParameters` into a sympy expression."""
     values = {SYMBOLS[name]: getattr(params, name) for name in
               ("m0", "m1", "r", "a", "d", "rho0", "rho1", "rho3", "cv", "alpha")}
     return expr.subs(values)

@@ -1,0 +1,3 @@
+"""The paper's figures 2-12, regenerated."""
+
+__all__: list = []

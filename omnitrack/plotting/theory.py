@@ -1,0 +1,3 @@
+"""Figures of the model and proof chapters."""
+
+__all__: list = []
