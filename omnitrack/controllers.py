@@ -238,6 +238,8 @@ def make_controller(name: str, gamma, mu=None, **options):
     if name == "unbounded":
         if mu is None:
             raise ValueError("the `unbounded` controller needs velocity gains `mu`.")
+        if options:
+            raise ValueError(f"the `unbounded` controller takes no options, got {sorted(options)}.")
         return UnboundedController(gamma=gamma, mu=mu)
     if mu is not None:
         raise ValueError(f"the `{name}` controller has no velocity gains; `mu` must not be given.")

@@ -102,7 +102,8 @@ class RobotParameters:
         """
         params = cls(m0=20.0, m1=1.0, r=0.1, a=0.25, d=0.05, alpha=math.pi / 6,
                      rho0=0.17, rho1=0.05, rho3=0.07, cv=6e-2)
-        return params if h is None else params.with_damping(h)
+        # cv is set through h = 9 so that h comes out as exactly 9.0 in floating point.
+        return params.with_damping(9.0 if h is None else h)
 
     def with_damping(self, h: float) -> "RobotParameters":
         """A copy whose damping is ``h`` (N·s/m), through ``cv = 2 r^2 h / 3``."""

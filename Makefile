@@ -1,0 +1,26 @@
+# Convenience targets; each is the README's command, spelled once here.
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+SETUP  := $(PYTHON) -m venv $(VENV) && $(BIN)/python -m pip install -q -r requirements.txt -e .
+NBVAL  := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg
+
+.PHONY: setup test book bench reproduce clean
+
+setup:
+	$(SETUP)
+
+test: setup
+	$(BIN)/python -m pytest $(NBVAL)
+
+book: setup
+	$(BIN)/jupyter-book build --all -W -n --keep-going .
+
+bench: setup
+	$(BIN)/python benchmarks/bench_simulation.py
+
+reproduce: setup
+	$(BIN)/python -m omnitrack reproduce --out reproduce-out
+
+clean:
+	rm -rf _build reproduce-out
