@@ -5,6 +5,8 @@ arithmetic and numpy ufuncs. Called from Python they work element-wise on arrays
 integrator (``_compiled.py``) registers them with numba, so both paths run the same equations.
 
 Parameter vector ``par`` (see ``RobotParameters.kernel_vector``): ``m, m2, Is, m0d, alpha, h, a``.
+Run vector ``run`` (15 floats) of the closed loop: the plant's ``par`` (7), the ``par`` the
+controller's feedforward uses (7), and the bound on each wheel input ``|U_j|`` (``inf``: none).
 Harmonic reference vector ``ref`` (15 floats): offsets, rates, amplitudes, frequencies, phases,
 three of each; component i is ``off_i + rate_i t + amp_i cos(freq_i t + phase_i)``.
 Controller gains ``gains`` (7 floats): ``gamma1..3, mu1..3, variant``.
@@ -25,6 +27,7 @@ CYL_SIN_HALF = 1   # -gamma3 sin(e3 / 2)
 CYL_TWO_SIN_HALF = 2  # -2 gamma3 sin(e3 / 2)
 
 N_AUG = 11  # q (3), q' (3), and five running integrals, see ``closed_loop_derivative``
+N_RUN = 15  # plant parameters (7), controller parameters (7), input bound (1)
 
 
 def displaced_mass_terms(q3, m0d, alpha):
@@ -126,11 +129,28 @@ def stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains):
             -g3 * third_cylindrical(e3, int(gains[6])))
 
 
-def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, par, kind, gains):
+def input_force(q3, u1, u2, u3, a):
+    """``P(q3) U``: the generalized force of the wheel inputs, Eq. (2.6)."""
+    third = 2.0 * np.pi / 3.0
+    s1, s2, s3 = np.sin(q3), np.sin(q3 + third), np.sin(q3 + 2.0 * third)
+    c1, c2, c3 = np.cos(q3), np.cos(q3 + third), np.cos(q3 + 2.0 * third)
+    return s1 * u1 + s2 * u2 + s3 * u3, -(c1 * u1 + c2 * u2 + c3 * u3), -a * (u1 + u2 + u3)
+
+
+def saturate(u, bound):
+    """``u`` limited to ``[-bound, bound]`` (the modelled input saturation; ``bound = inf``: none)."""
+    return np.minimum(np.maximum(u, -bound), bound)
+
+
+def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, run, kind, gains):
     """Time derivative of the augmented closed-loop state.
 
     The state is ``q, q'`` and five running integrals: ``||U||^2`` (ISI), ``||e||^2``,
-    ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2``. Returns the eleven derivatives.
+    ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2``. ``run`` holds the plant's
+    parameters, the controller's and the input bound (see the module docstring); with the
+    controller's parameters equal to the plant's and no bound this is exactly (2.6) under
+    (3.1)/(3.16)/(4.7)/(4.9). Under a bound, ISI integrates the applied (saturated) inputs.
+    Returns the eleven derivatives.
     """
     e1 = q1 - r1[0]
     e2 = q2 - r2[0]
@@ -138,7 +158,11 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, par, kind, gai
     de1 = dq1 - r1[1]
     de2 = dq2 - r2[1]
     de3 = dq3 - r3[1]
-    f01, f02, f03 = feedforward(q3, r1, r2, r3, par)
+    plant = run[0:7]
+    model = run[7:14]
+    bound = run[14]
+    a = plant[6]
+    f01, f02, f03 = feedforward(q3, r1, r2, r3, model)
     u11, u12, u13, u21, u22, u23 = stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains)
     s1 = u11 + u21
     s2 = u12 + u22
@@ -146,11 +170,18 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, par, kind, gai
     v1 = f01 + s1
     v2 = f02 + s2
     v3 = f03 + s3
-    b1, b2, b3 = gyro_damping_times(q3, dq3, dq1, dq2, dq3, par)
-    dd1, dd2, dd3 = solve_mass_matrix(q3, v1 - b1, v2 - b2, v3 - b3, par)
-    a = par[6]
+    isi_rate = inverse_input_norm2(v1, v2, v3, a)
+    if bound < np.inf:
+        w1, w2, w3 = inverse_input(q3, v1, v2, v3, a)
+        w1 = saturate(w1, bound)
+        w2 = saturate(w2, bound)
+        w3 = saturate(w3, bound)
+        v1, v2, v3 = input_force(q3, w1, w2, w3, a)
+        isi_rate = w1 * w1 + w2 * w2 + w3 * w3
+    b1, b2, b3 = gyro_damping_times(q3, dq3, dq1, dq2, dq3, plant)
+    dd1, dd2, dd3 = solve_mass_matrix(q3, v1 - b1, v2 - b2, v3 - b3, plant)
     return (dq1, dq2, dq3, dd1, dd2, dd3,
-            inverse_input_norm2(v1, v2, v3, a),
+            isi_rate,
             e1 * e1 + e2 * e2 + e3 * e3,
             de1 * de1 + de2 * de2 + de3 * de3,
             inverse_input_norm2(f01, f02, f03, a),
@@ -159,4 +190,4 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, par, kind, gai
 
 KERNELS = (displaced_mass_terms, solve_mass_matrix, mass_matrix_times, gyro_damping_times,
            inverse_input, inverse_input_norm2, _harmonic_component, harmonic_reference, feedforward, third_cylindrical,
-           stabilizing_terms, closed_loop_derivative)
+           stabilizing_terms, input_force, saturate, closed_loop_derivative)

@@ -113,6 +113,11 @@ def forward_dynamics(q, dq, U, params: RobotParameters) -> np.ndarray:
     [0.0, 0.0, 0.0]
     """
     q, dq, U = _vectors(q, "q"), _vectors(dq, "dq"), _vectors(U, "U")
+    try:
+        np.broadcast_shapes(q.shape, dq.shape, U.shape)
+    except ValueError:
+        raise ValueError(f"`q`, `dq` and `U` have incompatible batch shapes {q.shape}, {dq.shape} "
+                         f"and {U.shape}.") from None
     par = params.kernel_vector()
     P = input_matrix(q[..., 2], params)
     force = np.einsum("...ij,...j->...i", P, U)

@@ -53,7 +53,7 @@ class HarmonicReference:
     --------
     >>> ref = HarmonicReference.paper()
     >>> q0, dq0, ddq0 = ref.evaluate(0.0)
-    >>> [(v + 0.0).round(6).tolist() for v in (q0, dq0, ddq0)]
+    >>> [(v.round(6) + 0.0).tolist() for v in (q0, dq0, ddq0)]
     [[21.0, 2.0, 0.785398], [0.0, 30.0, 10.0], [-20.0, 0.0, 0.0]]
     >>> ref.bounds()
     ReferenceBounds(eta1=30.0, eta2=10.0, zeta1=30.0, zeta2=0.0)
@@ -146,7 +146,13 @@ class CallableReference:
             q0, dq0, ddq0 = self.function(t)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"the reference function must return (q0, dq0, ddq0) at t={t}: {exc}") from exc
-        out = tuple(np.asarray(v, dtype=float) for v in (q0, dq0, ddq0))
+        out = []
+        for name, v in zip(("q0", "dq0", "ddq0"), (q0, dq0, ddq0)):
+            try:
+                out.append(np.asarray(v, dtype=float))
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"the reference function returned a non-numeric `{name}` at t={t}: {exc}") from exc
+        out = tuple(out)
         for name, v in zip(("q0", "dq0", "ddq0"), out):
             if v.shape != (3,):
                 raise ValueError(f"the reference function returned `{name}` of shape {v.shape} at t={t}; expected (3,).")

@@ -15,8 +15,8 @@ so the performance indices of section 4,
     \mathrm{RMSE}(x) = \Big(\frac1T \int_0^T \|x(t)\|^2 dt\Big)^{1/2},
 
 are integrated to the solver's tolerance rather than summed afterwards. With a
-:class:`~omnitrack.HarmonicReference` (the paper's ellipse among them) the compiled DOP853 of
-``_compiled.py`` runs; with a :class:`~omnitrack.CallableReference`, scipy's DOP853 runs the
+:class:`~omnitrack.reference.HarmonicReference` (the paper's ellipse among them) the compiled DOP853 of
+``_compiled.py`` runs; with a :class:`~omnitrack.reference.CallableReference`, scipy's DOP853 runs the
 same equations.
 """
 from __future__ import annotations
@@ -25,6 +25,8 @@ import dataclasses
 from typing import Sequence
 
 import numpy as np
+
+import sys
 
 from . import _kernels
 from ._validation import positive_float, states
@@ -78,6 +80,10 @@ class SimulationResult:
 
     Attributes
     ----------
+    controller_params : RobotParameters
+        The parameters the controller's feedforward used (the plant's unless told otherwise).
+    input_limit : float
+        Bound on each wheel input (``inf``: none); see :attr:`U_applied`.
     t : ndarray, shape (n,)
     q, dq, e, de : ndarray, shape (n, 3)
         State, its rate, and the tracking errors ``q - q0(t)``, ``q' - q0'(t)``.
@@ -116,14 +122,21 @@ class SimulationResult:
     settle_tol: float
     t_final: float
     params: RobotParameters
+    controller_params: RobotParameters
+    input_limit: float
     controller: object
     reference: object
     stats: SolverStats
 
     @property
     def U(self) -> np.ndarray:
-        """Wheel inputs :math:`U = P^{-1}(U^{(0)}+U^{(1)}+U^{(2)})` on the grid, shape (n, 3)."""
+        """Wheel inputs the controller commands, :math:`U = P^{-1}(U^{(0)}+U^{(1)}+U^{(2)})`, shape (n, 3)."""
         return self.controls.U
+
+    @property
+    def U_applied(self) -> np.ndarray:
+        """Wheel inputs the plant receives: ``U`` limited to ``input_limit`` (equal to ``U`` without one)."""
+        return np.clip(self.controls.U, -self.input_limit, self.input_limit)
 
     def summary(self) -> dict:
         """The final values and indices as plain Python numbers (what the CLI prints)."""
@@ -137,6 +150,7 @@ class SimulationResult:
             "t_settle": self.t_settle if np.isfinite(self.t_settle) else None,
             "settle_tol": self.settle_tol,
             "h": self.params.h,
+            "input_limit": self.input_limit if np.isfinite(self.input_limit) else None,
             "solver": dataclasses.asdict(self.stats),
         }
 
@@ -172,6 +186,8 @@ class BatchResult:
     y: np.ndarray | None
     t_final: float
     params: object
+    controller_params: object
+    input_limit: np.ndarray
     controller: object
     reference: object
     backend: str
@@ -240,6 +256,19 @@ def _as_list(value, n, name, types):
     raise TypeError(f"`{name}` must be a {types[0].__name__} or a sequence of them, got {value!r}.")
 
 
+def _check_limits(input_limit, n, batch):
+    if input_limit is None:
+        return np.full(n, np.inf)
+    values = np.atleast_1d(np.asarray(input_limit, dtype=float)) if not isinstance(input_limit, str) else None
+    if values is None or values.ndim != 1 or values.size not in (1, n):
+        raise ValueError(f"`input_limit` must be a positive number or a sequence of {n}, got {input_limit!r}.")
+    if values.size > 1 and not batch:
+        raise ValueError("a sequence of `input_limit` needs q0 of shape (N, 3).")
+    if np.any(~(values > 0)) or np.any(np.isnan(values)):
+        raise ValueError(f"`input_limit` must be positive (inf for none), got {values.tolist()}.")
+    return np.broadcast_to(values, (n,)).astype(float)
+
+
 def _check_controllers(controller, n):
     from .controllers import _Controller
     items, many = _as_list(controller, n, "controller", (_Controller,))
@@ -252,7 +281,7 @@ def _check_controllers(controller, n):
 
 # --------------------------------------------------------------------------- integration
 def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, atol, max_step,
-               settle_tol, max_steps, blowup):
+               settle_tol, max_steps, blowup, progress=False):
     """Integrate N augmented states; the one place that calls an integrator.
 
     Returns the final states (N, 11), states on ``t_eval`` (N, n_eval, 11), the statistics
@@ -260,12 +289,22 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
     """
     n = y0.shape[0]
     y = np.ascontiguousarray(y0, dtype=float).copy()
-    y_eval = np.zeros((n, t_eval.size, _kernels.N_AUG))
+    y_eval = np.full((n, t_eval.size, _kernels.N_AUG), np.nan)  # NaN past a failure
     stats = np.zeros((n, 6))
     if ref_vec is not None:
         from . import _compiled
-        _compiled.integrate_batch(y, 0.0, t_final, rtol, atol, max_step, t_eval, y_eval, par, ref_vec,
-                                  kind, gains, settle_tol, max_steps, blowup, stats)
+        chunk = max(1, -(-n // 20)) if progress else n
+        for start in range(0, n, chunk):
+            part = slice(start, min(n, start + chunk))
+            y_part, e_part, s_part = y[part], y_eval[part], stats[part]
+            _compiled.integrate_batch(y_part, 0.0, t_final, rtol, atol, max_step, t_eval, e_part,
+                                      par[part], ref_vec, kind, gains[part], settle_tol, max_steps,
+                                      blowup, s_part)
+            y[part], y_eval[part], stats[part] = y_part, e_part, s_part
+            if progress:
+                done = part.stop
+                print(f"\rsimulate: {done}/{n} runs ({100 * done // n}%)", end="" if done < n else "\n",
+                      file=sys.stderr, flush=True)
         return y, y_eval, stats, "compiled DOP853"
     return _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
                             settle_tol, blowup, y_eval, stats)
@@ -276,8 +315,16 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
     from scipy.integrate import solve_ivp
 
     n = y.shape[0]
-    par_t = [par[:, i] for i in range(par.shape[1])]
-    gains_t = [gains[:, i] for i in range(gains.shape[1])]
+    # The input bound selects a branch of the kernel, so it must be one number for the batch.
+    if np.unique(par[:, 14]).size > 1:
+        raise ValueError("with a CallableReference, every run of a batch must use the same `input_limit`.")
+    par_t = [par[:, i] for i in range(14)] + [float(par[0, 14])]
+    # Column 6 (the reading of (4.10)'s third component) selects a branch of the kernel, so it
+    # must be one number for the whole vectorized right-hand side.
+    if np.unique(gains[:, 6]).size > 1:
+        raise ValueError("with a CallableReference, every controller of a batch must use the same "
+                         "`third` reading.")
+    gains_t = [gains[:, i] for i in range(6)] + [gains[0, 6]]
 
     def rhs(t, flat):
         s = flat.reshape(n, _kernels.N_AUG)
@@ -322,14 +369,16 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
 def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | Sequence | None = None,
              reference=None, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, t_eval=None,
              n_points: int | None = None, max_step: float = np.inf, settle_tol: float = 0.01,
-             max_steps: int = 10_000_000, blowup: float = 1e12, on_failure: str = "raise"):
-    """Simulate the closed loop (2.6) from ``(q0, dq0)`` at ``t = 0`` until ``t_final``.
+             max_steps: int = 10_000_000, blowup: float = 1e12, on_failure: str = "raise",
+             controller_params: RobotParameters | Sequence | None = None,
+             input_limit: float | Sequence | None = None, progress: bool = False):
+    r"""Simulate the closed loop (2.6) from ``(q0, dq0)`` at ``t = 0`` until ``t_final``.
 
     Parameters
     ----------
     controller : controller or sequence of controllers
-        One of :class:`~omnitrack.UnboundedController`, :class:`~omnitrack.BoundedController`,
-        :class:`~omnitrack.PDPlusController`, :class:`~omnitrack.CylindricalController`; in the
+        One of :class:`~omnitrack.controllers.UnboundedController`, :class:`~omnitrack.controllers.BoundedController`,
+        :class:`~omnitrack.controllers.PDPlusController`, :class:`~omnitrack.controllers.CylindricalController`; in the
         batch mode, a sequence of N controllers of one type (for gain sweeps).
     q0, dq0 : array_like, shape (3,) or (N, 3)
         Initial configuration ``(x, y, psi)`` and its rate (absolute, not errors). Shape (N, 3)
@@ -358,6 +407,15 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
     on_failure : {"raise", "record"}
         For a batch: raise on any failed run, or record failures in ``status``.
         A single run always raises.
+    controller_params : RobotParameters or sequence of them, optional
+        The parameters the controller's feedforward :math:`U^{(0)}` believes (by default the
+        plant's ``params``): e.g. ``d = 0`` for the centered-mass design of [24] of the paper
+        run on the displaced plant, or a wrong load offset.
+    input_limit : float or sequence of floats, optional
+        Saturation of every wheel input, :math:`|U_j| \le` ``input_limit`` (the voltages are
+        :math:`u_j = r U_j / c_u`). ``None``: no saturation. ISI then integrates the applied inputs.
+    progress : bool
+        For a batch, report progress on standard error while it runs (in chunks of about 5%).
 
     Returns
     -------
@@ -381,12 +439,12 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
     """
     t_final = positive_float(t_final, "t_final")
     rtol, atol = _check_tolerances(rtol, atol)
-    max_step = positive_float(max_step, "max_step") if np.isfinite(max_step) else np.inf
+    max_step = np.inf if max_step == np.inf else positive_float(max_step, "max_step")
     if not (isinstance(max_step, float) and max_step > 0):
         raise ValueError(f"`max_step` must be positive, got {max_step!r}.")
     settle_tol = positive_float(settle_tol, "settle_tol")
     blowup = positive_float(blowup, "blowup")
-    if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+    if not isinstance(max_steps, (int, np.integer)) or isinstance(max_steps, bool) or max_steps < 1:
         raise ValueError(f"`max_steps` must be a positive integer, got {max_steps!r}.")
     if on_failure not in ("raise", "record"):
         raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
@@ -416,7 +474,15 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
         raise TypeError(f"`reference` must be a HarmonicReference or a CallableReference, got {reference!r}.")
     t_eval = _check_t_eval(t_eval, n_points, t_final, 0 if batch else 2001)
 
-    par = np.array([p.kernel_vector() for p in param_list])
+    if controller_params is None:
+        model_list = param_list
+    else:
+        model_list, many_model = _as_list(controller_params, n, "controller_params", (RobotParameters,))
+        if not batch and many_model:
+            raise ValueError("a sequence of `controller_params` needs q0 of shape (N, 3).")
+    limits = _check_limits(input_limit, n, batch)
+    par = np.concatenate([np.array([p.kernel_vector() for p in param_list]),
+                          np.array([p.kernel_vector() for p in model_list]), limits[:, None]], axis=1)
     gains = np.array([c.gains_vector() for c in controllers])
     kind = controllers[0].kind
     y0 = np.zeros((n, _kernels.N_AUG))
@@ -425,7 +491,7 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
     ref_vec = reference.kernel_vector() if isinstance(reference, HarmonicReference) else None
     y_final, y_eval, stats, backend = _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind,
                                                  gains, rtol, atol, max_step, settle_tol,
-                                                 int(max_steps), blowup)
+                                                 int(max_steps), blowup, bool(progress) and batch)
     status = stats[:, 0].astype(int)
     failed = np.flatnonzero(status != _OK)
     if failed.size and (not batch or on_failure == "raise"):
@@ -450,20 +516,22 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
                            status=status, t_end=stats[:, 1], nfev=stats[:, 2].astype(int),
                            nsteps=stats[:, 3].astype(int), nrejected=stats[:, 4].astype(int),
                            t=t_eval, y=y_eval if t_eval.size else None, t_final=t_final,
-                           params=params, controller=controller, reference=reference,
+                           params=params, controller_params=controller_params if controller_params is not None else params,
+                           input_limit=limits, controller=controller, reference=reference,
                            backend=backend, rtol=rtol, atol=atol)
 
     yk = y_eval[0]
     q, dq = yk[:, :3], yk[:, 3:6]
     q_ref, dq_ref, _ = reference.evaluate(t_eval)
-    controls = controllers[0].parts(t_eval, q, dq, param_list[0], reference)
+    controls = controllers[0].parts(t_eval, q, dq, model_list[0], reference)
     solver = SolverStats(backend=backend, rtol=rtol, atol=atol, nfev=int(stats[0, 2]),
                          nsteps=int(stats[0, 3]), nrejected=int(stats[0, 4]),
                          message="The solver successfully reached the end of the integration interval.")
     return SimulationResult(t=t_eval, q=q, dq=dq, e=q - q_ref, de=dq - dq_ref, controls=controls,
                             running=yk[:, 6:], **{k: (v[0] if v.ndim == 2 else float(v[0])) for k, v in finals.items()},
                             t_settle=float(t_settle[0]), settle_tol=settle_tol, t_final=t_final,
-                            params=param_list[0], controller=controllers[0], reference=reference,
+                            params=param_list[0], controller_params=model_list[0],
+                            input_limit=float(limits[0]), controller=controllers[0], reference=reference,
                             stats=solver)
 
 
