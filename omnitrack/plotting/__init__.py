@@ -1,13 +1,13 @@
 """Plotting helpers for the book (imports matplotlib; ``import omnitrack`` does not).
 
 One module per part of the book: ``robot`` (the schematic), ``theory`` (model and proofs),
-``results`` (the paper's figures 2-12).
+``results`` (the paper's figures 2-12), and for the studies beyond the paper ``atlas``
+(convergence atlas, angles), ``sweeps`` (conditions, energy) and ``robustness`` (mismatch,
+saturation).
 """
-from .results import *  # noqa: F401,F403
-from .robot import *  # noqa: F401,F403
-from .theory import *  # noqa: F401,F403
-from .results import __all__ as _results_all
-from .robot import __all__ as _robot_all
-from .theory import __all__ as _theory_all
+from . import atlas, results, robot, robustness, sweeps, theory
 
-__all__ = list(_results_all) + list(_robot_all) + list(_theory_all)
+__all__ = [name for module in (results, robot, theory, atlas, sweeps, robustness)
+           for name in module.__all__]
+globals().update({name: getattr(module, name) for module in (results, robot, theory, atlas, sweeps,
+                                                            robustness) for name in module.__all__})

@@ -1,0 +1,3 @@
+"""Figures of the studies beyond the paper (robustness)."""
+
+__all__: list = []
