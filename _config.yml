@@ -28,6 +28,8 @@ launch_buttons:
   thebe: false
 
 sphinx:
+  local_extensions:
+    unique_scripts: book/_ext
   extra_extensions:
     - sphinx_proof
     - sphinx.ext.autodoc
@@ -58,4 +60,7 @@ sphinx:
     html_show_sourcelink: false
     html_static_path: [book/_static]
     html_css_files: [omnitrack.css]
+    html_favicon: book/_static/favicon.png
+    html_context:
+      default_mode: light
     html_last_updated_fmt: ""
