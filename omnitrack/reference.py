@@ -8,7 +8,7 @@ from typing import Callable
 import numpy as np
 
 from . import _kernels
-from ._validation import positive_float, vector3
+from ._validation import nonnegative_float, positive_float, vector3
 
 __all__ = ["ReferenceBounds", "HarmonicReference", "CallableReference", "estimate_bounds"]
 
@@ -28,9 +28,7 @@ class ReferenceBounds:
 
     def __post_init__(self) -> None:
         for name in ("eta1", "eta2", "zeta1", "zeta2"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"`{name}` must be a finite non-negative number, got {value!r}.")
+            object.__setattr__(self, name, nonnegative_float(getattr(self, name), name))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -337,6 +337,10 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
         return blowup - np.max(np.abs(flat.reshape(n, _kernels.N_AUG)[:, :6]))
 
     blew_up.terminal = True
+    blew_up.direction = -1  # only a state growing past the bound, not one coming back below it
+    if blew_up(0.0, y.ravel()) < 0:  # already past the bound: there is no crossing for the event
+        stats[:, 0] = _BLOWUP
+        return y, y_eval, stats, "scipy DOP853"
     sol = solve_ivp(rhs, (0.0, t_final), y.ravel(), method="DOP853", rtol=rtol, atol=atol,
                     max_step=max_step, dense_output=True, events=blew_up)
     t_end = float(sol.t[-1])
