@@ -10,6 +10,10 @@ Examples
 holds: 1 + 1 = 2
 >>> check_close("pi", 3.14159, 3.14159265, rtol=1e-6)
 holds: pi: 3.14159 vs 3.14159265 (relative difference 8.4e-07 <= 1e-06)
+>>> import sympy as sp
+>>> x = sp.Symbol("x")
+>>> check_identity("a matrix identity", sp.Matrix([[sp.sin(x)**2 + sp.cos(x)**2 - 1]]))
+holds: a matrix identity: difference simplifies to 0
 """
 from __future__ import annotations
 
@@ -63,7 +67,10 @@ def check_identity(name: str, lhs, rhs=0, *, simplify=None) -> Check:
     """
     import sympy as sp
 
-    diff = sp.sympify(lhs) - sp.sympify(rhs)
+    lhs, rhs = sp.sympify(lhs), sp.sympify(rhs)
+    if isinstance(lhs, sp.MatrixBase) and rhs == 0:
+        rhs = sp.zeros(*lhs.shape)
+    diff = lhs - rhs
     if simplify is None:
         def simplify(expr):
             return sp.simplify(sp.trigsimp(sp.expand(expr)))

@@ -48,6 +48,7 @@ GAMMA_BOUNDED = (32.0, 32.0, 1.5)      # (4.5)
 GAMMA_PDPLUS_LOW = (0.5, 0.5, 0.4)     # Figs 8-10
 GAMMA_PDPLUS = (1.0, 1.0, 0.4)         # (4.8)
 
+#: The simulations of section 4 by key: controller, initial state, horizon and where each is used.
 SETUPS = {
     "fig2-4": Setup("fig2-4", UnboundedController(GAMMA_UNBOUNDED, MU_UNBOUNDED), Q0_FIG2, DQ0_FIG2,
                     50.0, "Figs 2-4", "Sect. 4: gains before (4.4), initial state (4.4), T = 50 s"),
