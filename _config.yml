@@ -39,14 +39,14 @@ sphinx:
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     nb_merge_streams: true
+    nb_render_markdown_format: myst   # the introduction's claim table is MyST with cross-references
     nb_render_image_options: {}
     nitpicky: true
     nitpick_ignore_regex:
       # numpydoc type phrases ("sequence of 3 floats", "array_like, shape (..., 3)") and the
       # standard library / numpy types: no intersphinx offline, so only omnitrack's own names
       # are checked.
-      - ["py:class", "(?!omnitrack\\.).*"]
-      - ["py:obj", ".*"]
+      - ["py:.*", "(?!omnitrack\\.).*"]
     autodoc_typehints: none
     autodoc_member_order: bysource
     napoleon_numpy_docstring: true

@@ -4,6 +4,23 @@ parts:
   - caption: The paper and the model
     chapters:
       - file: book/01_introduction
+      - file: book/02_model
+  - caption: The proofs
+    chapters:
+      - file: book/03_theorem1
+      - file: book/04_theorem2
+  - caption: Reproducing section 4
+    chapters:
+      - file: book/05_unbounded
+      - file: book/06_bounded
+      - file: book/07_pdplus
+      - file: book/08_tables
+      - file: book/09_claims
+      - file: book/10_ledger
+  - caption: Beyond the paper
+    chapters:
+      - file: book/13_conditions
+      - file: book/14_energy
   - caption: Reference
     chapters:
       - file: book/api

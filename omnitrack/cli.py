@@ -14,7 +14,7 @@ Commands
     ``--mu`` is required by ``unbounded`` and refused by the others; ``--third`` (the reading
     of the garbled angle term of (4.10)) applies to ``cylindrical`` only. Without ``--json`` a
     short readable summary is printed; with it, one JSON object: the dict of
-    :meth:`omnitrack.SimulationResult.summary` (``q_final``, ``dq_final``, ``e_final``,
+    :meth:`omnitrack.simulation.SimulationResult.summary` (``q_final``, ``dq_final``, ``e_final``,
     ``de_final``, ``isi``, ``rmse_e``, ``rmse_de``, ...) plus the initial state as
     ``q_initial`` and ``dq_initial``. A settling time that was never reached is ``null``.
 
@@ -25,7 +25,7 @@ Commands
 Errors
 ------
 A bad argument prints one line ``omnitrack: error: <what was wrong and what was expected>``
-on stderr and exits with status 2; a failed simulation (:class:`omnitrack.SimulationError`)
+on stderr and exits with status 2; a failed simulation (:class:`omnitrack.simulation.SimulationError`)
 prints one such line and exits with status 1.
 
 Examples

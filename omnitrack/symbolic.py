@@ -149,7 +149,7 @@ def world_frame_matrices(angle=q3, rate=dq3) -> dict:
 
 
 def substitute_parameters(expr, params):
-    """Substitute the values of a :class:`omnitrack.RobotParameters` into a sympy expression."""
+    """Substitute the values of a :class:`omnitrack.parameters.RobotParameters` into a sympy expression."""
     values = {SYMBOLS[name]: getattr(params, name) for name in
               ("m0", "m1", "r", "a", "d", "rho0", "rho1", "rho3", "cv", "alpha")}
     return expr.subs(values)
@@ -1002,7 +1002,7 @@ def power_balance_terms(matrices: dict | None = None) -> dict:
 class NumericModel:
     """Numeric functions lambdified from the symbolic model (:func:`lambdify_model`).
 
-    Each takes plain floats and arrays of shape (3,) and a :class:`omnitrack.RobotParameters`,
+    Each takes plain floats and arrays of shape (3,) and a :class:`omnitrack.parameters.RobotParameters`,
     with the signatures of the matching functions of :mod:`omnitrack.model`; ``wheel_level_derivative``
     has the signature of :meth:`omnitrack.wheels.WheelLevelModel.derivative` without ``t``.
     """
@@ -1087,7 +1087,7 @@ def lambdify_model(derivation: WorldFrameDerivation | None = None,
 
 
 def random_parameters(rng: np.random.Generator):
-    r"""A random valid :class:`omnitrack.RobotParameters`, spanning an order of magnitude around (4.1).
+    r"""A random valid :class:`omnitrack.parameters.RobotParameters`, spanning an order of magnitude around (4.1).
 
     Ranges: :math:`m_0\in[1,100]`, :math:`m_1\in[0.05,5]`, :math:`r\in[0.02,0.5]`,
     :math:`a\in[0.05,1]`, :math:`d\in[0,0.3]`, :math:`\alpha\in[-\pi,\pi]`,

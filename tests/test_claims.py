@@ -1,0 +1,40 @@
+"""The introduction's claim table (omnitrack.claims): every verdict is computed, and can fail."""
+import pytest
+
+from omnitrack import claims
+
+
+@pytest.fixture(scope="module")
+def table():
+    return claims.claim_table()
+
+
+def test_every_claim_has_a_verdict_a_place_and_evidence(table):
+    assert len(table.claims) == 12
+    for c in table.claims:
+        assert c.verdict in (claims.HOLDS, claims.CAVEAT, claims.FAILS)
+        assert c.where.startswith("{") and c.evidence
+
+
+def test_markdown_has_one_row_per_claim(table):
+    rows = table._repr_markdown_().splitlines()
+    assert len(rows) == 2 + len(table.claims)
+    assert all(row.startswith("|") and row.endswith("|") for row in rows)
+
+
+def test_theorem2_does_not_cover_the_papers_runs(table):
+    """The verdict comes from (3.19): h = 9 is below the 64.1 it needs (omnitrack.conditions)."""
+    covered = [c for c in table.claims if c.claim.startswith("Theorem 2 covers")][0]
+    assert covered.verdict == claims.FAILS and "64.1" in covered.evidence
+
+
+def test_a_failed_identity_turns_the_verdict(monkeypatch):
+    """If the derivation did not close, the table would say so."""
+    monkeypatch.setattr(claims, "_identity", lambda lhs, rhs: False)
+    assert claims._model_claim().verdict == claims.FAILS
+    assert claims._proof_claim("unbounded").verdict == claims.FAILS
+
+
+def test_bad_verdict_is_refused():
+    with pytest.raises(ValueError, match="`verdict` must be one of"):
+        claims.Claim("c", "{doc}`x`", "maybe", "e")
