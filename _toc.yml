@@ -21,6 +21,8 @@ parts:
     chapters:
       - file: book/13_conditions
       - file: book/14_energy
+      - file: book/15_mismatch
+      - file: book/16_saturation
   - caption: Reference
     chapters:
       - file: book/api
