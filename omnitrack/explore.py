@@ -114,7 +114,7 @@ class Explorer:
     def update(self, *, gamma12: float, gamma3: float, h: float, error_scale: float, t_final: float,
                mu12: float | None = None, mu3: float | None = None):
         """Re-simulate with these values; return the result and a figure (path and error norm)."""
-        from .plotting.results import _InlineFigure
+        from .plotting._inline import InlineFigure
         from .simulation import simulate
 
         ctrl = self.controller(gamma12, gamma3, mu12, mu3)
@@ -122,7 +122,7 @@ class Explorer:
         dq0 = self._start[1] + error_scale * self._error0[1]
         res = simulate(ctrl, q0, dq0, t_final, params=RobotParameters.paper().with_damping(h),
                        rtol=self.rtol, atol=self.rtol, n_points=1501)
-        fig = _InlineFigure(figsize=(10.0, 4.0), layout="constrained")
+        fig = InlineFigure(figsize=(10.0, 4.0), layout="constrained")
         ax_path, ax_err = fig.subplots(1, 2)
         q_ref = self._reference.evaluate(res.t)[0]
         ax_path.plot(q_ref[:, 0], q_ref[:, 1], color="black", lw=0.9, label="Reference")

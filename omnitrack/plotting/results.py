@@ -12,7 +12,6 @@ What each paper figure shows (set-up, quantity, window) is decided in :mod:`omni
 """
 from __future__ import annotations
 
-import io
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -20,6 +19,7 @@ from matplotlib.figure import Figure
 
 from .. import figures as _figures
 from ..controllers import UnboundedController
+from ._inline import InlineFigure as _InlineFigure
 
 __all__ = ["plot_path", "plot_angle", "plot_stabilizing_terms", "plot_error_norms", "paper_figure"]
 
@@ -27,20 +27,6 @@ __all__ = ["plot_path", "plot_angle", "plot_stabilizing_terms", "plot_error_norm
 _REFERENCE_STYLE = {"color": "black", "linestyle": "-", "linewidth": 0.9, "zorder": 3}
 _RESPONSE_STYLE = {"color": "tab:blue", "linestyle": "--", "linewidth": 1.5, "zorder": 2}
 _COMPONENT_COLORS = ("tab:blue", "tab:orange", "tab:green")
-_INLINE_DPI = 100
-
-
-class _InlineFigure(Figure):
-    """A :class:`matplotlib.figure.Figure` that renders itself as PNG in IPython."""
-
-    def __repr__(self) -> str:
-        # The plain Figure's text, so notebooks show (and sanitize) the usual "<Figure size ...>".
-        return super().__repr__().replace(type(self).__name__, "Figure", 1)
-
-    def _repr_png_(self) -> bytes:
-        buffer = io.BytesIO()
-        self.savefig(buffer, format="png", dpi=_INLINE_DPI, bbox_inches="tight")
-        return buffer.getvalue()
 
 
 def _new_figure(figsize, title):

@@ -9,7 +9,6 @@ of row j of :math:`J = P^T/r`).
 """
 from __future__ import annotations
 
-import io
 import math
 
 import numpy as np
@@ -17,22 +16,11 @@ from matplotlib.figure import Figure
 
 from .._validation import finite_float, positive_float, vector3
 from ..parameters import RobotParameters
+from ._inline import InlineFigure as _SchematicFigure
 
 __all__ = ["schematic_geometry", "robot_schematic"]
 
 _THETA = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
-
-
-class _SchematicFigure(Figure):
-    """A :class:`matplotlib.figure.Figure` that renders itself as PNG in IPython (no pyplot state)."""
-
-    def __repr__(self) -> str:
-        return super().__repr__().replace(type(self).__name__, "Figure", 1)
-
-    def _repr_png_(self) -> bytes:
-        buffer = io.BytesIO()
-        self.savefig(buffer, format="png", dpi=100, bbox_inches="tight")
-        return buffer.getvalue()
 
 
 def schematic_geometry(params: RobotParameters | None = None, pose=(0.5, 0.42, 0.35)) -> dict:

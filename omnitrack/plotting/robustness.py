@@ -6,36 +6,24 @@ The data come from :mod:`omnitrack.studies.mismatch` and :mod:`omnitrack.studies
 """
 from __future__ import annotations
 
-import io
 import math
 from typing import Mapping
 
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from ._inline import InlineFigure as _InlineFigure
+
 
 __all__ = ["plot_residual_errors", "plot_offset_maps", "plot_tolerance_scan",
            "plot_feedforward_inputs", "plot_saturated_run", "plot_reach"]
 
-_INLINE_DPI = 100
 _COLORS = {"unbounded": "tab:blue", "bounded": "tab:orange", "pdplus": "tab:green",
            "cylindrical": "tab:red"}
 _LABELS = {"unbounded": "unbounded (3.1)-(3.2)", "bounded": "bounded (3.16)-(3.17)",
            "pdplus": "PD+ (4.7), (4.8)", "cylindrical": "cylindrical (4.9)-(4.10)"}
 _STYLES = {"cylindrical": "--"}  # it often lies on top of the bounded controller's curve
 _WHEEL_COLORS = ("tab:blue", "tab:orange", "tab:green")
-
-
-class _InlineFigure(Figure):
-    """A :class:`matplotlib.figure.Figure` that renders itself as PNG in IPython."""
-
-    def __repr__(self) -> str:
-        return super().__repr__().replace(type(self).__name__, "Figure", 1)
-
-    def _repr_png_(self) -> bytes:
-        buffer = io.BytesIO()
-        self.savefig(buffer, format="png", dpi=_INLINE_DPI, bbox_inches="tight")
-        return buffer.getvalue()
 
 
 def _figure(figsize):

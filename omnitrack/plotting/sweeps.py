@@ -7,30 +7,16 @@ before pyplot has been imported in the kernel.
 """
 from __future__ import annotations
 
-import io
 from typing import Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
+
 from matplotlib.ticker import NullLocator
+from ._inline import InlineFigure as _InlineFigure
 
 __all__ = ["condition_regions_figure", "error_norm_figure", "isi_sweep_figure",
            "fair_comparison_figure"]
-
-_INLINE_DPI = 100
-
-
-class _InlineFigure(Figure):
-    """A :class:`matplotlib.figure.Figure` that renders itself as PNG in IPython."""
-
-    def __repr__(self) -> str:
-        # The plain Figure's text, so notebooks show (and sanitize) the usual "<Figure size ...>".
-        return super().__repr__().replace(type(self).__name__, "Figure", 1)
-
-    def _repr_png_(self) -> bytes:
-        buffer = io.BytesIO()
-        self.savefig(buffer, format="png", dpi=_INLINE_DPI, bbox_inches="tight")
-        return buffer.getvalue()
 
 
 _COLORS = {"bounded": "tab:blue", "pdplus": "tab:red"}
