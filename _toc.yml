@@ -19,6 +19,8 @@ parts:
       - file: book/10_ledger
   - caption: Beyond the paper
     chapters:
+      - file: book/11_atlas
+      - file: book/12_angles
       - file: book/13_conditions
       - file: book/14_energy
       - file: book/15_mismatch

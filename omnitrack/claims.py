@@ -120,6 +120,27 @@ def _tracking_claims() -> list:
     ]
 
 
+def _global_claim(n: int = 200, seed: int = 2020) -> Claim:
+    """A seeded sample of the atlas's initial errors (cm to km, tens of m/s, ±10 turns)."""
+    from .paper import GAMMA_BOUNDED, GAMMA_UNBOUNDED, MU_UNBOUNDED
+    from .controllers import BoundedController, UnboundedController
+    from .simulation import simulate
+    from .studies.atlas import force_bound_horizon, sample_initial_errors
+
+    init = sample_initial_errors(n, seed)
+    horizon = float(np.max(force_bound_horizon(init.position_error, init.velocity_error, GAMMA_BOUNDED[0])))
+    runs = {"unbounded": simulate(UnboundedController(GAMMA_UNBOUNDED, MU_UNBOUNDED), init.q0, init.dq0, 60.0,
+                                  rtol=1e-7, atol=1e-7, on_failure="record"),
+            "bounded": simulate(BoundedController(GAMMA_BOUNDED), init.q0, init.dq0, horizon,
+                                rtol=1e-7, atol=1e-7, on_failure="record")}
+    shares = {k: float(r.settled.mean()) for k, r in runs.items()}
+    return Claim("Global tracking: the two proposed controllers bring the robot onto the reference from very "
+                 "large initial errors.", "{doc}`11_atlas`", CAVEAT if min(shares.values()) == 1.0 else FAILS,
+                 f"from {n} sampled errors of 1 cm to 1 km, up to 50 m/s and ±10 turns, "
+                 + " and ".join(f"{100 * v:.0f} % ({k})" for k, v in shares.items())
+                 + " settle below 1 cm; only the unbounded controller is covered by a theorem at h = 9.")
+
+
 def _table_claims() -> list:
     from . import reproduction
 
@@ -155,7 +176,7 @@ def _table_claims() -> list:
 def paper_claims() -> list:
     """Every claim in the introduction's table, each re-checked now."""
     return [_model_claim(), _proof_claim("unbounded"), *_condition_claims()[:1], _proof_claim("bounded"),
-            *_condition_claims()[1:], *_tracking_claims(), *_table_claims()]
+            *_condition_claims()[1:], *_tracking_claims(), _global_claim(), *_table_claims()]
 
 
 @dataclasses.dataclass(frozen=True)

@@ -202,15 +202,19 @@ class CylindricalController(_Controller):
     :math:`U^{(2)}_j = -\gamma_j \arctan e_j` for j = 1, 2 and, for the angle, one of the
     readings of the garbled third component:
 
-    - ``"sin"`` (default): :math:`U^{(2)}_3 = -\gamma_3 \sin e_3`, 2π-periodic in the angle;
-    - ``"sin_half"``: :math:`-\gamma_3 \sin(e_3/2)`;
+    - ``"sin_half"`` (default): :math:`U^{(2)}_3 = -\gamma_3 \sin(e_3/2)`;
+    - ``"sin"``: :math:`-\gamma_3 \sin e_3`, 2π-periodic in the angle;
     - ``"two_sin_half"``: :math:`-2\gamma_3 \sin(e_3/2)`.
 
-    The reproduction ledger of the book compares them against Table 2.
+    The default is the reading the evidence supports (the book's reproduction ledger): the OCR
+    shows a fraction under the sine, and against Table 2 both half-angle readings miss their worst
+    entry by about 8 % where ``"sin"`` misses by about 16 %. The evidence is moderate, and it runs
+    against structure: a controller built on the cylinder should be 2π-periodic in the angle, which
+    only ``"sin"`` is (the book's chapter on the angle shows what each reading does).
     """
 
     gamma: tuple
-    third: str = "sin"
+    third: str = "sin_half"
     name: ClassVar[str] = "cylindrical"
     kind: ClassVar[int] = _kernels.CYLINDRICAL
     equation: ClassVar[str] = "(4.9)-(4.10)"

@@ -85,17 +85,18 @@ FIGURE_AXES = {
 }
 
 
-def table2_controllers(third: str = "sin"):
-    """The two controllers of Table 2, both with the gains (4.5)."""
+def table2_controllers(third: str = "sin_half"):
+    """The two controllers of Table 2, both with the gains (4.5); ``third`` reads (4.10) (the ledger's reading by default)."""
     return {"bounded": BoundedController(GAMMA_BOUNDED),
             "cylindrical": CylindricalController(GAMMA_BOUNDED, third=third)}
 
 
-def table2_initial_state(reading: str = "deviation"):
+def table2_initial_state(reading: str = "absolute"):
     """Initial ``(q0, dq0)`` of Table 2 under a reading of its "initial deviations".
 
-    ``"deviation"``: ``q(0) = q0(0) + e(0)``, ``q'(0) = q0'(0) + e'(0)`` (what the text says);
-    ``"absolute"``: the printed numbers are ``q(0)`` and ``q'(0)`` themselves.
+    ``"absolute"`` (the ledger's reading, the default): the printed numbers are ``q(0)`` and
+    ``q'(0)`` themselves; ``"deviation"``: ``q(0) = q0(0) + e(0)``, ``q'(0) = q0'(0) + e'(0)``
+    (what the text says, which misses RMSE(e) by more than 50 % at every horizon).
     """
     e0 = np.array(TABLE2_INITIAL_DATA["e0"])
     de0 = np.array(TABLE2_INITIAL_DATA["de0"])

@@ -406,7 +406,7 @@ def table2_runs(initial: Sequence[str] = ("absolute", "deviation"),
     runs = {}
     for reading in initial:
         q0, dq0 = table2_initial_state(reading)
-        runs[(reading, "bounded", None)] = simulate(paper.table2_controllers()["bounded"], q0, dq0,
+        runs[(reading, "bounded", None)] = simulate(paper.table2_controllers("sin")["bounded"], q0, dq0,
                                                     t_max, t_eval=t_eval)
         for third in thirds:
             controller = paper.table2_controllers(third)["cylindrical"]
@@ -904,8 +904,8 @@ def table2_variant(*, feedforward: str = "actual", third: str | None = None,
     q0, dq0 = table2_initial_state(reading["initial"])
     T = float(reading["t_final"])
     rows = []
-    controllers = {"bounded": paper.table2_controllers()["bounded"],
-                   "cylindrical": paper.table2_controllers()["cylindrical"]}
+    controllers = {"bounded": paper.table2_controllers("sin")["bounded"],
+                   "cylindrical": paper.table2_controllers("sin")["cylindrical"]}
     for key, controller in controllers.items():
         run = ledger_simulate(controller, q0, dq0, T, feedforward=feedforward,
                               third=reading["third"] if key == "cylindrical" else None,
@@ -1341,7 +1341,7 @@ def third_readings_table(feedforward: str = "actual", rtol: float = 1e-10, atol:
     """
     q0, dq0 = table2_initial_state(TABLE2_READING["initial"])
     T = float(TABLE2_READING["t_final"])
-    controller = paper.table2_controllers()["cylindrical"]
+    controller = paper.table2_controllers("sin")["cylindrical"]
     published = paper.TABLE2_PUBLISHED["cylindrical"]
     rows = []
     for third in LEDGER_THIRD_READINGS:

@@ -10,7 +10,7 @@ def table():
 
 
 def test_every_claim_has_a_verdict_a_place_and_evidence(table):
-    assert len(table.claims) == 12
+    assert len(table.claims) == 13
     for c in table.claims:
         assert c.verdict in (claims.HOLDS, claims.CAVEAT, claims.FAILS)
         assert c.where.startswith("{") and c.evidence

@@ -101,7 +101,7 @@ def test_cylindrical_third_component_readings(params, reference):
     assert values["sin"] == pytest.approx(0.0, abs=1e-14)
     assert values["sin_half"] == pytest.approx(-1.5, rel=1e-15)
     assert values["two_sin_half"] == pytest.approx(-3.0, rel=1e-15)
-    sin = CylindricalController((32.0, 32.0, 1.5))
+    sin = CylindricalController((32.0, 32.0, 1.5), third="sin")
     assert sin.third == "sin"
     a = sin.parts(0.0, q0 + [0, 0, 0.4], dq0, params, reference).U2
     b = sin.parts(0.0, q0 + [0, 0, 0.4 + 2 * math.pi], dq0, params, reference).U2
@@ -209,6 +209,12 @@ def test_describe_and_frozen():
     import dataclasses
     d = UnboundedController(GAMMA, MU).describe()
     assert d == {"controller": "unbounded", "equation": "(3.1)-(3.2)", "gamma": list(GAMMA), "mu": list(MU)}
-    assert CylindricalController(GAMMA).describe()["third"] == "sin"
+    assert CylindricalController(GAMMA).describe()["third"] == "sin_half"
     with pytest.raises(dataclasses.FrozenInstanceError):
         BoundedController(GAMMA).gamma = (1.0, 1.0, 1.0)
+
+
+def test_cylindrical_default_is_the_ledgers_reading():
+    """The default reading of (4.10)'s angle term is the one the reproduction ledger supports."""
+    assert CylindricalController((32.0, 32.0, 1.5)).third == "sin_half"
+    assert make_controller("cylindrical", (32.0, 32.0, 1.5)).third == "sin_half"

@@ -288,7 +288,7 @@ def test_pdplus_uses_37_without_mu(reference):
 
 
 def test_lyapunov_values_input(short_unbounded):
-    res = simulate(CylindricalController((32.0, 32.0, 1.5)), (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 0.1,
+    res = simulate(CylindricalController((32.0, 32.0, 1.5), third="sin"), (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 0.1,
                    n_points=3)
     with pytest.raises(TypeError, match="controller"):
         ly.lyapunov_values(res)

@@ -134,7 +134,7 @@ def test_candidate_indices_match_direct_simulations(small_runs):
     frame = R.table2_candidates(small_runs, horizons=[12.5], rmse=("integral",))
     row = frame[(frame.initial == "absolute") & (frame.third == "sin")].iloc[0]
     q0, dq0 = R.table2_initial_state("absolute")
-    direct = simulate(CylindricalController((32.0, 32.0, 1.5)), q0, dq0, 12.5, n_points=2)
+    direct = simulate(CylindricalController((32.0, 32.0, 1.5), third="sin"), q0, dq0, 12.5, n_points=2)
     assert row.cylindrical_isi == pytest.approx(direct.isi, rel=1e-7)
     assert row.cylindrical_rmse_e == pytest.approx(direct.rmse_e, rel=1e-7)
     assert row.cylindrical_rmse_de == pytest.approx(direct.rmse_de, rel=1e-7)
@@ -166,7 +166,7 @@ def test_order_fractions(small_runs):
 
 # ----------------------------------------------------------------------------- ledger-only model
 CONTROLLERS = [UnboundedController((25.0, 25.0, 20.0), (35.0, 35.0, 20.0)), BoundedController((32.0, 32.0, 1.5)),
-               PDPlusController((1.0, 1.0, 0.4)), CylindricalController((32.0, 32.0, 1.5)),
+               PDPlusController((1.0, 1.0, 0.4)), CylindricalController((32.0, 32.0, 1.5), third="sin"),
                CylindricalController((32.0, 32.0, 1.5), third="sin_half"),
                CylindricalController((32.0, 32.0, 1.5), third="two_sin_half")]
 
@@ -234,7 +234,7 @@ def test_ode45_like_output_is_refined():
 @pytest.mark.parametrize("kwargs, word", [({"feedforward": "desired"}, "`feedforward`"),
                                           ({"third": "cos"}, "`third`"), ({"Is": 0.01}, "`Is`")])
 def test_ledger_rejects_bad_variants(kwargs, word):
-    ctrl = CylindricalController((32.0, 32.0, 1.5))
+    ctrl = CylindricalController((32.0, 32.0, 1.5), third="sin")
     with pytest.raises(ValueError, match=word):
         R.ledger_simulate(ctrl, (0, 0, 0), (0, 0, 0), 1.0, **kwargs)
 

@@ -93,7 +93,7 @@ def test_scipy_path_batch_with_cylindrical_controller(reference):
     np.testing.assert_allclose(compiled.isi, scipy_run.isi, rtol=1e-7)
     np.testing.assert_allclose(compiled.q_final, scipy_run.q_final, rtol=1e-7)
     with pytest.raises(ValueError, match=r"same `third` reading"):
-        simulate([ctrl, CylindricalController((32.0, 32.0, 1.5))], q0, (25.0, -15.0, 20.0), 1.0,
+        simulate([ctrl, CylindricalController((32.0, 32.0, 1.5), third="sin")], q0, (25.0, -15.0, 20.0), 1.0,
                  reference=CallableReference(reference.evaluate))
 
 

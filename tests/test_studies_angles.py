@@ -140,7 +140,7 @@ def test_angle_figures_return_figures():
 
     from omnitrack.plotting import atlas as plots
 
-    ctrl = CylindricalController(GAMMA)
+    ctrl = CylindricalController(GAMMA, third="sin")
     df = angles.angle_outcomes(ctrl, REST, [0.5, 5.0], 20.0, baseline=1.0, rtol=1e-7, atol=1e-7)
     fig = plots.plot_angle_outcomes({("rest", "sin"): df, ("other", "sin"): df})
     assert isinstance(fig, Figure) and len(fig.axes) == 6

@@ -156,7 +156,7 @@ def test_angle_period():
     assert atlas.angle_period(UnboundedController((1, 1, 1), (1, 1, 1))) is None
     assert atlas.angle_period(BoundedController(GAMMA)) is None
     assert atlas.angle_period(PDPlusController(GAMMA)) is None
-    assert atlas.angle_period(CylindricalController(GAMMA)) == pytest.approx(2 * math.pi)
+    assert atlas.angle_period(CylindricalController(GAMMA, third="sin")) == pytest.approx(2 * math.pi)
     assert atlas.angle_period(CylindricalController(GAMMA, third="two_sin_half")) == pytest.approx(4 * math.pi)
     with pytest.raises(TypeError, match="`controller`"):
         atlas.angle_period("bounded")
@@ -193,7 +193,7 @@ def test_run_batch_failed_runs_are_recorded():
 def test_run_batch_periodic_controller_other_equilibrium_and_wrapping():
     angles = np.array([0.4, 2 * math.pi + 0.4, -4 * math.pi - 0.4])
     init = atlas.grid_initial_errors(angles)
-    ctrl = CylindricalController(GAMMA)
+    ctrl = CylindricalController(GAMMA, third="sin")
     wrapped = atlas.run_batch(ctrl, init, 40.0)
     raw = atlas.run_batch(ctrl, init, 40.0, wrap=False)
     assert wrapped["k"].tolist() == [0, 1, -2] == raw["k"].tolist()

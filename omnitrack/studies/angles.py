@@ -169,7 +169,7 @@ def angle_outcomes(controller, family: AngleFamily, angle_errors, t_final: float
     --------
     >>> from omnitrack import CylindricalController
     >>> fam = AngleFamily("at rest", (0.0, 0.0), (0.0, 0.0, 0.0))
-    >>> df = angle_outcomes(CylindricalController((32, 32, 1.5)), fam, [0.5, 5.0], 40.0)
+    >>> df = angle_outcomes(CylindricalController((32, 32, 1.5), third="sin"), fam, [0.5, 5.0], 40.0)
     >>> df[["k", "turns"]].round(3).values.tolist()
     [[0.0, 0.08], [1.0, -0.204]]
     """
@@ -304,7 +304,7 @@ def basin_edges(controller, family: AngleFamily, angle_errors, ks, t_final: floa
     --------
     >>> from omnitrack import CylindricalController
     >>> fam = AngleFamily("at rest", (0.0, 0.0), (0.0, 0.0, 0.0))
-    >>> edges = basin_edges(CylindricalController((32, 32, 1.5)), fam, [2.5, 3.5], [0, 1], 40.0,
+    >>> edges = basin_edges(CylindricalController((32, 32, 1.5), third="sin"), fam, [2.5, 3.5], [0, 1], 40.0,
     ...                     iterations=6)
     >>> bool(2.5 < edges["edge"].iloc[0] < 3.5), edges[["k below", "k above"]].values.tolist()
     (True, [[0, 1]])

@@ -506,7 +506,7 @@ def angle_period(controller) -> float | None:
     Examples
     --------
     >>> from omnitrack import CylindricalController
-    >>> angle_period(CylindricalController((32, 32, 1.5))) == 2 * np.pi
+    >>> angle_period(CylindricalController((32, 32, 1.5), third="sin")) == 2 * np.pi
     True
     >>> angle_period(CylindricalController((32, 32, 1.5), third="sin_half")) == 4 * np.pi
     True
@@ -615,7 +615,7 @@ def run_batch(controller, init: InitialErrors, t_final, *, band_edges=None, wrap
     --------
     >>> from omnitrack import CylindricalController
     >>> init = grid_initial_errors([0.5, 2 * np.pi + 0.5])
-    >>> df = run_batch(CylindricalController((32, 32, 1.5)), init, 40.0)
+    >>> df = run_batch(CylindricalController((32, 32, 1.5), third="sin"), init, 40.0)
     >>> df["category"].tolist(), df["k"].tolist()
     (['converged', 'other_equilibrium'], [0, 1])
     """

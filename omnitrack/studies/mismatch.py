@@ -74,7 +74,7 @@ def section4_controllers() -> dict:
     return {"unbounded": UnboundedController(paper.GAMMA_UNBOUNDED, paper.MU_UNBOUNDED),
             "bounded": BoundedController(paper.GAMMA_BOUNDED),
             "pdplus": PDPlusController(paper.GAMMA_PDPLUS),
-            "cylindrical": CylindricalController(paper.GAMMA_BOUNDED)}
+            "cylindrical": CylindricalController(paper.GAMMA_BOUNDED, third="sin")}
 
 
 def _params(value, name: str) -> RobotParameters:
