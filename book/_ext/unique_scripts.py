@@ -14,9 +14,10 @@ def _unique_scripts(app, pagename, templatename, context, doctree):
         if key not in seen:
             seen.add(key)
             unique.append(script)
-    context["script_files"] = unique
+    # In place: Sphinx's own handlers (MathJax among them) append to this same list object.
+    context["script_files"][:] = unique
 
 
 def setup(app):
-    app.connect("html-page-context", _unique_scripts, priority=100)
+    app.connect("html-page-context", _unique_scripts, priority=900)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
