@@ -38,8 +38,12 @@ The Table 1 run of the bounded controller (4.5) from (4.6)::
 Numbers that begin with a minus sign may follow their option directly
 (``--dq0 -25,15,20``) or be attached with ``=`` (``--dq0=-25,15,20``).
 
->>> main(["simulate", "--controller", "bounded", "--gamma", "1,2"])  # doctest: +SKIP
+>>> import contextlib, sys
+>>> with contextlib.redirect_stderr(sys.stdout):
+...     status = main(["simulate", "--controller", "bounded", "--gamma", "1,2", "--q0", "0,0,0",
+...                        "--dq0", "0,0,0", "--t-final", "10"])
 omnitrack: error: --gamma must be three comma-separated numbers, got '1,2'
+>>> status
 2
 """
 from __future__ import annotations

@@ -5,7 +5,6 @@ non-empty and open (PNG with matplotlib, SVG as XML); the tables must carry the 
 (omnitrack.paper.TABLE1_PUBLISHED, TABLE2_PUBLISHED) beside ours.
 """
 import contextlib
-import importlib.util
 import io
 import os
 import xml.etree.ElementTree as ET
@@ -15,7 +14,6 @@ import pytest
 from omnitrack import reproduce
 from omnitrack.paper import TABLE1_PUBLISHED, TABLE2_PUBLISHED
 
-HAVE_TABLES = importlib.util.find_spec("omnitrack.reproduction") is not None
 FIGURE_FILES = [name for n in reproduce.FIGURE_NUMBERS for name in reproduce.figure_filenames(n)]
 
 
@@ -25,7 +23,7 @@ def output(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro")
     stderr = io.StringIO()
     with contextlib.redirect_stderr(stderr):
-        paths = reproduce.run(str(out), progress=True, tables=HAVE_TABLES)
+        paths = reproduce.run(str(out), progress=True)
     return out, paths, stderr.getvalue()
 
 
@@ -85,13 +83,6 @@ def test_tables_have_the_papers_values(output):
     assert set(TABLE1_PUBLISHED.values()) <= paper1
     paper2 = set(table2["paper"])
     assert {v for row in TABLE2_PUBLISHED.values() for v in row.values()} <= paper2
-
-
-def test_tables_need_the_reproduction_module(tmp_path, monkeypatch):
-    if HAVE_TABLES:
-        pytest.skip("omnitrack.reproduction is installed")
-    with pytest.raises(ModuleNotFoundError):
-        reproduce.run(str(tmp_path), progress=False)
 
 
 def test_bad_out_dir():
