@@ -1110,6 +1110,16 @@ def matching_horizon(result, value: float, column: int = 0) -> float:
     return float(np.interp(value, running, result.t))
 
 
+def _table2_grid_runs(reading: dict | None, dt: float):
+    """Both Table 2 runs under ``reading`` (the book's by default) on a uniform grid of step ``dt``."""
+    reading = dict(TABLE2_READING if reading is None else reading)
+    q0, dq0 = table2_initial_state(reading["initial"])
+    T = float(reading["t_final"])
+    runs = {key: simulate(controller, q0, dq0, T, n_points=_grid_intervals(T, dt) + 1)
+            for key, controller in paper.table2_controllers(reading["third"]).items()}
+    return T, runs
+
+
 def table2_rmse_components(reading: dict | None = None, dt: float = 0.002) -> pd.DataFrame:
     r"""RMSE of each error component of Table 2's runs under a reading (default :data:`TABLE2_READING`).
 
@@ -1121,12 +1131,9 @@ def table2_rmse_components(reading: dict | None = None, dt: float = 0.002) -> pd
         One row per controller: ``rmse_e1, rmse_e2, rmse_e3, rmse_de1, rmse_de2, rmse_de3``,
         the final angle error ``e3_final`` and its multiple of :math:`2\pi`, ``e3_final_turns``.
     """
-    reading = dict(TABLE2_READING if reading is None else reading)
-    q0, dq0 = table2_initial_state(reading["initial"])
-    T = float(reading["t_final"])
+    T, runs = _table2_grid_runs(reading, dt)
     rows = []
-    for key, controller in paper.table2_controllers(reading["third"]).items():
-        r = simulate(controller, q0, dq0, T, n_points=_grid_intervals(T, dt) + 1)
+    for key, r in runs.items():
         comp = [math.sqrt(np.trapezoid(x ** 2, r.t) / T) for x in (*r.e.T, *r.de.T)]
         rows.append((key, *comp, float(r.e_final[2]), float(r.e_final[2] / (2 * math.pi))))
     return pd.DataFrame(rows, columns=["controller", "rmse_e1", "rmse_e2", "rmse_e3", "rmse_de1",
@@ -1146,12 +1153,9 @@ def rmse_normalizations(reading: dict | None = None, dt: float = 0.002) -> pd.Da
     pandas.DataFrame
         Columns ``normalization, controller, quantity, paper, ours, relative_deviation``.
     """
-    reading = dict(TABLE2_READING if reading is None else reading)
-    q0, dq0 = table2_initial_state(reading["initial"])
-    T = float(reading["t_final"])
+    T, runs = _table2_grid_runs(reading, dt)
     rows = []
-    for key, controller in paper.table2_controllers(reading["third"]).items():
-        r = simulate(controller, q0, dq0, T, n_points=_grid_intervals(T, dt) + 1)
+    for key, r in runs.items():
         for quantity, x in (("rmse_e", r.e), ("rmse_de", r.de)):
             sq = np.trapezoid(np.sum(x ** 2, axis=1), r.t)
             values = {"root of mean": math.sqrt(sq / T), "no 1/T": math.sqrt(sq),
