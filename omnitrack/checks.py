@@ -63,7 +63,10 @@ def check_identity(name: str, lhs, rhs=0, *, simplify=None) -> Check:
     """Require the sympy expressions (or matrices) ``lhs`` and ``rhs`` to be identical.
 
     The difference is simplified (``sympy.simplify`` after ``trigsimp``/``expand``, or the given
-    ``simplify`` function) and must be exactly zero; sampling is never used.
+    ``simplify`` function) and must be exactly zero; sampling is never used. For large
+    trigonometric expressions pass ``simplify=omnitrack.symbolic.trig_reduce``: ``simplify`` and
+    ``trigsimp`` on a large sum can take minutes under one Python hash seed and a second under
+    another.
     """
     import sympy as sp
 

@@ -24,8 +24,10 @@ The derivation runs in this order, each step a function:
 8. :func:`lambdify_model` and :func:`compare_with_package` -- numeric functions of the
    symbolic model and their agreement with :mod:`omnitrack.model` and :mod:`omnitrack.wheels`.
 
-Simplification is kept cheap: :func:`trig_reduce` (``expand_trig``, ``expand``, ``trigsimp``)
-on small expressions, never ``simplify`` on a large one.
+Simplification is kept cheap and deterministic: :func:`trig_reduce` (``expand_trig``, ``expand``
+and a polynomial normal form) decides identities, and ``trigsimp`` only ever sees the small
+groups that :func:`trig_compact` folds for display -- never ``simplify`` or ``trigsimp`` on a
+large expression, whose running time and result change with Python's hash seed.
 """
 from __future__ import annotations
 
@@ -218,11 +220,51 @@ def _reduce_polynomial(expr):
 
 
 def trig_compact(expr):
-    """For display: ``factor_terms(trigsimp(.))`` entry-wise, which writes ``sin(alpha)cos(q3) + ...``
-    back as ``sin(alpha + q3)``. Use on small expressions only."""
+    r"""For display: the normal form of :func:`trig_reduce`, with sums of angles folded back.
+
+    The expression is brought to the normal form of :func:`trig_reduce`, its terms are grouped by
+    the part that holds no sine or cosine, each group's (small) trigonometric coefficient is
+    folded by ``trigsimp`` -- so :math:`\sin\alpha\cos q_3 + \cos\alpha\sin q_3` becomes
+    :math:`\sin(\alpha + q_3)` -- and common factors are pulled out (``factor_terms``). Works
+    entry-wise on matrices.
+
+    ``trigsimp`` is never applied to the whole expression: on a large sum its running time and
+    its result depend on the order of sympy's internal sets, which changes with Python's hash seed
+    (on the first row of the body-frame equations (2.4) it took 0.5 s under one seed and 81 s
+    under another; on all three rows, more than 15 minutes under a third). The groups it sees
+    here have a handful of terms in at most a few angles: the whole of (2.4) is folded in about
+    half a second, with the same result under every seed tried.
+
+    Examples
+    --------
+    >>> alpha, q3, m0, d = (SYMBOLS[n] for n in ("alpha", "q3", "m0", "d"))
+    >>> trig_compact(m0 * d * (sp.sin(alpha) * sp.cos(q3) + sp.cos(alpha) * sp.sin(q3)) + m0)
+    m0*(d*sin(alpha + q3) + 1)
+    """
     if isinstance(expr, sp.MatrixBase):
         return expr.applyfunc(trig_compact)
-    return sp.factor_terms(sp.trigsimp(sp.sympify(expr)))
+    expr = sp.expand_trig(sp.sympify(expr))
+    numer, denom = sp.fraction(sp.together(expr))
+    if any(isinstance(x, sp.Add) for x in sp.preorder_traversal(denom)):
+        return sp.factor_terms(_compact_polynomial(_reduce_polynomial(numer))
+                               / _compact_polynomial(_reduce_polynomial(denom)))
+    return sp.factor_terms(_compact_polynomial(sp.expand(_reduce_polynomial(numer) / denom)))
+
+
+def _compact_polynomial(expr):
+    """Group the terms of an expanded expression by their part free of sines and cosines and fold
+    each group's trigonometric coefficient with ``trigsimp``."""
+    groups: dict = {}
+    for term in sp.Add.make_args(sp.expand(expr)):
+        trig, rest = [], []
+        for factor in sp.Mul.make_args(term):
+            base = factor.base if factor.is_Pow else factor
+            (trig if isinstance(base, (sp.sin, sp.cos)) or factor.is_Number else rest).append(factor)
+        key = sp.Mul(*rest)
+        groups[key] = groups.get(key, sp.S.Zero) + sp.Mul(*trig)
+    # sorted by a printed key, so the order in which the groups are folded never depends on hashing
+    return sp.Add(*(key * sp.trigsimp(coefficient)
+                    for key, coefficient in sorted(groups.items(), key=lambda kv: sp.srepr(kv[0]))))
 
 
 def time_derivative(expr):

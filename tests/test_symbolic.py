@@ -218,6 +218,41 @@ def test_trig_reduce():
         S.trig_reduce(sp.sin(q3**2))
 
 
+def test_trig_compact_folds_sums_of_angles_and_keeps_the_value(world):
+    folded = S.trig_compact(world.A)
+    assert folded[0, 2] == -m0 * d * sp.sin(alpha + q3)
+    assert folded[1, 2] == m0 * d * sp.cos(alpha + q3)
+    assert S.trig_reduce(folded - world.A) == sp.zeros(3, 3)
+    body = S.body_frame_equations().equations()
+    assert S.trig_reduce(S.trig_compact(body) - body) == sp.zeros(3, 1)
+
+
+_COMPACT_SCRIPT = """
+import sympy
+import omnitrack.symbolic as S
+world, body = S.derive_world_frame(), S.body_frame_equations()
+T = S.kinetic_energy()
+for expr in (T["platform"], T["wheels"][0], world.A, world.B, body.equations()):
+    print(sympy.srepr(S.trig_compact(expr)))
+"""
+
+
+def test_trig_compact_is_the_same_under_every_hash_seed():
+    # trigsimp on a whole row of (2.4) took 0.5 s under one hash seed and 81 s under another, and
+    # its result may differ; the chapters store what trig_compact prints, so it must not
+    import os
+    import subprocess
+    import sys
+
+    printed = []
+    for seed in ("1", "3"):  # seed 1 made trigsimp of the body-frame equations run for minutes
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        printed.append(subprocess.run([sys.executable, "-c", _COMPACT_SCRIPT], env=env, check=True,
+                                      capture_output=True, text=True, timeout=600).stdout)
+    assert printed[0] == printed[1]
+    assert printed[0].count("\n") == 5
+
+
 # ------------------------------------------------------------------------- numerics
 def test_lambdified_model_matches_package_paper_parameters(numeric, params, rng):
     for _ in range(5):
