@@ -64,11 +64,15 @@ def test_offset_grid_is_d_major(params):
 
 @given(d1=offsets, a1=angles, d2=offsets, a2=angles)
 def test_first_moment_mismatch_closed_form(params, d1, a1, d2, a2):
-    """|m0 d1 e^{i a1} - m0 d2 e^{i a2}| = m0 sqrt(d1^2 + d2^2 - 2 d1 d2 cos(a1 - a2))."""
+    """|m0 d1 e^{i a1} - m0 d2 e^{i a2}| = m0 sqrt((d1 - d2)^2 + 4 d1 d2 sin^2((a1 - a2)/2)).
+
+    This form of the law of cosines has no cancellation when the two offsets nearly coincide
+    (d1^2 + d2^2 - 2 d1 d2 cos(a1 - a2) loses all its digits there). abs: the rounding of the
+    complex first moments themselves, m0 d eps with m0 d <= 5 kg m."""
     p1 = mismatch.load_parameters(params, d=d1, alpha=a1)
     p2 = mismatch.load_parameters(params, d=d2, alpha=a2)
-    expected = params.m0 * math.sqrt(max(d1**2 + d2**2 - 2 * d1 * d2 * math.cos(a1 - a2), 0.0))
-    assert mismatch.first_moment_mismatch(p1, p2) == pytest.approx(expected, abs=1e-12)
+    expected = params.m0 * math.sqrt((d1 - d2)**2 + 4 * d1 * d2 * math.sin((a1 - a2) / 2)**2)
+    assert mismatch.first_moment_mismatch(p1, p2) == pytest.approx(expected, rel=1e-9, abs=1e-13)
     assert mismatch.first_moment_mismatch(p1, p2) == pytest.approx(mismatch.first_moment_mismatch(p2, p1))
 
 
