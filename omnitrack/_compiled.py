@@ -6,6 +6,9 @@ norm and the step-size control are those of :class:`scipy.integrate.DOP853`, and
 is its 7th-order interpolant; the right-hand side is ``_kernels.closed_loop_derivative`` with a
 harmonic reference. In the batch entry point every trajectory has its own adaptive step, so each
 one meets ``rtol``/``atol`` on its own, exactly as if integrated alone.
+
+Every function compiles with ``error_model="numpy"``: a division by zero gives inf or NaN, which
+the step control turns into a failure status, instead of raising inside a parallel loop.
 """
 from __future__ import annotations
 
@@ -46,7 +49,7 @@ STAT_STATUS, STAT_T_END, STAT_NFEV, STAT_NSTEPS, STAT_NREJECTED, STAT_T_SETTLE =
 N_STATS = 6
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rhs(t, y, run, ref, kind, gains, out):
     r1, r2, r3 = _kernels.harmonic_reference(t, ref)
     d = _kernels.closed_loop_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
@@ -55,7 +58,7 @@ def _rhs(t, y, run, ref, kind, gains, out):
         out[i] = d[i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _error_norm(K, h, scale):
     n = scale.size
     err5 = 0.0
@@ -75,7 +78,7 @@ def _error_norm(K, h, scale):
     return abs(h) * err5 / np.sqrt((err5 + 0.01 * err3) * n)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _error_norm_of_e(y, t, ref):
     r1, r2, r3 = _kernels.harmonic_reference(t, ref)
     e1 = y[0] - r1[0]
@@ -84,7 +87,7 @@ def _error_norm_of_e(y, t, ref):
     return np.sqrt(e1 * e1 + e2 * e2 + e3 * e3)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, kind, gains,
                   settle_tol, max_steps, blowup, stats):
     """Integrate one trajectory from ``t0`` to ``tf``; fills ``y_eval`` and ``stats``."""
@@ -141,6 +144,12 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
     h_abs = min(100.0 * h0, h1, interval, max_step)
+    if not (h_abs > 0.0 and h_abs < np.inf):
+        # an initial state whose derivative overflows leaves no first step to take
+        status = STEP_TOO_SMALL
+        for i in range(6):
+            if not np.isfinite(y[i]):
+                status = NONFINITE
 
     while t < tf and status == OK:
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
@@ -150,7 +159,7 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
             h_abs = min_step
         rejected = False
         while True:
-            if h_abs < min_step:
+            if not h_abs >= min_step:  # also a NaN step size
                 status = STEP_TOO_SMALL
                 break
             t_new = t + h_abs
@@ -255,7 +264,7 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
         y0[i] = y[i]
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, error_model="numpy")
 def integrate_batch(Y, t0, tf, rtol, atol, max_step, t_eval, Y_eval, PAR, ref, kind, GAINS,
                     settle_tol, max_steps, blowup, STATS):
     """Integrate every row of ``Y`` (overwritten with the final states), in parallel."""
