@@ -17,7 +17,9 @@ so the performance indices of section 4,
 are integrated to the solver's tolerance rather than summed afterwards. With a
 :class:`~omnitrack.reference.HarmonicReference` (the paper's ellipse among them) the compiled DOP853 of
 ``_compiled.py`` runs; with a :class:`~omnitrack.reference.CallableReference`, scipy's DOP853 runs the
-same equations.
+same equations. Both keep ``max_steps`` per run and, in a batch, let a run fail without stopping
+the others; the compiled path gives every run its own steps, the scipy path lets the runs share
+one step sequence (one vectorized right-hand side) and splits them up when one fails.
 """
 from __future__ import annotations
 
@@ -307,23 +309,71 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
                       file=sys.stderr, flush=True)
         return y, y_eval, stats, "compiled DOP853"
     return _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                            settle_tol, blowup, y_eval, stats)
+                            settle_tol, max_steps, blowup, y_eval, stats)
 
 
 def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                     settle_tol, blowup, y_eval, stats):
-    from scipy.integrate import solve_ivp
+                     settle_tol, max_steps, blowup, y_eval, stats):
+    """scipy's DOP853 for a :class:`CallableReference`, stepped here so that ``max_steps`` holds and
+    a failing run does not stop the others.
 
-    n = y.shape[0]
-    # The input bound selects a branch of the kernel, so it must be one number for the batch.
+    The runs still going share one step sequence (one vectorized right-hand side). When a step
+    leaves some runs non-finite or past ``blowup``, those runs stop there and the rest go on from
+    that time; when scipy cannot take a step at all, the runs go on one by one from the last
+    accepted step; when the group reaches ``max_steps`` (a limit per run), each run starts over
+    alone. So only the runs at fault fail.
+    """
+    # The input bound and the reading of (4.10)'s third component select branches of the
+    # kernel, so each must be one number for the whole vectorized right-hand side.
     if np.unique(par[:, 14]).size > 1:
         raise ValueError("with a CallableReference, every run of a batch must use the same `input_limit`.")
-    par_t = [par[:, i] for i in range(14)] + [float(par[0, 14])]
-    # Column 6 (the reading of (4.10)'s third component) selects a branch of the kernel, so it
-    # must be one number for the whole vectorized right-hand side.
     if np.unique(gains[:, 6]).size > 1:
         raise ValueError("with a CallableReference, every controller of a batch must use the same "
                          "`third` reading.")
+    n = y.shape[0]
+    run = dict(status=np.full(n, _OK), t_end=np.zeros(n), nfev=np.zeros(n), nsteps=np.zeros(n),
+               t_settle=np.full(n, -1.0))
+    if t_eval.size and t_eval[0] == 0.0:
+        y_eval[:, 0, :] = y
+    run["status"][np.max(np.abs(y[:, :6]), axis=1) > blowup] = _BLOWUP  # past the bound at t = 0
+    going = np.flatnonzero(run["status"] == _OK)
+    pending = [(going, 0.0)] if going.size and t_final > 0.0 else []
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # failures get a status
+        _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
+                      settle_tol, max_steps, blowup, y_eval, run, pending)
+    stats[:, 0] = run["status"]
+    stats[:, 1] = run["t_end"]
+    stats[:, 2] = run["nfev"]
+    stats[:, 3] = run["nsteps"]
+    stats[:, 4] = 0
+    stats[:, 5] = run["t_settle"]
+    return y, y_eval, stats, "scipy DOP853"
+
+
+def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step, settle_tol,
+                  max_steps, blowup, y_eval, run, pending):
+    """Integrate the groups of runs in ``pending`` (and the groups their failures leave) to the end."""
+    from scipy.integrate import DOP853
+
+    y_start = y.copy()
+    while pending:
+        group, t0 = pending.pop()
+        if t0 is None:  # a run that starts over, alone, from t = 0
+            t0 = 0.0
+            y[group] = y_start[group]
+            run["nsteps"][group] = 0
+            run["t_settle"][group] = -1.0
+            y_eval[group, t_eval > 0.0, :] = np.nan
+        rhs = _scipy_rhs(par[group], gains[group], reference, kind)
+        solver = DOP853(rhs, t0, y[group].ravel(), t_final, rtol=rtol, atol=atol, max_step=max_step)
+        pending += _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max_steps,
+                                  blowup, y_eval, run)
+
+
+def _scipy_rhs(par, gains, reference, kind):
+    """The vectorized closed-loop right-hand side of the runs with parameters ``par`` and gains ``gains``."""
+    n = par.shape[0]
+    par_t = [par[:, i] for i in range(14)] + [float(par[0, 14])]
     gains_t = [gains[:, i] for i in range(6)] + [gains[0, 6]]
 
     def rhs(t, flat):
@@ -333,41 +383,66 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
         d = _kernels.closed_loop_derivative(*(s[:, i] for i in range(6)), *refs, par_t, kind, gains_t)
         return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
 
-    def blew_up(t, flat):
-        return blowup - np.max(np.abs(flat.reshape(n, _kernels.N_AUG)[:, :6]))
+    return rhs
 
-    blew_up.terminal = True
-    blew_up.direction = -1  # only a state growing past the bound, not one coming back below it
-    if blew_up(0.0, y.ravel()) < 0:  # already past the bound: there is no crossing for the event
-        stats[:, 0] = _BLOWUP
-        return y, y_eval, stats, "scipy DOP853"
-    sol = solve_ivp(rhs, (0.0, t_final), y.ravel(), method="DOP853", rtol=rtol, atol=atol,
-                    max_step=max_step, dense_output=True, events=blew_up)
-    t_end = float(sol.t[-1])
-    final = sol.y[:, -1].reshape(n, _kernels.N_AUG)
-    if sol.status == 1:
-        status = _BLOWUP
-    elif sol.status < 0:
-        status = _NONFINITE if not np.all(np.isfinite(final)) else _STEP_TOO_SMALL
-    else:
-        status = _OK
-    if t_eval.size and sol.sol is not None:
-        inside = t_eval <= t_end
-        y_eval[:, inside, :] = sol.sol(t_eval[inside]).T.reshape(-1, n, _kernels.N_AUG).transpose(1, 0, 2)
-    # Settling time judged at the solver's own step points, as in the compiled path.
-    q0_steps = reference.evaluate(sol.t)[0]
-    err = np.linalg.norm(sol.y.T.reshape(-1, n, _kernels.N_AUG)[:, :, :3] - q0_steps[:, None, :], axis=2)
-    above = err >= settle_tol
-    t_settle = np.where(above.any(axis=0), sol.t[np.where(above.any(axis=0), len(sol.t) - 1
-                                                            - np.argmax(above[::-1], axis=0), 0)], -1.0)
-    y[:] = final
-    stats[:, 0] = status
-    stats[:, 1] = t_end
-    stats[:, 2] = sol.nfev
-    stats[:, 3] = len(sol.t) - 1
-    stats[:, 4] = 0
-    stats[:, 5] = t_settle
-    return y, y_eval, stats, "scipy DOP853"
+
+def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max_steps, blowup,
+                   y_eval, run):
+    """Step ``solver`` (the runs ``group``) until it finishes or some run fails; record each step
+    in ``y``, ``y_eval`` and ``run``. Returns the groups still to integrate, with their start times."""
+    width = _kernels.N_AUG
+    while solver.status == "running":
+        if run["nsteps"][group[0]] >= max_steps:
+            run["nfev"][group] += solver.nfev
+            if group.size > 1:
+                # the limit is per run, and the runs of a group share the steps the most demanding
+                # of them needs: each starts over alone, so only a run that needs more fails
+                return [(np.array([k]), None) for k in group[::-1]]
+            run["status"][group] = _MAX_STEPS
+            return []
+        t_old = solver.t
+        solver.step()
+        if solver.status == "failed":
+            run["nfev"][group] += solver.nfev
+            if group.size > 1:  # find the run at fault: go on one by one from the last good step
+                return [(np.array([k]), t_old) for k in group[::-1]]
+            run["status"][group] = _NONFINITE if not np.all(np.isfinite(solver.y)) else _STEP_TOO_SMALL
+            return []
+        run["nsteps"][group] += 1
+        state = solver.y.reshape(-1, width)
+        non_finite = ~np.all(np.isfinite(state[:, :6]), axis=1)
+        past_bound = ~non_finite & (np.max(np.abs(state[:, :6]), axis=1) > blowup)
+        good = ~(non_finite | past_bound)
+        dense = solver.dense_output()
+        inside = np.flatnonzero((t_eval > t_old) & (t_eval <= solver.t))
+        if inside.size and good.any():
+            values = dense(t_eval[inside]).T.reshape(inside.size, group.size, width)
+            y_eval[np.ix_(group[good], inside)] = values[:, good, :].transpose(1, 0, 2)
+        if settle_tol > 0.0:
+            err = np.linalg.norm(state[:, :3] - reference.evaluate(solver.t)[0], axis=1)
+            run["t_settle"][group[good & (err >= settle_tol)]] = solver.t
+        y[group[good]] = state[good]
+        run["t_end"][group] = solver.t
+        if not good.all():
+            run["status"][group[non_finite]] = _NONFINITE
+            run["status"][group[past_bound]] = _BLOWUP
+            for k in np.flatnonzero(past_bound):
+                run["t_end"][group[k]] = _bound_crossing(dense, t_old, solver.t, k, width, blowup)
+            run["nfev"][group] += solver.nfev
+            rest = group[good]
+            return [(rest, solver.t)] if rest.size and solver.t < t_final else []
+    run["nfev"][group] += solver.nfev
+    return []
+
+
+def _bound_crossing(dense, t_old, t_new, k, width, blowup):
+    """The time in ``[t_old, t_new]`` at which run ``k`` of a step's dense output reaches ``blowup``."""
+    from scipy.optimize import brentq
+
+    def excess(t):
+        return np.max(np.abs(dense(t)[k * width:k * width + 6])) - blowup
+
+    return float(brentq(excess, t_old, t_new, xtol=1e-12)) if excess(t_old) < 0 else float(t_old)
 
 
 def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | Sequence | None = None,

@@ -286,6 +286,55 @@ def test_batch_records_failures():
         simulate(controllers, q0, setup.dq0, 2.0, max_steps=2000)
 
 
+def test_scipy_batch_records_failures_and_the_other_runs_go_on(reference):
+    """The scipy path (a CallableReference) keeps the step limit per run and isolates failures:
+    a run that needs too many steps, and one that blows up, fail alone; the others equal single
+    runs."""
+    wrapped = CallableReference(reference.evaluate)
+    setup = paper.SETUPS["fig2-4"]
+    huge = UnboundedController((1e9, 1e9, 1e9), (1e9, 1e9, 1e9))
+    controllers = [setup.controller, huge, setup.controller, setup.controller]
+    q0 = np.array([setup.q0, setup.q0, (9990.0, 0.0, 0.0), (30.0, 0.0, 1.0)])
+    dq0 = np.array([setup.dq0, setup.dq0, (2000.0, 0.0, 0.0), setup.dq0])
+    batch = simulate(controllers, q0, dq0, 2.0, reference=wrapped, max_steps=400,
+                     blowup=1.01e4, on_failure="record", n_points=5)
+    assert batch.backend == "scipy DOP853"
+    np.testing.assert_array_equal(batch.status, [0, 4, 3, 0])
+    assert batch.messages[1].startswith("the step limit `max_steps` was reached at t = ")
+    assert batch.nsteps[1] == 400 and 0.0 < batch.t_end[1] < 2.0
+    # the third run starts 10 km off the ellipse, moving away at 2 km/s: x peaks at 10143.7 near
+    # t = 0.16 s (compiled path, 1 ms output), so it crosses 1.01e4 before that
+    assert batch.messages[2].startswith("the state exceeded the blow-up bound") and 0.0 < batch.t_end[2] < 0.161
+    crossing = simulate(setup.controller, q0[2], dq0[2], batch.t_end[2], reference=wrapped, n_points=0)
+    assert np.abs(np.hstack([crossing.q_final, crossing.dq_final])).max() == pytest.approx(1.01e4, rel=1e-7)
+    assert np.all(np.isnan(batch.y[1, 1:])) and np.all(np.isnan(batch.isi[[1, 2]]))
+    for k in (0, 3):
+        single = simulate(setup.controller, q0[k], dq0[k], 2.0, reference=wrapped, n_points=5)
+        assert batch.isi[k] == pytest.approx(single.isi, rel=1e-8)
+        np.testing.assert_allclose(batch.y[k, :, :6], np.hstack([single.q, single.dq]), rtol=1e-7, atol=1e-9)
+        assert batch.nsteps[k] < 400
+    with pytest.raises(SimulationError, match=r"`max_steps` was reached at t = "):
+        simulate(huge, setup.q0, setup.dq0, 2.0, reference=wrapped, max_steps=400)
+
+
+@pytest.mark.parametrize("path", ["compiled", "scipy"])
+def test_overflowing_run_fails_alone_with_a_status(reference, path):
+    """A run 1e160 m off the ellipse: its squared errors overflow at the first evaluation. Both
+    paths record a failure for it (the compiled one used to raise ZeroDivisionError from inside
+    its parallel loop, as a SystemError) and the other runs equal single runs."""
+    setup = paper.SETUPS["fig2-4"]
+    extra = {} if path == "compiled" else dict(reference=CallableReference(reference.evaluate))
+    q0 = np.array([setup.q0, (1e160, 0.0, 0.0), (30.0, 0.0, 1.0)])
+    batch = simulate(setup.controller, q0, setup.dq0, 1.0, blowup=1e300, on_failure="record", **extra)
+    np.testing.assert_array_equal(batch.ok, [True, False, True])
+    assert batch.messages[1].startswith("the step size fell below 10 ulp of t")
+    for k in (0, 2):
+        single = simulate(setup.controller, q0[k], setup.dq0, 1.0, n_points=0, **extra)
+        assert batch.isi[k] == pytest.approx(single.isi, rel=1e-8)
+    with pytest.raises(SimulationError, match="the step size fell below 10 ulp of t"):
+        simulate(setup.controller, q0[1], setup.dq0, 1.0, blowup=1e300, **extra)
+
+
 def test_single_run_always_raises():
     """A single run raises even with on_failure='record'."""
     setup = paper.SETUPS["fig2-4"]
