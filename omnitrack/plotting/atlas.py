@@ -12,7 +12,7 @@ from typing import Mapping
 import numpy as np
 from matplotlib.figure import Figure
 
-from ._inline import InlineFigure
+from ._inline import new_figure as _new_figure, nonempty_mapping as _mapping
 
 __all__ = ["plot_heatmaps", "plot_error_histories", "plot_angle_outcomes", "plot_angle_histories"]
 
@@ -20,17 +20,15 @@ _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:
            "tab:pink", "tab:gray")
 
 
-def _new_figure(figsize, title=None):
-    fig = InlineFigure(figsize=figsize, layout="constrained")
-    if title:
-        fig.suptitle(title)
-    return fig
+def _runs(runs):
+    """``runs`` checked: a non-empty mapping of labels to :class:`~omnitrack.simulation.SimulationResult`."""
+    from ..simulation import SimulationResult
 
-
-def _mapping(value, name):
-    if not isinstance(value, Mapping) or not value:
-        raise TypeError(f"`{name}` must be a non-empty mapping of labels to data, got {type(value).__name__}.")
-    return value
+    runs = _mapping(runs, "runs")
+    for label, res in runs.items():
+        if not isinstance(res, SimulationResult):
+            raise TypeError(f"`runs[{label!r}]` must be a SimulationResult, got {type(res).__name__}.")
+    return runs
 
 
 def plot_heatmaps(grids: Mapping, *, colorbar_label: str, xlabel: str = "initial position error, m",
@@ -119,16 +117,12 @@ def plot_error_histories(runs: Mapping, *, equilibria: Mapping | None = None, se
     -------
     matplotlib.figure.Figure
     """
-    from ..simulation import SimulationResult
-
-    runs = _mapping(runs, "runs")
+    runs = _runs(runs)
     equilibria = {} if equilibria is None else dict(equilibria)
     fig = _new_figure(figsize, title)
     ax_p, ax_a = fig.subplots(1, 2, sharex=True)
     floor = 1e-8
     for i, (label, res) in enumerate(runs.items()):
-        if not isinstance(res, SimulationResult):
-            raise TypeError(f"`runs[{label!r}]` must be a SimulationResult, got {type(res).__name__}.")
         color = _COLORS[i % len(_COLORS)]
         k = int(equilibria.get(label, 0))
         ax_p.plot(res.t, np.maximum(np.hypot(res.e[:, 0], res.e[:, 1]), floor), color=color, label=label)
@@ -206,14 +200,10 @@ def plot_angle_histories(runs: Mapping, *, figsize: tuple = (9.0, 3.6),
     -------
     matplotlib.figure.Figure
     """
-    from ..simulation import SimulationResult
-
-    runs = _mapping(runs, "runs")
+    runs = _runs(runs)
     fig = _new_figure(figsize, title)
     ax_a, ax_p = fig.subplots(1, 2, sharex=True)
     for i, (label, res) in enumerate(runs.items()):
-        if not isinstance(res, SimulationResult):
-            raise TypeError(f"`runs[{label!r}]` must be a SimulationResult, got {type(res).__name__}.")
         color = _COLORS[i % len(_COLORS)]
         ax_a.plot(res.t, res.e[:, 2] / (2.0 * math.pi), color=color, label=label)
         ax_p.plot(res.t, np.hypot(res.e[:, 0], res.e[:, 1]), color=color, label=label)

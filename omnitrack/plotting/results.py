@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 
 from .. import figures as _figures
 from ..controllers import UnboundedController
-from ._inline import InlineFigure as _InlineFigure
+from ._inline import new_figure as _new_figure
 
 __all__ = ["plot_path", "plot_angle", "plot_stabilizing_terms", "plot_error_norms", "paper_figure"]
 
@@ -27,13 +27,6 @@ __all__ = ["plot_path", "plot_angle", "plot_stabilizing_terms", "plot_error_norm
 _REFERENCE_STYLE = {"color": "black", "linestyle": "-", "linewidth": 0.9, "zorder": 3}
 _RESPONSE_STYLE = {"color": "tab:blue", "linestyle": "--", "linewidth": 1.5, "zorder": 2}
 _COMPONENT_COLORS = ("tab:blue", "tab:orange", "tab:green")
-
-
-def _new_figure(figsize, title):
-    fig = _InlineFigure(figsize=figsize, layout="constrained")
-    if title:
-        fig.suptitle(title)
-    return fig
 
 
 def _set_tick_steps(ax, tick_steps):

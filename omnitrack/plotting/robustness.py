@@ -12,7 +12,7 @@ from typing import Mapping
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
-from ._inline import InlineFigure as _InlineFigure
+from ._inline import new_figure as _figure, nonempty_mapping
 
 
 __all__ = ["plot_residual_errors", "plot_offset_maps", "plot_tolerance_scan",
@@ -26,10 +26,6 @@ _STYLES = {"cylindrical": "--"}  # it often lies on top of the bounded controlle
 _WHEEL_COLORS = ("tab:blue", "tab:orange", "tab:green")
 
 
-def _figure(figsize):
-    return _InlineFigure(figsize=figsize, layout="constrained")
-
-
 def _color(name, k):
     return _COLORS.get(name, f"C{k}")
 
@@ -40,12 +36,6 @@ def _style(name):
 
 def _label(name):
     return _LABELS.get(name, str(name))
-
-
-def _mapping(value, name):
-    if not isinstance(value, Mapping) or not value:
-        raise TypeError(f"`{name}` must be a non-empty mapping of controller name -> data.")
-    return value
 
 
 # --------------------------------------------------------------------------- mismatch
@@ -82,7 +72,7 @@ def plot_residual_errors(results: Mapping, *, window: float = 2.0 * math.pi, max
     """
     from ..studies.mismatch import spectrum
 
-    results = _mapping(results, "results")
+    results = nonempty_mapping(results, "results", "controller names to data")
     fig = _figure(figsize)
     axes = fig.subplots(2, 2)
     for k, (name, res) in enumerate(results.items()):
@@ -174,7 +164,7 @@ def plot_tolerance_scan(scans: Mapping, *, thresholds=(0.01, 0.1), figsize=(6.8,
         Horizontal reference lines.
     figsize : tuple
     """
-    scans = _mapping(scans, "scans")
+    scans = nonempty_mapping(scans, "scans", "controller names to data")
     fig = _figure(figsize)
     ax = fig.subplots()
     for k, (name, scan) in enumerate(scans.items()):
@@ -296,7 +286,7 @@ def plot_reach(tables: Mapping, *, floor: float, r_max: float | None = None,
         The search cap, drawn as a dotted line (a reach at the cap means "at least").
     figsize : tuple
     """
-    tables = _mapping(tables, "tables")
+    tables = nonempty_mapping(tables, "tables", "controller names to data")
     floor = float(floor)
     if not floor > 0:
         raise ValueError(f"`floor` must be positive, got {floor!r}.")
