@@ -55,12 +55,16 @@ import re
 import sys
 from typing import Sequence
 
+from . import controllers as _controllers
+
 __all__ = ["main", "build_parser", "UsageError"]
 
 PROG = "omnitrack"
 
-_CONTROLLER_NAMES = ("unbounded", "bounded", "pdplus", "cylindrical")
-_THIRD_READINGS = ("sin", "sin_half", "two_sin_half")
+# Taken from the controllers module, so the choices and the default never drift from it.
+_CONTROLLER_NAMES = tuple(_controllers.CONTROLLERS)
+_THIRD_READINGS = tuple(_controllers._THIRD_READINGS)
+_THIRD_DEFAULT = _controllers.CylindricalController.third
 
 # Package argument names (as they appear in backticks in its error messages) -> CLI options.
 _OPTION_OF = {"gamma": "--gamma", "mu": "--mu", "q0": "--q0", "dq0": "--dq0",
@@ -210,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="horizon T > 0, s")
     sim.add_argument("--h", metavar="H", help="damping h >= 0, N s/m (default: 9, as in (4.1))")
     sim.add_argument("--third", metavar="{" + ",".join(_THIRD_READINGS) + "}",
-                     help="reading of the angle term of (4.10), cylindrical only (default: sin)")
+                     help=f"reading of the angle term of (4.10), cylindrical only (default: {_THIRD_DEFAULT})")
     sim.add_argument("--rtol", metavar="R", help="relative tolerance (default: 1e-10)")
     sim.add_argument("--atol", metavar="A", help="absolute tolerance (default: 1e-10)")
     sim.add_argument("--max-steps", metavar="N", dest="max_steps",

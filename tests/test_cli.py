@@ -10,6 +10,7 @@ import pytest
 
 import omnitrack
 from omnitrack.cli import main
+from omnitrack.controllers import CylindricalController
 
 # A short run of the bounded controller (4.5) from (4.6); every test keeps T within 2-5 s.
 BASE = {"--controller": "bounded", "--gamma": "32,32,1.5", "--q0": "101,-98,-2.21",
@@ -129,6 +130,9 @@ def test_help(capsys):
     assert code == 0
     for option in ("--controller", "--gamma", "--mu", "--q0", "--dq0", "--t-final", "--h", "--json"):
         assert option in out
+    # the help's default for --third is the one CylindricalController uses (it once said "sin")
+    assert f"(default: {CylindricalController.third})" in " ".join(out.split())
+    assert CylindricalController.third == "sin_half"
 
 
 def test_simulation_error_gives_status_1(capsys):
