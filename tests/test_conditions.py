@@ -184,11 +184,10 @@ def test_form_33_positive_somewhere_when_condition_fails(mu):
 
 @given(components, components, components)
 def test_form_324_sign_follows_theorem2(x, y, z):
-    """(3.24) (the form with mu = 0) is <= 0 everywhere for h = 70, where (3.19) holds, and positive
-    at its maximizer for h = 9, where it fails."""
+    """(3.24) (the form with mu = 0) is <= 0 everywhere for h = 70, where (3.19) holds."""
     zero = (0.0, 0.0, 0.0)
     assert quadratic_form_33(x, y, z, 70.0, zero) <= 1e-10 * (x * x + y * y + z * z)
-    assert quadratic_form_33(*maximizer(H_PAPER, zero), H_PAPER, zero) > 0
+    # (positive at the maximizer for h = 9: test_form_33_positive_somewhere_when_condition_fails)
 
 
 def test_form_33_on_a_grid_at_the_threshold(params):

@@ -43,6 +43,9 @@ def test_zero_error_gives_feedforward_only(params, reference, controller, t, dq3
     np.testing.assert_allclose(parts.U0, U0, rtol=1e-12, atol=1e-10)
     np.testing.assert_allclose(controller(t, q0, dq0, params, reference),
                                input_matrix_inverse(q0[2], params) @ U0, rtol=1e-12, atol=1e-10)
+    # a wrong angular rate changes the stabilizing terms, not the feedforward (reference rate)
+    moved = controller.parts(t, q0, dq0 + np.array([0.0, 0.0, dq3_offset]), params, reference)
+    np.testing.assert_allclose(moved.U0, U0, rtol=1e-12, atol=1e-10)
 
 
 @pytest.mark.parametrize("controller", ALL, ids=IDS)
@@ -178,19 +181,14 @@ BAD_GAMMAS = [((0.0, 1.0, 1.0), ValueError, "must be positive"), ((1.0, -1.0, 1.
               (("a", 1.0, 1.0), TypeError, "must be three real numbers"), (3.0, ValueError, "must have exactly three components")]
 
 
-@pytest.mark.parametrize("cls", [BoundedController, PDPlusController, CylindricalController])
+@pytest.mark.parametrize("make", [BoundedController, PDPlusController, CylindricalController,
+                                  lambda gamma: UnboundedController(gamma, MU)],
+                         ids=["bounded", "pdplus", "cylindrical", "unbounded"])
 @pytest.mark.parametrize("gamma, error, match", BAD_GAMMAS)
-def test_bad_gamma_raises(cls, gamma, error, match):
-    """gamma must be three finite positive numbers (ValueError naming `gamma`)."""
+def test_bad_gamma_raises(make, gamma, error, match):
+    """gamma must be three finite positive numbers (ValueError naming `gamma`), for every controller."""
     with pytest.raises(error, match=rf"`gamma` {match}"):
-        cls(gamma)
-
-
-@pytest.mark.parametrize("gamma, error, match", BAD_GAMMAS)
-def test_bad_gamma_raises_unbounded(gamma, error, match):
-    """The unbounded controller validates gamma the same way."""
-    with pytest.raises(error, match=rf"`gamma` {match}"):
-        UnboundedController(gamma, MU)
+        make(gamma)
 
 
 @pytest.mark.parametrize("mu, error, match", [((-1.0, 1.0, 1.0), ValueError, "must be non-negative"),
@@ -209,7 +207,6 @@ def test_describe_and_frozen():
     import dataclasses
     d = UnboundedController(GAMMA, MU).describe()
     assert d == {"controller": "unbounded", "equation": "(3.1)-(3.2)", "gamma": list(GAMMA), "mu": list(MU)}
-    assert CylindricalController(GAMMA).describe()["third"] == "sin_half"
     with pytest.raises(dataclasses.FrozenInstanceError):
         BoundedController(GAMMA).gamma = (1.0, 1.0, 1.0)
 

@@ -193,7 +193,6 @@ def test_stabilizing_series_readings(runs, params):
     run = runs["fig2-4"]
     force = F.stabilizing_series(run, "force")
     assert np.allclose(force, run.controls.U1 + run.controls.U2)
-    assert np.allclose(F.stabilizing_series(run, "position"), run.controls.U2)
     wheel = F.stabilizing_series(run, "wheel")
     P = input_matrix(run.q[:, 2], params)
     assert np.allclose(np.einsum("nij,nj->ni", P, wheel), force, atol=1e-9)

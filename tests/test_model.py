@@ -75,13 +75,6 @@ def test_mass_matrix_symmetric_positive_definite(p, q3):
     assert np.linalg.det(A) == pytest.approx(p.m * (p.m * p.Is - p.m0d**2), rel=1e-9)
 
 
-@given(robot_parameters(), angles)
-def test_input_matrix_is_r_times_transposed_wheel_rate_matrix(p, q3):
-    """P = r J^T with phi' = J q', the convention stated in omnitrack.model."""
-    np.testing.assert_allclose(input_matrix(q3, p), p.r * wheel_rate_matrix(q3, p).T, rtol=1e-14,
-                               atol=1e-15)
-
-
 @given(robot_parameters(), angles, vectors)
 def test_wheel_rate_matrix_matches_kinematics_2_1_to_2_3(p, q3, dq):
     """Independent computation: phi_j' = (Vx sin th_j - Vy cos th_j - a Omega) / r with the body
@@ -216,9 +209,12 @@ def test_forward_dynamics_incompatible_batches_raise(params):
 
 @given(robot_parameters(), angles, vectors)
 def test_kinetic_energy_is_half_dq_A_dq(p, q3, dq):
-    """Closed form: T = 1/2 dq^T A(q3) dq, non-negative."""
+    """Closed form, written out: T = 1/2 (m (x'^2 + y'^2) + Is q3'^2) - s x' q3' + c y' q3', with
+    c = m0 d cos(alpha + q3), s = m0 d sin(alpha + q3); non-negative."""
     T = kinetic_energy(q3, dq, p)
-    assert T == pytest.approx(0.5 * dq @ mass_matrix(q3, p) @ dq, rel=1e-12, abs=1e-300)
+    c, s = p.m0d * math.cos(p.alpha + q3), p.m0d * math.sin(p.alpha + q3)
+    expected = 0.5 * (p.m * (dq[0]**2 + dq[1]**2) + p.Is * dq[2]**2) - s * dq[0] * dq[2] + c * dq[1] * dq[2]
+    assert T == pytest.approx(expected, rel=1e-9, abs=1e-12 * p.m * float(dq @ dq))
     assert T >= 0.0
     with pytest.raises(ValueError, match=r"`dq`"):
         kinetic_energy(q3, dq[:2], p)

@@ -61,6 +61,10 @@ def test_indices_match_quadrature_of_dense_output(reference):
     np.testing.assert_array_equal(res.running[0], 0.0)
     assert res.isi_feedforward == pytest.approx(simpson(np.sum(res.controls.U_feedforward**2, axis=1), x=res.t), rel=1e-8)
     assert res.isi_stabilizing == pytest.approx(simpson(np.sum(res.controls.U_stabilizing**2, axis=1), x=res.t), rel=1e-8)
+    # the cross term, which omnitrack.studies.energy reports as ISI minus the two integrated parts,
+    # equals 2 int U_ff . U_stab computed from the dense output
+    cross = 2.0 * simpson(np.sum(res.controls.U_feedforward * res.controls.U_stabilizing, axis=1), x=res.t)
+    assert res.isi - res.isi_feedforward - res.isi_stabilizing == pytest.approx(cross, abs=1e-8 * res.isi)
 
 
 # ----------------------------------------------------------------------------- (b) backends

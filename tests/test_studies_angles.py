@@ -86,9 +86,8 @@ def test_angle_outcomes_columns_and_isi_split():
     assert df["family"].tolist() == ["rest"] * 3
     assert df["k"].tolist() == [0, 0, 0]
     np.testing.assert_allclose(df["turns"], np.array([-7.0, 0.5, 7.0]) / (2 * math.pi))
-    # the identity ISI = ISI_ff + ISI_stab + cross, and Delta ISI = ff_excess + ISI_stab + cross
-    np.testing.assert_allclose(df["isi_excess"], df["ff_excess"] + df["isi_stabilizing"] + df["cross"],
-                               rtol=0, atol=1e-6 * base)
+    # (isi_excess = ff_excess + isi_stabilizing + cross holds by construction: cross is the remainder;
+    # tests/test_simulation.py checks the cross term against 2 int U_ff . U_stab)
     assert np.all(df["isi_stabilizing"] > 0)
     with pytest.raises(TypeError, match="`family`"):
         angles.angle_outcomes(ctrl, (0.0, 0.0), [0.0], 10.0)

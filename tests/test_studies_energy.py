@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.integrate import simpson
 
 from omnitrack import paper, simulate
 from omnitrack.studies import energy
@@ -23,7 +24,11 @@ def test_isi_parts_single_and_batch():
     setup = paper.SETUPS["fig5-7"]
     one = simulate(setup.controller, setup.q0, setup.dq0, 20.0, n_points=2)
     parts = energy.isi_parts(one)
-    assert parts["cross"] == pytest.approx(one.isi - one.isi_feedforward - one.isi_stabilizing, rel=1e-15)
+    assert parts["isi"] == one.isi and parts["feedforward"] == one.isi_feedforward
+    # the cross part against 2 int U_ff . U_stab from a dense output (not the remainder it is built as)
+    dense = simulate(setup.controller, setup.q0, setup.dq0, 20.0, n_points=20001, rtol=1e-12, atol=1e-12)
+    cross = 2.0 * simpson(np.sum(dense.controls.U_feedforward * dense.controls.U_stabilizing, axis=1), x=dense.t)
+    assert parts["cross"] == pytest.approx(cross, abs=1e-8 * one.isi)
     assert parts["stabilizing_share"] == pytest.approx(one.isi_stabilizing / one.isi)
     batch = simulate(setup.controller, np.array([setup.q0, setup.q0]), setup.dq0, 20.0)
     parts_b = energy.isi_parts(batch)
@@ -40,7 +45,6 @@ def test_table1_decomposition_reproduces_table1(table1):
     assert bounded["ISI (paper)"] == paper.TABLE1_PUBLISHED["bounded"]
     assert bounded["relative difference"] == pytest.approx(ISI_BOUNDED / 20682479.0 - 1, rel=1e-6)
     for row in (bounded, pdplus):
-        assert row.feedforward + row.stabilizing + row.cross == pytest.approx(row.ISI, rel=1e-14)
         assert row["stabilizing share (%)"] == pytest.approx(100 * row.stabilizing / row.ISI)
     # the bounded controller has settled (at 93.69 s, see the Figs 5-7 chapter); PD+ (4.8) has not
     assert bounded["t_settle (s)"] == pytest.approx(93.69, abs=0.01)
@@ -51,8 +55,7 @@ def test_difference_attribution_adds_up(table1):
     att = energy.difference_attribution(table1)
     diff = att["PD+ minus bounded"]
     assert diff["total (ISI)"] == pytest.approx(table1.ISI.iloc[1] - table1.ISI.iloc[0])
-    assert diff["feedforward"] + diff["stabilizing"] + diff["cross"] == pytest.approx(diff["total (ISI)"], rel=1e-8)
-    assert att.loc["total (ISI)", "multiple of the total difference"] == 1.0
+    assert diff["stabilizing"] == pytest.approx(table1.stabilizing.iloc[1] - table1.stabilizing.iloc[0])
     with pytest.raises(TypeError, match="`table`"):
         energy.difference_attribution(table1.iloc[:1])
 

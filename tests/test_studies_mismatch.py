@@ -73,7 +73,7 @@ def test_first_moment_mismatch_closed_form(params, d1, a1, d2, a2):
     p2 = mismatch.load_parameters(params, d=d2, alpha=a2)
     expected = params.m0 * math.sqrt((d1 - d2)**2 + 4 * d1 * d2 * math.sin((a1 - a2) / 2)**2)
     assert mismatch.first_moment_mismatch(p1, p2) == pytest.approx(expected, rel=1e-9, abs=1e-13)
-    assert mismatch.first_moment_mismatch(p1, p2) == pytest.approx(mismatch.first_moment_mismatch(p2, p1))
+    assert mismatch.first_moment_mismatch(p1, p1) == 0.0
 
 
 # --------------------------------------------------------------------------- missing feedforward

@@ -1,7 +1,7 @@
 """omnitrack.studies.saturation: the feedforward floor, the input bounds of the bounded controllers,
 saturated runs and the reach bisection.
 
-Reference values: the controllers' own outputs at zero error (omnitrack.controllers), dense
+Reference values: the feedforward solved from the model's matrices (omnitrack.model), dense
 sampling, the closed form of the arctan box's largest wheel input, and direct simulations.
 """
 import math
@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, strategies as st
 
 from omnitrack import (BoundedController, CylindricalController, PDPlusController, UnboundedController,
-                       input_matrix_inverse, paper, simulate)
+                       gyro_damping_matrix, input_matrix, input_matrix_inverse, mass_matrix, paper, simulate)
 from omnitrack.studies import mismatch, saturation
 
 times = st.floats(0.0, 100.0, allow_nan=False)
@@ -20,9 +20,11 @@ times = st.floats(0.0, 100.0, allow_nan=False)
 
 @given(t=times)
 def test_feedforward_inputs_are_the_controllers_output_on_the_reference(params, reference, t):
-    """Independent computation: every controller at zero error outputs P^-1 U0 (omnitrack.controllers)."""
-    q0, dq0, _ = reference.evaluate(t)
-    expected = BoundedController((32, 32, 1.5))(t, q0, dq0, params, reference)
+    """Independent computation: P^-1 U0 with U0 = A q0'' + B q0' of (3.2), solved from the model's
+    matrices (the controllers' kernel is not used)."""
+    q0, dq0, ddq0 = reference.evaluate(t)
+    U0 = mass_matrix(q0[2], params) @ ddq0 + gyro_damping_matrix(q0[2], dq0[2], params) @ dq0
+    expected = np.linalg.solve(input_matrix(q0[2], params), U0)
     np.testing.assert_allclose(saturation.feedforward_inputs(t, params, reference), expected, rtol=1e-12, atol=1e-9)
 
 
