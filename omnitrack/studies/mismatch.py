@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .. import _kernels
-from .._validation import finite_float, nonnegative_float, positive_float
+from .._validation import finite_float, nonnegative_float, positive_float, states
 from ..controllers import (BoundedController, CylindricalController, PDPlusController,
                            UnboundedController, _Controller)
 from ..parameters import RobotParameters
@@ -519,8 +519,8 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
         Columns ``rms_e, max_e, max_e_xy, max_abs_e3, mean_e3, omega_e1, omega_e3, growth,
         bounded, ok`` (``ok``: the run reached ``t_final``; a failed run has NaN measures and
         ``bounded = False``). The batch size N is the length of the sequences among
-        ``controller``, ``params``, ``controller_params`` and ``input_limit`` (which must agree);
-        single values are repeated.
+        ``controller``, ``params``, ``controller_params``, ``input_limit``, and of ``q0``/``dq0``
+        when they have shape (N, 3) (all must agree); single values are repeated.
 
     Examples
     --------
@@ -534,6 +534,9 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
     inputs = {"controller": controller, "params": params, "controller_params": controller_params,
               "input_limit": input_limit}
     lengths = {name: len(v) for name, v in ((k, _batch(x, k)) for k, x in inputs.items()) if v is not None}
+    ref_q, ref_dq, _ = reference.evaluate(0.0)
+    starts = {"q0": states(ref_q if q0 is None else q0, "q0"), "dq0": states(ref_dq if dq0 is None else dq0, "dq0")}
+    lengths.update({name: len(v) for name, v in starts.items() if v.ndim == 2})
     if len(set(lengths.values())) > 1:
         raise ValueError("the sequences " + ", ".join(f"`{k}` ({n})" for k, n in lengths.items())
                          + " must have one length.")
@@ -545,9 +548,8 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
     plants = lists["params"]
     models = [p if m is None else m for p, m in zip(plants, lists["controller_params"])]
     limits = [math.inf if u is None else u for u in lists["input_limit"]]
-    ref_q, ref_dq, _ = reference.evaluate(0.0)
-    q_start = np.broadcast_to(np.asarray(ref_q if q0 is None else q0, dtype=float), (n, 3))
-    dq_start = np.broadcast_to(np.asarray(ref_dq if dq0 is None else dq0, dtype=float), (n, 3))
+    q_start = np.broadcast_to(starts["q0"], (n, 3))
+    dq_start = np.broadcast_to(starts["dq0"], (n, 3))
     if not isinstance(chunk, (int, np.integer)) or isinstance(chunk, bool) or chunk < 1:
         raise ValueError(f"`chunk` must be a positive integer, got {chunk!r}.")
     grid = residual_grid(t_final, window, n_window)
@@ -724,9 +726,11 @@ def tolerated_offset(controller, *, thresholds: Sequence[float] = (0.01, 0.1), b
     })
 
     def worst_alpha(frame, name):
-        if name == "bounded":
-            return float(frame["alpha"][int(np.nanargmax(frame["growth"].to_numpy()))])
-        return float(frame["alpha"][int(np.nanargmax(frame["max_e"].to_numpy()))])
+        failed = np.flatnonzero(~frame["ok"].to_numpy(dtype=bool))
+        if failed.size:  # a failed run (NaN measures) is the worst direction
+            return float(frame["alpha"][int(failed[0])])
+        measure = frame["growth" if name == "bounded" else "max_e"].to_numpy()
+        return float(frame["alpha"][int(np.argmax(measure))])
 
     state = []
     for name, threshold in criteria:
@@ -743,8 +747,10 @@ def tolerated_offset(controller, *, thresholds: Sequence[float] = (0.01, 0.1), b
         if not active:
             break
         mids = [math.sqrt(state[k]["lo"] * state[k]["hi"]) for k in active]
-        frames = evaluate(mids)
-        for k, mid, frame in zip(active, mids, frames):
+        distinct = list(dict.fromkeys(mids))  # criteria that share a bracket share its runs
+        frames = dict(zip(distinct, evaluate(distinct)))
+        for k, mid in zip(active, mids):
+            frame = frames[mid]
             name, threshold = criteria[k]
             state[k]["n"] += len(alphas)
             if _criterion_passes(name, threshold, frame):

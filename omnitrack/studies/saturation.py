@@ -30,7 +30,7 @@ from ..model import input_matrix_inverse
 from ..parameters import RobotParameters
 from ..reference import HarmonicReference
 from ..simulation import simulate
-from .mismatch import DEFAULT_TOLERANCES, residual_errors
+from .mismatch import DEFAULT_TOLERANCES, _params, residual_errors
 
 __all__ = ["feedforward_inputs", "FeedforwardPeak", "feedforward_peak", "FeedforwardBound",
            "feedforward_bound", "stabilizing_bound", "offset_starts",
@@ -39,14 +39,6 @@ __all__ = ["feedforward_inputs", "FeedforwardPeak", "feedforward_peak", "Feedfor
 
 #: Directions of the initial position error in :func:`reach`: +x, +y, -x, -y (rad).
 DEFAULT_DIRECTIONS = (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi)
-
-
-def _params(value, name):
-    if value is None:
-        return RobotParameters.paper()
-    if not isinstance(value, RobotParameters):
-        raise TypeError(f"`{name}` must be a RobotParameters, got {value!r}.")
-    return value
 
 
 def feedforward_inputs(t, params: RobotParameters | None = None, reference=None) -> np.ndarray:
