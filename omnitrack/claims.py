@@ -62,6 +62,8 @@ def _model_claim() -> Claim:
 def _proof_claim(kind: str) -> Claim:
     from . import lyapunov
 
+    import sympy as sp
+
     steps = lyapunov.lyapunov_derivative_steps(kind)
     # V' along solutions (the derivative with e'' eliminated by the error dynamics) equals (3.12).
     along = steps["3.8 with (3.5)" if kind == "unbounded" else "3.21 with (3.18)"]
@@ -71,10 +73,18 @@ def _proof_claim(kind: str) -> Claim:
                      "uniformly asymptotically stable.", "{prf:ref}`thm-1`", CAVEAT if closed else FAILS,
                      ("every step (3.5)-(3.12) is an exact identity" if closed else "(3.12) does not follow")
                      + "; (3.3) must read h + μj > ε (strict) and (3.14) ≤ 0, not < 0.")
+    # the dampings that make (3.24) negative semidefinite, against those that satisfy (3.19)
+    nsd = lyapunov.theorem2_damping_set()
+    condition = sp.solveset(lyapunov.condition_expression(2) >= 0, lyapunov._h, domain=sp.S.Reals)
+    exact = nsd == condition
+    where = (f"h ≥ {sp.sstr(nsd.inf)}".replace("*", "").replace("epsilon", "ε")
+             if isinstance(nsd, sp.Interval) and nsd.sup == sp.oo else sp.sstr(nsd))
     return Claim("Theorem 2: if (3.19) holds, the bounded controller (3.16)-(3.17) makes the reference "
-                 "globally uniformly asymptotically stable.", "{prf:ref}`thm-2`", CAVEAT if closed else FAILS,
-                 ("(3.21) reduces exactly to (3.12) with μ = 0, and (3.19) is exactly the condition for "
-                  "(3.24) to be negative semidefinite" if closed else "(3.21) does not reduce to (3.12)")
+                 "globally uniformly asymptotically stable.", "{prf:ref}`thm-2`",
+                 CAVEAT if closed and exact else FAILS,
+                 ("(3.21) reduces exactly to (3.12) with μ = 0" if closed else "(3.21) does not reduce to (3.12)")
+                 + (f", and (3.24) is negative semidefinite exactly for {where}, which is (3.19) read with ≥"
+                    if exact else f", but (3.24) is negative semidefinite for {where}, not where (3.19) holds")
                  + "; (3.23) holds as ≤ 0, not < 0, and the proof's 'rewrite (3.13)' means (3.22).")
 
 
@@ -106,17 +116,30 @@ def _tracking_claims() -> list:
     settled = np.isfinite(fig24.t_settle) and np.isfinite(fig57.t_settle)
     e_low = float(np.linalg.norm(low.e[0]))
     e_48 = float(np.linalg.norm(pd48.e[0]))
+    horizon = 120.0  # the paper's horizon for Figs 8-12
+    if e_low <= 0.01:
+        low_verdict, low_text = FAILS, f"‖e(120 s)‖ = {e_low:.3g}: it does track within 120 s."
+    elif np.isfinite(low.t_settle):
+        low_verdict, low_text = CAVEAT, (f"‖e(120 s)‖ = {e_low:.3g}, but it keeps decaying: below 1 cm "
+                                         f"from {low.t_settle:.4g} s.")
+    else:
+        low_verdict, low_text = HOLDS, f"‖e(120 s)‖ = {e_low:.3g}, and not below 1 cm by {low.t_final:.4g} s."
+    if pd48.t_settle <= horizon:
+        pd48_verdict, pd48_text = HOLDS, f"below 1 cm from {pd48.t_settle:.4g} s."
+    elif np.isfinite(pd48.t_settle):
+        pd48_verdict, pd48_text = CAVEAT, (f"‖e(120 s)‖ = {e_48:.3g}; below 1 cm only from {pd48.t_settle:.4g} s, "
+                                           "after the paper's horizon.")
+    else:
+        pd48_verdict, pd48_text = FAILS, f"‖e(120 s)‖ = {e_48:.3g}, and not below 1 cm by {pd48.t_final:.4g} s."
     return [
         Claim("Figs 2-7: both controllers track the ellipse (4.2) from far away.",
               "{doc}`05_unbounded`, {doc}`06_bounded`", HOLDS if settled else FAILS,
               f"‖e‖ stays below 1 cm from {fig24.t_settle:.4g} s (unbounded, T = 50 s) and from "
               f"{fig57.t_settle:.4g} s (bounded, T = 120 s)."),
         Claim("PD+ (4.7) with γ = (0.5, 0.5, 0.4) does not track within 120 s (Figs 8-10).",
-              "{ref}`claim-pdplus-low-gains`", CAVEAT if e_low > 0.01 else FAILS,
-              f"‖e(120 s)‖ = {e_low:.3g}, but it keeps decaying: below 1 cm from {low.t_settle:.4g} s."),
+              "{ref}`claim-pdplus-low-gains`", low_verdict, low_text),
         Claim("PD+ (4.7) with the gains (4.8) tracks (Figs 11-12).", "{ref}`claim-pdplus-48`",
-              CAVEAT if np.isfinite(pd48.t_settle) else FAILS,
-              f"‖e(120 s)‖ = {e_48:.3g}; below 1 cm only from {pd48.t_settle:.4g} s, after the paper's horizon."),
+              pd48_verdict, pd48_text),
     ]
 
 
@@ -151,21 +174,30 @@ def _table_claims() -> list:
     theirs = (p.paper - b.paper) / p.paper
     t2 = reproduction.table2()
     worst = float(np.abs(t2.relative_deviation).max())
+    deviation1 = float(np.abs(t1.relative_deviation).max())
+    convergence = reproduction.convergence_study()
+    digits = int(convergence.loc[convergence.table == "Table 1", "agreeing_digits"].min())
+    split = reproduction.energy_split()
+    ff_share = float((split.feedforward / split.isi).min())
 
     def entry(controller, quantity):
         return float(t2.loc[(t2.controller == controller) & (t2.quantity == quantity), "ours"].iloc[0])
 
     wins = {q: entry("bounded", q) < entry("cylindrical", q) for q in ("ISI", "RMSE(e)", "RMSE(e')")}
     return [
-        Claim("Table 1: ISI = 20682479 (bounded) and 20744258 (PD+ (4.8)).", "{ref}`tables-table1`", CAVEAT,
+        # agreement to 0.1 % holds, to 5 % holds with a caveat
+        Claim("Table 1: ISI = 20682479 (bounded) and 20744258 (PD+ (4.8)).", "{ref}`tables-table1`",
+              HOLDS if deviation1 < 1e-3 else CAVEAT if deviation1 < 0.05 else FAILS,
               f"ours {b.ours:.10g} and {p.ours:.10g} ({100 * b.relative_deviation:+.2f} %, "
-              f"{100 * p.relative_deviation:+.2f} %), converged to 9 digits."),
+              f"{100 * p.relative_deviation:+.2f} %), converged to {digits} digits."),
         Claim("The bounded controller needs significantly less control energy than PD+ (4.8).",
               "{ref}`claim-energy`", CAVEAT if ours > 0 else FAILS,
-              f"less by {100 * ours:.3f} % (the paper: {100 * theirs:.2f} %); the feedforward is over 99 % of both."),
+              f"less by {100 * ours:.3f} % (the paper: {100 * theirs:.2f} %); the feedforward is "
+              f"{100 * ff_share:.1f} % or more of both."),
         Claim("Table 2: the values of ISI, RMSE(e) and RMSE(e′) for the bounded and cylindrical controllers.",
               "{ref}`ledger-table2`", FAILS if worst > 0.05 else CAVEAT,
-              f"no reading reproduces all six; under the best-supported one the worst entry is off by {100 * worst:.1f} %."),
+              f"under the best-supported reading the worst entry is off by {100 * worst:.1f} % "
+              "(the ledger compares the other readings)."),
         Claim("The bounded controller beats (4.9)-(4.10) on ISI, RMSE(e) and RMSE(e′).", "{ref}`claim-cylindrical`",
               HOLDS if all(wins.values()) else FAILS,
               "lower " + ", ".join(k for k, v in wins.items() if v) + "; higher "
@@ -175,8 +207,9 @@ def _table_claims() -> list:
 
 def paper_claims() -> list:
     """Every claim in the introduction's table, each re-checked now."""
-    return [_model_claim(), _proof_claim("unbounded"), *_condition_claims()[:1], _proof_claim("bounded"),
-            *_condition_claims()[1:], *_tracking_claims(), _global_claim(), *_table_claims()]
+    theorem1_gains, theorem2_coverage = _condition_claims()
+    return [_model_claim(), _proof_claim("unbounded"), theorem1_gains, _proof_claim("bounded"),
+            theorem2_coverage, *_tracking_claims(), _global_claim(), *_table_claims()]
 
 
 @dataclasses.dataclass(frozen=True)

@@ -35,7 +35,8 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from . import paper
+from . import figures, paper
+from ._validation import positive_float
 from .controllers import (BoundedController, CylindricalController, PDPlusController,
                           UnboundedController)
 from .parameters import RobotParameters
@@ -494,6 +495,8 @@ def table2_candidates(runs: dict | None = None, horizons=None,
     if horizons is None:
         horizons = np.arange(10.0, t_end + 1e-9, 0.5)
     horizons = np.asarray(horizons, dtype=float)
+    if horizons.ndim != 1 or horizons.size == 0 or not np.all(np.isfinite(horizons) & (horizons > 0)):
+        raise ValueError(f"`horizons` must be a non-empty sequence of positive finite times, got {horizons!r}.")
     readings = sorted({k[0] for k in runs}, key=_INITIAL_READINGS.index)
     thirds = [k[2] for k in runs if k[1] == "cylindrical" and k[0] == readings[0]]
     frames = []
@@ -1016,14 +1019,14 @@ def tracking_summary(setup: str, *, late: float = 20.0, settle_tol: float = 0.01
     if setup not in paper.SETUPS:
         raise ValueError(f"`setup` must be one of {', '.join(paper.SETUPS)}, got {setup!r}.")
     s = paper.SETUPS[setup]
+    late = positive_float(late, "late")
     result = s.simulate(n_points=int(round(s.t_final * 10)) + 1, settle_tol=settle_tol)
     norm = np.linalg.norm(result.e, axis=1)
-    window = result.t >= s.t_final - late
-    half = result.t >= s.t_final / 2
-    slope = np.polyfit(result.t[half], np.log(norm[half]), 1)[0]
+    window = figures.window_mask(result.t, (max(0.0, s.t_final - late), s.t_final))
     out = {"e_initial": float(norm[0]), "e_final": float(np.linalg.norm(result.e_final)),
            "e_final_vector": result.e_final, "e_late_max": float(norm[window].max()),
-           "t_settle": result.t_settle, "decay_rate": float(-slope), "t_final": s.t_final}
+           "t_settle": result.t_settle, "decay_rate": figures.decay_rate(result, (s.t_final / 2, s.t_final)),
+           "t_final": s.t_final}
     if t_long is not None:
         longer = simulate(s.controller, s.q0, s.dq0, t_long, n_points=2, settle_tol=settle_tol)
         out["t_settle_long"] = longer.t_settle
