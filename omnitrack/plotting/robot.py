@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from .._validation import finite_float, positive_float, vector3
 from ..parameters import RobotParameters
-from ._inline import InlineFigure as _SchematicFigure
+from ._inline import new_figure as _new_figure
 
 __all__ = ["schematic_geometry", "robot_schematic"]
 
@@ -115,7 +115,7 @@ def robot_schematic(params: RobotParameters | None = None, pose=(0.5, 0.42, 0.35
     psi = finite_float(pose[2], "pose[2]")
     a, r = params.a, params.r
 
-    fig = _SchematicFigure(figsize=figsize, layout="constrained")
+    fig = _new_figure(figsize)
     ax = fig.subplots()
     # world frame
     span = np.max(np.abs(np.concatenate([centers, C[None, :]]))) + a + 0.05

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from matplotlib.ticker import NullLocator
-from ._inline import InlineFigure as _InlineFigure
+from ._inline import new_figure as _new_figure
 
 __all__ = ["condition_regions_figure", "error_norm_figure", "isi_sweep_figure",
            "fair_comparison_figure"]
@@ -50,7 +50,7 @@ def condition_regions_figure(sims: Sequence, boundaries: Sequence[tuple], titles
     if not (len(sims) == len(boundaries) == len(titles)) or len(sims) == 0:
         raise ValueError("`sims`, `boundaries` and `titles` must be non-empty and of equal length.")
     scale_labels = ["gain scale"] * len(sims) if scale_labels is None else list(scale_labels)
-    fig = _InlineFigure(figsize=(5.2 * len(sims), 4.4), layout="constrained")
+    fig = _new_figure((5.2 * len(sims), 4.4))
     axes = fig.subplots(1, len(sims), squeeze=False)[0]
     for ax, sim, (s_fine, h_fine), title, ylabel in zip(axes, sims, boundaries, titles, scale_labels):
         grid = sim.grid
@@ -116,7 +116,7 @@ def error_norm_figure(results: Sequence, labels: Sequence[str], *, settle_tol: f
     """
     if len(results) != len(labels) or not results:
         raise ValueError("`results` and `labels` must be non-empty and of equal length.")
-    fig = _InlineFigure(figsize=(8.0, 3.8), layout="constrained")
+    fig = _new_figure((8.0, 3.8))
     ax = fig.subplots()
     for res, label in zip(results, labels):
         ax.semilogy(res.t, np.maximum(np.linalg.norm(res.e, axis=1), 1e-12), lw=0.9, label=label)
@@ -140,7 +140,7 @@ def isi_sweep_figure(sweeps: Mapping[str, object]) -> Figure:
     """
     if not sweeps:
         raise ValueError("`sweeps` must map at least one controller to its gain sweep.")
-    fig = _InlineFigure(figsize=(12.0, 3.8), layout="constrained")
+    fig = _new_figure((12.0, 3.8))
     ax_isi, ax_st, ax_t = fig.subplots(1, 3)
     for kind, df in sweeps.items():
         color = _COLORS.get(kind)
@@ -185,7 +185,7 @@ def fair_comparison_figure(sweeps: Mapping[str, object], *, settle_targets: Sequ
     """
     if not sweeps:
         raise ValueError("`sweeps` must map at least one controller to its gain sweep.")
-    fig = _InlineFigure(figsize=(10.0, 3.9), layout="constrained")
+    fig = _new_figure((10.0, 3.9))
     ax_t, ax_p = fig.subplots(1, 2)
     for kind, df in sweeps.items():
         color = _COLORS.get(kind)

@@ -8,9 +8,10 @@ from __future__ import annotations
 from typing import Sequence
 
 import matplotlib as mpl
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
+
+from ._inline import new_figure
 
 __all__ = ["plot_lyapunov", "plot_rate_form_eigenvalue"]
 
@@ -69,8 +70,7 @@ def plot_lyapunov(values, *, eps=None, labels: Sequence[str] | None = None,
         eps_list = list(eps)
         if len(eps_list) != len(items):
             raise ValueError(f"`eps` has {len(eps_list)} entries for {len(items)} curves.")
-    fig = plt.figure(figsize=(10.0, 3.8), layout="constrained")
-    plt.close(fig)
+    fig = new_figure((10.0, 3.8))
     ax_v, ax_d = fig.subplots(1, 2)
     colors = mpl.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, (vals, label, eps_k) in enumerate(zip(items, labels, eps_list)):
@@ -123,8 +123,7 @@ def plot_rate_form_eigenvalue(t, largest, *, labels: Sequence[str] | None = None
     labels = [None] * rows.shape[0] if labels is None else list(labels)
     if len(labels) != rows.shape[0]:
         raise ValueError(f"`labels` has {len(labels)} entries for {rows.shape[0]} curves.")
-    fig = plt.figure(figsize=(7.0, 3.2), layout="constrained")
-    plt.close(fig)
+    fig = new_figure((7.0, 3.2))
     ax = fig.subplots()
     for row, label in zip(rows, labels):
         ax.plot(t, row, label=label)

@@ -530,9 +530,8 @@ def _horizons(t_final, band_edges, distance):
         raise ValueError(f"`t_final` must give one horizon per band ({edges.size - 1}), got {t_final!r}.")
     if np.any(~(horizons > 0)) or np.any(~np.isfinite(horizons)):
         raise ValueError(f"`t_final` must be positive and finite, got {t_final!r}.")
-    band = np.searchsorted(edges, distance, side="right") - 1
-    band = np.where(distance == edges[-1], edges.size - 2, band)
-    if np.any(band < 0) or np.any(band > edges.size - 2):
+    band = _bin_index(distance, edges)
+    if np.any(band < 0):
         raise ValueError("every position error must lie within [`band_edges`[0], `band_edges`[-1]].")
     return horizons[band], band
 
@@ -634,15 +633,14 @@ def run_batch(controller, init: InitialErrors, t_final, *, band_edges=None, wrap
         options["max_steps"] = max_steps
     n = len(init)
     k0 = np.zeros(n, int)
+    steps = None if period is None else int(round(period / _TWO_PI))
     if period is not None and wrap:
-        steps = int(round(period / _TWO_PI))
         k0 = steps * np.floor(init.angle_error / period + 0.5).astype(int)
     run = init.shift_angle(k0) if np.any(k0) else init
     out = _simulate_groups(controller, run, horizon, options)
     k1 = np.zeros(n, int)
     t_eq = out["t_settle"].copy()
     if period is not None:
-        steps = int(round(period / _TWO_PI))
         e_fin, de_fin = out["e_final"], out["de_final"]
         kk = steps * np.round(np.nan_to_num(e_fin[:, 2]) / period).astype(np.int64)
         off = np.sqrt(e_fin[:, 0] ** 2 + e_fin[:, 1] ** 2 + (e_fin[:, 2] - _TWO_PI * kk) ** 2)
