@@ -71,11 +71,8 @@ def feedforward_inputs(t, params: RobotParameters | None = None, reference=None)
     """
     params = _params(params, "params")
     reference = HarmonicReference.paper() if reference is None else reference
-    q0, dq0, ddq0 = reference.evaluate(np.asarray(t, dtype=float))
-    refs = tuple((q0[..., i], dq0[..., i], ddq0[..., i]) for i in range(3))
-    U0 = _kernels.feedforward(q0[..., 2], *refs, params.kernel_vector())
-    U0 = np.stack([np.broadcast_to(u, q0.shape[:-1]) for u in U0], axis=-1)
-    return np.einsum("...ij,...j->...i", input_matrix_inverse(q0[..., 2], params), U0)
+    t = np.asarray(t, dtype=float)
+    return _feedforward_at(t, reference.evaluate(t)[0][..., 2], params, reference)
 
 
 @dataclasses.dataclass(frozen=True)
