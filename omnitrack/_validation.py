@@ -41,6 +41,14 @@ def nonnegative_float(value, name: str) -> float:
     return number
 
 
+def integer(value, name: str, minimum: int = 1) -> int:
+    """Return ``value`` as an int ``>= minimum``; bools and non-integers are refused."""
+    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < minimum:
+        expected = {1: "a positive integer", 0: "a non-negative integer"}.get(minimum, f"an integer >= {minimum}")
+        raise ValueError(f"`{name}` must be {expected}, got {value!r}.")
+    return int(value)
+
+
 def vector3(value, name: str, *, nonnegative: bool = False, positive: bool = False) -> tuple:
     """Return ``value`` as a tuple of three finite floats, or raise naming ``name``."""
     try:

@@ -31,7 +31,7 @@ import numpy as np
 import sys
 
 from . import _kernels
-from ._validation import positive_float, states
+from ._validation import integer, positive_float, states
 from .controllers import ControlParts
 from .parameters import RobotParameters
 from .reference import CallableReference, HarmonicReference
@@ -230,8 +230,7 @@ def _check_t_eval(t_eval, n_points, t_final, default_points):
         raise ValueError("give either `t_eval` or `n_points`, not both.")
     if t_eval is None:
         n = default_points if n_points is None else n_points
-        if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 0:
-            raise ValueError(f"`n_points` must be a non-negative integer, got {n!r}.")
+        n = integer(n, "n_points", 0)
         return np.linspace(0.0, t_final, int(n)) if n >= 2 else np.array([t_final] * int(n))
     t_eval = np.asarray(t_eval, dtype=float)
     if t_eval.ndim != 1:
@@ -523,8 +522,7 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
         raise ValueError(f"`max_step` must be positive, got {max_step!r}.")
     settle_tol = positive_float(settle_tol, "settle_tol")
     blowup = positive_float(blowup, "blowup")
-    if not isinstance(max_steps, (int, np.integer)) or isinstance(max_steps, bool) or max_steps < 1:
-        raise ValueError(f"`max_steps` must be a positive integer, got {max_steps!r}.")
+    max_steps = integer(max_steps, "max_steps", 1)
     if on_failure not in ("raise", "record"):
         raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
     q0 = states(q0, "q0")

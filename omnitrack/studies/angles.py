@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .._validation import positive_float
+from .._validation import integer, positive_float
 from ..controllers import CylindricalController
 from . import atlas
 
@@ -83,8 +83,7 @@ def midpoint_grid(low: float, high: float, n: int) -> np.ndarray:
     >>> (midpoint_grid(-np.pi, np.pi, 4) / np.pi).tolist()
     [-0.75, -0.25, 0.25, 0.75]
     """
-    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
-        raise ValueError(f"`n` must be a positive integer, got {n!r}.")
+    n = integer(n, "n", 1)
     low, high = float(low), float(high)
     if not (math.isfinite(low) and math.isfinite(high) and low < high):
         raise ValueError(f"`low` < `high` must be finite, got {low!r}, {high!r}.")
@@ -317,8 +316,7 @@ def basin_edges(controller, family: AngleFamily, angle_errors, ks, t_final: floa
         raise ValueError("`angle_errors` and `ks` must be one-dimensional of one length.")
     if np.any(np.diff(x) <= 0):
         raise ValueError("`angle_errors` must be increasing.")
-    if not isinstance(iterations, (int, np.integer)) or iterations < 1:
-        raise ValueError(f"`iterations` must be a positive integer, got {iterations!r}.")
+    iterations = integer(iterations, "iterations", 1)
     where = np.flatnonzero(ks[1:] != ks[:-1])
     lo, hi = x[where].copy(), x[where + 1].copy()
     k_lo, k_hi = ks[where].copy(), ks[where + 1].copy()

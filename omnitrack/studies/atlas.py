@@ -39,7 +39,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .._validation import positive_float
+from .._validation import integer, positive_float
 from ..controllers import (BoundedController, CylindricalController, PDPlusController,
                            UnboundedController)
 from ..parameters import RobotParameters
@@ -201,10 +201,8 @@ def sample_initial_errors(n: int, seed: int, *, position_range: tuple = (0.01, 1
     >>> bool(np.all(sample_initial_errors(4, seed=1).q0 == init.q0))
     True
     """
-    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
-        raise ValueError(f"`n` must be a positive integer, got {n!r}.")
-    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
-        raise ValueError(f"`seed` must be a non-negative integer, got {seed!r}.")
+    n = integer(n, "n", 1)
+    seed = integer(seed, "seed", 0)
     lo, hi = _range(position_range, "position_range")
     velocity_max = positive_float(velocity_max, "velocity_max")
     angle_turns = positive_float(angle_turns, "angle_turns")

@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .. import _kernels
-from .._validation import finite_float, nonnegative_float, positive_float, states
+from .._validation import finite_float, integer, nonnegative_float, positive_float, states
 from ..controllers import (BoundedController, CylindricalController, PDPlusController,
                            UnboundedController, _Controller)
 from ..parameters import RobotParameters
@@ -387,8 +387,7 @@ def residual_grid(t_final: float = DEFAULT_T_FINAL, window: float = DEFAULT_WIND
     window = positive_float(window, "window")
     if window > t_final / 2:
         raise ValueError(f"`window` must be at most half of `t_final` ({t_final / 2:g}), got {window!r}.")
-    if not isinstance(n_window, (int, np.integer)) or isinstance(n_window, bool) or n_window < 4:
-        raise ValueError(f"`n_window` must be an integer >= 4, got {n_window!r}.")
+    n_window = integer(n_window, "n_window", 4)
     late = t_final - window + window * np.arange(int(n_window) + 1) / int(n_window)
     late[-1] = t_final
     return np.concatenate([[t_final / 4, t_final / 2], late])
@@ -550,8 +549,7 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
     limits = [math.inf if u is None else u for u in lists["input_limit"]]
     q_start = np.broadcast_to(starts["q0"], (n, 3))
     dq_start = np.broadcast_to(starts["dq0"], (n, 3))
-    if not isinstance(chunk, (int, np.integer)) or isinstance(chunk, bool) or chunk < 1:
-        raise ValueError(f"`chunk` must be a positive integer, got {chunk!r}.")
+    chunk = integer(chunk, "chunk", 1)
     grid = residual_grid(t_final, window, n_window)
     q_ref = reference.evaluate(grid)[0]
     rows = []
@@ -693,10 +691,8 @@ def tolerated_offset(controller, *, thresholds: Sequence[float] = (0.01, 0.1), b
         criteria.append(("bounded", math.nan))
     if not criteria:
         raise ValueError("no criterion: give `thresholds` or `bounded=True`.")
-    if not isinstance(n_alpha, (int, np.integer)) or isinstance(n_alpha, bool) or n_alpha < 1:
-        raise ValueError(f"`n_alpha` must be a positive integer, got {n_alpha!r}.")
-    if not isinstance(n_scan, (int, np.integer)) or isinstance(n_scan, bool) or n_scan < 2:
-        raise ValueError(f"`n_scan` must be an integer >= 2, got {n_scan!r}.")
+    n_alpha = integer(n_alpha, "n_alpha", 1)
+    n_scan = integer(n_scan, "n_scan", 2)
     d_min = positive_float(d_min, "d_min")
     d_max = positive_float(d_max, "d_max")
     if d_max <= d_min:

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from .. import _kernels
-from .._validation import positive_float
+from .._validation import integer, positive_float
 from ..controllers import BoundedController, CylindricalController, _Controller
 from ..model import input_matrix_inverse
 from ..parameters import RobotParameters
@@ -142,8 +142,7 @@ def feedforward_peak(params: RobotParameters | None = None, reference=None, *,
 
     params = _params(params, "params")
     period = positive_float(period, "period")
-    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 16:
-        raise ValueError(f"`n` must be an integer >= 16, got {n!r}.")
+    n = integer(n, "n", 16)
     t = period * np.arange(int(n)) / int(n)
     U = np.abs(feedforward_inputs(t, params, reference))
     dt = period / int(n)

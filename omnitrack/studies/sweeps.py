@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from .. import paper
-from .._validation import nonnegative_float, positive_float
+from .._validation import integer, nonnegative_float, positive_float
 from ..conditions import ConditionReport, theorem1_condition, theorem2_condition
 from ..controllers import BoundedController, PDPlusController, UnboundedController
 from ..parameters import RobotParameters
@@ -141,8 +141,7 @@ def demanding_initial_conditions(n_seeded: int = 6, *, seed: int = 2020,
     >>> ics.e0[1].round(4).tolist()
     [80.0, -100.0, -2.9954]
     """
-    if not isinstance(n_seeded, (int, np.integer)) or isinstance(n_seeded, bool) or n_seeded < 0:
-        raise ValueError(f"`n_seeded` must be a non-negative integer, got {n_seeded!r}.")
+    n_seeded = integer(n_seeded, "n_seeded", 0)
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool):
         raise TypeError(f"`seed` must be an integer, got {seed!r}.")
     spans = [nonnegative_float(v, name) for v, name in
@@ -574,8 +573,7 @@ def bisect_threshold(holds: Callable[[np.ndarray], np.ndarray], lo: float, hi: f
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise ValueError(f"`lo` and `hi` must be finite with lo < hi, got {lo!r} and {hi!r}.")
     xtol = positive_float(xtol, "xtol")
-    if not isinstance(points_per_round, (int, np.integer)) or points_per_round < 1:
-        raise ValueError(f"`points_per_round` must be a positive integer, got {points_per_round!r}.")
+    points_per_round = integer(points_per_round, "points_per_round", 1)
     xs, verdicts = [], []
 
     def evaluate(x):
