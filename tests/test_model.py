@@ -10,7 +10,7 @@ from scipy.integrate import simpson
 
 from omnitrack import (RobotParameters, forward_dynamics, gyro_damping_matrix, input_matrix,
                        input_matrix_inverse, kinetic_energy, mass_matrix, simulate, wheel_rate_matrix)
-from omnitrack import paper
+from omnitrack import _kernels, paper
 
 angles = st.floats(-50.0, 50.0, allow_nan=False)
 rates = st.floats(-100.0, 100.0, allow_nan=False)
@@ -62,6 +62,22 @@ def test_input_matrix_inverse(p, q3):
     np.testing.assert_allclose(P @ input_matrix_inverse(q3, p), np.eye(3), atol=1e-12)
     np.testing.assert_allclose(input_matrix_inverse(q3, p) @ P, np.eye(3), atol=1e-12)
     np.testing.assert_allclose(P @ P.T, np.diag([1.5, 1.5, 3 * p.a**2]), atol=1e-12)
+
+
+finite_inputs = st.floats(-1e4, 1e4, allow_nan=False)
+
+
+@given(robot_parameters(), angles, finite_inputs, finite_inputs, finite_inputs)
+def test_compiled_inverse_input_inverts_P(p, q3, v1, v2, v3):
+    """The kernel both simulation paths use for U = P^-1 v: P(q3) U must give v back.
+
+    P comes from ``input_matrix`` (the closed form of (2.6), built independently of the kernel's
+    sines and scale factors), so a kernel with a wrong scale in any column fails here.
+    """
+    U = np.array(_kernels.inverse_input(q3, v1, v2, v3, p.a), dtype=float)
+    v = np.array([v1, v2, v3])
+    scale = 1e-12 * (np.abs(v).max() / min(p.a, 1.0) + 1.0)
+    np.testing.assert_allclose(input_matrix(q3, p) @ U, v, rtol=0, atol=scale)
 
 
 @given(robot_parameters(), angles)
