@@ -1191,20 +1191,23 @@ def pdplus_initial_candidates() -> pd.DataFrame:
 
 
 def sign_convention_check(samples: int = 1000, seed: int = 0) -> pd.DataFrame:
-    r"""The sign and numbering conventions of the wheels change neither the closed loop nor the ISI.
+    r"""The sign and numbering conventions of the wheels do not change the ISI.
 
     Three changes of convention are applied to :math:`P` of (2.6): the sign of its third row,
     :math:`P' = \operatorname{diag}(1, 1, -1)\,P`; the positive direction of wheel 2,
     :math:`P' = P \operatorname{diag}(1, -1, 1)`; the order of the wheels, a permutation of the
     columns. Each controller computes its inputs as :math:`U' = P'^{-1} v` from the same
     generalized force :math:`v = U^{(0)} + U^{(1)} + U^{(2)}`, so the force on the robot,
-    :math:`P'U' = v`, is unchanged by construction; the table shows that the input norm, and with
-    it the ISI, is unchanged too. Sampled at random angles and forces.
+    :math:`P'U' = v`, is the same under every convention by construction (there is nothing to
+    measure). What is measured is the input norm :math:`\|U'\|`, and with it the ISI: each
+    :math:`U'` is found by a linear solve with :math:`P'`, independently of :math:`U`, at random
+    angles and forces.
 
     Returns
     -------
     pandas.DataFrame
-        One row per change: the largest relative change of the force and of :math:`\|U\|`.
+        One row per change: ``change`` and ``input_norm_change``, the largest relative change of
+        :math:`\|U\|` over the samples.
     """
     from .model import input_matrix
 
@@ -1220,10 +1223,8 @@ def sign_convention_check(samples: int = 1000, seed: int = 0) -> pd.DataFrame:
     rows = []
     for name, Pc in changes.items():
         Uc = np.linalg.solve(Pc, v[..., None])[..., 0]
-        force = np.einsum("nij,nj->ni", Pc, Uc)
-        rows.append((name, float(np.max(np.abs(force - v)) / np.max(np.abs(v))),
-                     float(np.max(np.abs(np.linalg.norm(Uc, axis=1) / np.linalg.norm(U, axis=1) - 1)))))
-    return pd.DataFrame(rows, columns=["change", "force_change", "input_norm_change"])
+        rows.append((name, float(np.max(np.abs(np.linalg.norm(Uc, axis=1) / np.linalg.norm(U, axis=1) - 1)))))
+    return pd.DataFrame(rows, columns=["change", "input_norm_change"])
 
 
 def presentable(frame: pd.DataFrame, percent: Sequence[str] = ("relative_deviation",),

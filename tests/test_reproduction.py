@@ -265,3 +265,12 @@ def test_energy_split_adds_up():
 def test_tracking_summary_rejects_unknown_setup():
     with pytest.raises(ValueError, match="`setup`"):
         R.tracking_summary("fig99")
+
+
+def test_sign_conventions_leave_the_input_norm_unchanged():
+    """Each change of convention in P leaves ||P^-1 v|| unchanged to rounding (at 1,000 samples)."""
+    table = R.sign_convention_check(samples=1000, seed=3)
+    assert list(table["change"]) == ["sign of the third row of P", "positive direction of wheel 2",
+                                     "order of the wheels (2, 3, 1)"]
+    assert table["input_norm_change"].max() < 1e-14
+
