@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 SETUP  := $(PYTHON) -m venv $(VENV) && $(BIN)/python -m pip install -q -r requirements.txt -e .
 NBVAL  := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg
 
-.PHONY: setup test book bench reproduce clean
+.PHONY: setup test book execute bench reproduce clean
 
 setup:
 	$(SETUP)
@@ -15,6 +15,12 @@ test: setup
 
 book: setup
 	$(BIN)/jupyter-book build --all -W -n --keep-going .
+
+# Re-execute every chapter and store its outputs (what the build renders and nbval compares).
+execute: setup
+	for nb in book/*.ipynb; do \
+	  $(BIN)/jupyter nbconvert --to notebook --execute --inplace --ExecutePreprocessor.timeout=900 $$nb || exit 1; \
+	done
 
 bench: setup
 	$(BIN)/python benchmarks/bench_simulation.py

@@ -5,8 +5,11 @@ copyright: "2026"
 only_build_toc_files: true
 exclude_patterns: [_build, .venv, venv, "**/.ipynb_checkpoints", .pytest_cache, .hypothesis, "*.egg-info", README.md, tests, benchmarks, reproduce-out, omnitrack, .ci]
 
+# The chapters are stored executed and the build renders those outputs. The test command (nbval)
+# re-executes every chapter and checks that it reproduces them; `make execute` re-executes and
+# stores every chapter after a change.
 execute:
-  execute_notebooks: force
+  execute_notebooks: "off"
   raise_on_error: true
   allow_errors: false
   timeout: 900
