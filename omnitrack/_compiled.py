@@ -1,8 +1,8 @@
 """Compiled closed-loop integrator: Dormand-Prince 8(5,3) on the augmented state.
 
 This module imports numba and is imported only when a simulation first needs it, so that
-``import omnitrack`` stays light. The method, its coefficients (taken from scipy), the error
-norm and the step-size control are those of :class:`scipy.integrate.DOP853`, and the dense output
+``import omnitrack`` stays light. The method, its coefficients (the public class attributes
+of :class:`scipy.integrate.DOP853`), the error norm and the step-size control are scipy's, and the dense output
 is its 7th-order interpolant; the right-hand side is ``_kernels.closed_loop_derivative`` with a
 harmonic reference. In the batch entry point every trajectory has its own adaptive step, so each
 one meets ``rtol``/``atol`` on its own, exactly as if integrated alone.
@@ -15,34 +15,30 @@ from __future__ import annotations
 import numba
 import numpy as np
 from numba.extending import register_jitable
-from scipy.integrate._ivp import dop853_coefficients as _coef
+from scipy.integrate import DOP853 as _DOP853
 
 from . import _kernels
 
 for _function in _kernels.KERNELS:
     register_jitable(_function)
 
-N_STAGES = 12
-A = np.ascontiguousarray(_coef.A[:N_STAGES, :N_STAGES])
-B = np.ascontiguousarray(_coef.B)
-C = np.ascontiguousarray(_coef.C[:N_STAGES])
-E3 = np.ascontiguousarray(_coef.E3)
-E5 = np.ascontiguousarray(_coef.E5)
-D = np.ascontiguousarray(_coef.D)
-A_EXTRA = np.ascontiguousarray(_coef.A[N_STAGES + 1:])
-C_EXTRA = np.ascontiguousarray(_coef.C[N_STAGES + 1:])
+N_STAGES = _DOP853.n_stages
+A = np.ascontiguousarray(_DOP853.A)
+B = np.ascontiguousarray(_DOP853.B)
+C = np.ascontiguousarray(_DOP853.C)
+E3 = np.ascontiguousarray(_DOP853.E3)
+E5 = np.ascontiguousarray(_DOP853.E5)
+D = np.ascontiguousarray(_DOP853.D)
+A_EXTRA = np.ascontiguousarray(_DOP853.A_EXTRA)
+C_EXTRA = np.ascontiguousarray(_DOP853.C_EXTRA)
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 ERROR_EXPONENT = -1.0 / 8.0
 
-# Status codes, also read by ``simulation.py``.
-OK = 0
-STEP_TOO_SMALL = 1
-NONFINITE = 2
-BLOWUP = 3
-MAX_STEPS = 4
+OK, STEP_TOO_SMALL, NONFINITE, BLOWUP, MAX_STEPS = (_kernels.OK, _kernels.STEP_TOO_SMALL, _kernels.NONFINITE,
+                                                   _kernels.BLOWUP, _kernels.MAX_STEPS)
 
 # Columns of the per-trajectory statistics array.
 STAT_STATUS, STAT_T_END, STAT_NFEV, STAT_NSTEPS, STAT_NREJECTED, STAT_T_SETTLE = range(6)

@@ -26,6 +26,14 @@ CYL_SIN = 0        # -gamma3 sin(e3)
 CYL_SIN_HALF = 1   # -gamma3 sin(e3 / 2)
 CYL_TWO_SIN_HALF = 2  # -2 gamma3 sin(e3 / 2)
 
+# Status of a run, shared by both integrators (``_compiled.py``, and the scipy path and the result
+# objects in ``simulation.py``).
+OK = 0
+STEP_TOO_SMALL = 1
+NONFINITE = 2
+BLOWUP = 3
+MAX_STEPS = 4
+
 N_AUG = 11  # q (3), q' (3), and five running integrals, see ``closed_loop_derivative``
 N_RUN = 15  # plant parameters (7), controller parameters (7), input bound (1)
 

@@ -44,8 +44,8 @@ __all__ = ["simulate", "SimulationResult", "BatchResult", "SolverStats", "Simula
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-10
 
-# Status codes of the compiled integrator (kept equal to ``_compiled``'s without importing it).
-_OK, _STEP_TOO_SMALL, _NONFINITE, _BLOWUP, _MAX_STEPS = range(5)
+_OK, _STEP_TOO_SMALL, _NONFINITE, _BLOWUP, _MAX_STEPS = (_kernels.OK, _kernels.STEP_TOO_SMALL, _kernels.NONFINITE,
+                                                        _kernels.BLOWUP, _kernels.MAX_STEPS)
 _STATUS_TEXT = {
     _STEP_TOO_SMALL: "the step size fell below 10 ulp of t (the solution varies too fast to follow)",
     _NONFINITE: "the state became non-finite (NaN or inf)",

@@ -1,0 +1,50 @@
+"""The Butcher tableau the compiled integrator runs is a consistent 8th-order Dormand-Prince 8(5,3).
+
+The integrator reads scipy's public ``scipy.integrate.DOP853`` class attributes. These tests pin
+what it needs of them by properties that hold for the method (Hairer, Norsett & Wanner, Solving
+ODEs I, section II.5) rather than by copying numbers: the quadrature order conditions of an
+8th-order method, row sums equal to the nodes, error weights that annihilate constants, and the
+dense-output stages inside the step.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from omnitrack import _compiled
+
+
+def test_shapes():
+    n = _compiled.N_STAGES
+    assert n == 12
+    assert _compiled.A.shape == (n, n) and _compiled.B.shape == (n,) and _compiled.C.shape == (n,)
+    assert _compiled.E3.shape == (n + 1,) and _compiled.E5.shape == (n + 1,)
+    assert _compiled.A_EXTRA.shape == (3, n + 4) and _compiled.C_EXTRA.shape == (3,)
+    assert _compiled.D.shape == (4, n + 4)
+
+
+@pytest.mark.parametrize("k", range(8))
+def test_quadrature_order_conditions(k):
+    """sum_i b_i c_i^k = 1/(k+1) for k = 0..7: the weights integrate polynomials of degree 7 exactly."""
+    assert math.isclose(float(_compiled.B @ _compiled.C**k), 1.0 / (k + 1), rel_tol=1e-13, abs_tol=1e-15)
+
+
+def test_order_is_not_higher_than_eight():
+    """The degree-8 condition fails (the method is of order 8, not 9): the test above can fail."""
+    assert abs(float(_compiled.B @ _compiled.C**8) - 1.0 / 9) > 1e-8
+
+
+def test_row_sums_are_the_nodes():
+    np.testing.assert_allclose(_compiled.A.sum(axis=1), _compiled.C, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(_compiled.A_EXTRA.sum(axis=1), _compiled.C_EXTRA, rtol=0, atol=1e-14)
+
+
+def test_explicit_and_error_estimators_vanish_on_constants():
+    assert np.all(np.triu(_compiled.A) == 0.0)
+    assert abs(_compiled.E5.sum()) < 1e-14 and abs(_compiled.E3.sum()) < 1e-14
+    assert np.any(_compiled.E5 != 0.0) and np.any(_compiled.E3 != 0.0)
+
+
+def test_dense_output_stages_lie_inside_the_step():
+    assert np.all((_compiled.C_EXTRA > 0) & (_compiled.C_EXTRA < 1))
+    assert _compiled.C[0] == 0.0 and _compiled.C[-1] == 1.0 and np.all((_compiled.C >= 0) & (_compiled.C <= 1))
