@@ -5,8 +5,9 @@ Importing omnitrack loads numpy and scipy only; numba is loaded by the first sim
 sympy only by :mod:`omnitrack.symbolic`, matplotlib only by :mod:`omnitrack.plotting`.
 """
 from .conditions import ConditionReport, theorem1_condition, theorem2_condition
-from .controllers import (CONTROLLERS, BoundedController, ControlParts, CylindricalController,
-                          PDPlusController, UnboundedController, make_controller)
+from .controllers import (CONTROLLERS, BoundedController, BuiltinController, ControlParts,
+                          CylindricalController, PDPlusController, UnboundedController, feedforward_at,
+                          make_controller)
 from .model import (forward_dynamics, gyro_damping_matrix, input_matrix, input_matrix_inverse,
                     kinetic_energy, mass_matrix, wheel_rate_matrix)
 from .parameters import RobotParameters
@@ -19,7 +20,7 @@ __all__ = [
     "mass_matrix", "gyro_damping_matrix", "input_matrix", "input_matrix_inverse", "wheel_rate_matrix",
     "forward_dynamics", "kinetic_energy", "WheelLevelModel",
     "UnboundedController", "BoundedController", "PDPlusController", "CylindricalController",
-    "ControlParts", "CONTROLLERS", "make_controller",
+    "BuiltinController", "ControlParts", "CONTROLLERS", "make_controller", "feedforward_at",
     "ConditionReport", "theorem1_condition", "theorem2_condition",
     "simulate", "SimulationResult", "BatchResult", "SolverStats", "SimulationError",
 ]

@@ -104,6 +104,11 @@ def harmonic_reference(t, ref):
             _harmonic_component(t, ref[2], ref[5], ref[8], ref[11], ref[14]))
 
 
+def axis_triples(q0, dq0, ddq0):
+    """The reference as the kernels take it: ``(q0_i, q0_i', q0_i'')`` for each axis i (last axis of the inputs)."""
+    return tuple((q0[..., i], dq0[..., i], ddq0[..., i]) for i in range(3))
+
+
 def feedforward(q3, r1, r2, r3, par):
     """``U0 = A(q3) q0'' + B(q3, q30') q0'``, Eq. (3.2), with ``r_i = (q0_i, q0_i', q0_i'')``."""
     a1, a2, a3 = mass_matrix_times(q3, r1[2], r2[2], r3[2], par)

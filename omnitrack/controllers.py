@@ -34,8 +34,48 @@ from . import _kernels
 from ._validation import vector3
 from .parameters import RobotParameters
 
-__all__ = ["ControlParts", "UnboundedController", "BoundedController", "PDPlusController",
-           "CylindricalController", "CONTROLLERS", "make_controller"]
+__all__ = ["ControlParts", "BuiltinController", "UnboundedController", "BoundedController",
+           "PDPlusController", "CylindricalController", "CONTROLLERS", "make_controller",
+           "feedforward_at"]
+
+
+def feedforward_at(t, q3, params: RobotParameters, reference) -> np.ndarray:
+    r"""The feedforward (3.2), :math:`U^{(0)} = A(q_3)\,\ddot q^{(0)}(t) + B(q_3, \dot q^{(0)}_3(t))\,\dot q^{(0)}(t)`.
+
+    The generalized force (before :math:`P^{-1}`) that every controller of the paper applies to
+    follow ``reference``, at times ``t`` with the robot's angle ``q3`` (not the reference's).
+
+    Parameters
+    ----------
+    t : array_like
+        Times, s.
+    q3 : array_like
+        The robot's angle at those times, rad; broadcast against ``t``.
+    params : RobotParameters
+        The parameters the feedforward is computed with (a controller's model of the robot).
+    reference : HarmonicReference or CallableReference
+        The reference :math:`q^{(0)}(t)`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        :math:`U^{(0)}`, N for rows 1-2 and N·m for row 3.
+
+    Examples
+    --------
+    On the reference of (4.2), with the robot on it at t = 0:
+
+    >>> from omnitrack import HarmonicReference, RobotParameters
+    >>> ref, p = HarmonicReference.paper(), RobotParameters.paper()
+    >>> U0 = feedforward_at(0.0, ref.evaluate(0.0)[0][2], p, ref)
+    >>> U0.shape
+    (3,)
+    """
+    q0, dq0, ddq0 = reference.evaluate(np.asarray(t, dtype=float))
+    q3 = np.asarray(q3, dtype=float)
+    U0 = _kernels.feedforward(q3, *_kernels.axis_triples(q0, dq0, ddq0), params.kernel_vector())
+    shape = np.broadcast_shapes(q3.shape, q0.shape[:-1])
+    return np.stack([np.broadcast_to(u, shape) for u in U0], axis=-1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,8 +121,12 @@ class ControlParts:
         return self._inputs(self.stabilizing)
 
 
-class _Controller:
-    """Shared evaluation of the feedforward and the stabilizing terms."""
+class BuiltinController:
+    """The base of the built-in controllers: the feedforward (3.2) plus stabilizing terms.
+
+    Each subclass names its law by ``kind``, which the compiled integrator evaluates; ``parts``
+    evaluates the same law with numpy.
+    """
 
     name: ClassVar[str]
     kind: ClassVar[int]
@@ -98,9 +142,7 @@ class _Controller:
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
         q0, dq0, ddq0 = reference.evaluate(t)
-        par = params.kernel_vector()
-        refs = tuple((q0[..., i], dq0[..., i], ddq0[..., i]) for i in range(3))
-        U0 = _kernels.feedforward(q[..., 2], *refs, par)
+        U0 = _kernels.feedforward(q[..., 2], *_kernels.axis_triples(q0, dq0, ddq0), params.kernel_vector())
         e = q - q0
         de = dq - dq0
         terms = _kernels.stabilizing_terms(self.kind, e[..., 0], e[..., 1], e[..., 2],
@@ -125,7 +167,7 @@ class _Controller:
 
 
 @dataclasses.dataclass(frozen=True)
-class UnboundedController(_Controller):
+class UnboundedController(BuiltinController):
     r"""PD+ with feedforward, Eqs. (3.1)-(3.2): :math:`U^{(1)} = -\mu \dot e`, :math:`U^{(2)} = -\gamma e`.
 
     Parameters
@@ -161,7 +203,7 @@ class UnboundedController(_Controller):
 
 
 @dataclasses.dataclass(frozen=True)
-class _PositionFeedbackController(_Controller):
+class _PositionFeedbackController(BuiltinController):
     gamma: tuple
 
     def __post_init__(self) -> None:
@@ -196,7 +238,7 @@ _THIRD_READINGS = {"sin": _kernels.CYL_SIN, "sin_half": _kernels.CYL_SIN_HALF,
 
 
 @dataclasses.dataclass(frozen=True)
-class CylindricalController(_Controller):
+class CylindricalController(BuiltinController):
     r"""The controller (4.9)-(4.10) of [6] of the paper, built in a cylindrical phase space.
 
     :math:`U^{(2)}_j = -\gamma_j \arctan e_j` for j = 1, 2 and, for the angle, one of the

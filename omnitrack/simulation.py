@@ -271,8 +271,8 @@ def _check_limits(input_limit, n, batch):
 
 
 def _check_controllers(controller, n):
-    from .controllers import _Controller
-    items, many = _as_list(controller, n, "controller", (_Controller,))
+    from .controllers import BuiltinController
+    items, many = _as_list(controller, n, "controller", (BuiltinController,))
     kinds = {type(c) for c in items}
     if len(kinds) > 1:
         raise ValueError("all entries of `controller` must be of one controller type, got "
@@ -377,9 +377,8 @@ def _scipy_rhs(par, gains, reference, kind):
 
     def rhs(t, flat):
         s = flat.reshape(n, _kernels.N_AUG)
-        q0, dq0, ddq0 = reference.evaluate(t)
-        refs = tuple((q0[i], dq0[i], ddq0[i]) for i in range(3))
-        d = _kernels.closed_loop_derivative(*(s[:, i] for i in range(6)), *refs, par_t, kind, gains_t)
+        rows = _kernels.axis_triples(*reference.evaluate(t))
+        d = _kernels.closed_loop_derivative(*(s[:, i] for i in range(6)), *rows, par_t, kind, gains_t)
         return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
 
     return rhs

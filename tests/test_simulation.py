@@ -386,7 +386,7 @@ BAD_INPUTS = [
     (dict(params="paper"), TypeError, r"`params` must be a RobotParameters or a sequence"),
     (dict(params=[RobotParameters.paper()]), ValueError, r"a sequence of `params` needs q0 of shape \(N, 3\)"),
     (dict(controller=[CTRL]), ValueError, r"a sequence of controllers needs q0 of shape \(N, 3\)"),
-    (dict(controller="bounded"), TypeError, r"`controller` must be a _Controller or a sequence"),
+    (dict(controller="bounded"), TypeError, r"`controller` must be a BuiltinController or a sequence"),
     (dict(reference=lambda t: t), TypeError, r"`reference` must be a HarmonicReference or a CallableReference"),
 ]
 

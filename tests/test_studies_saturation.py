@@ -13,6 +13,7 @@ from hypothesis import given, strategies as st
 
 from omnitrack import (BoundedController, CylindricalController, PDPlusController, UnboundedController,
                        gyro_damping_matrix, input_matrix, input_matrix_inverse, mass_matrix, paper, simulate)
+from omnitrack import feedforward_at, input_matrix_inverse
 from omnitrack.studies import mismatch, saturation
 
 times = st.floats(0.0, 100.0, allow_nan=False)
@@ -57,13 +58,19 @@ def test_feedforward_peak_rejects_bad_input():
         saturation.feedforward_peak("paper")
 
 
+def _feedforward_inputs(t, q3, params, reference):
+    """P^-1(q3) U0 through the public model and feedforward functions."""
+    U0 = feedforward_at(t, q3, params, reference)
+    return np.einsum("...ij,...j->...i", input_matrix_inverse(np.broadcast_to(q3, U0.shape[:-1]), params), U0)
+
+
 def test_feedforward_bound_covers_every_angle(params, reference, peak):
     bound = saturation.feedforward_bound(params)
     assert bound.limit >= peak.limit
     t, q3 = np.meshgrid(np.linspace(0, 2 * np.pi, 700), np.linspace(0, 2 * np.pi, 300), indexing="ij")
-    dense = np.abs(saturation._feedforward_at(t, q3, params, reference)).max()
+    dense = np.abs(_feedforward_inputs(t, q3, params, reference)).max()
     assert bound.limit >= dense and bound.limit == pytest.approx(dense, rel=1e-4)
-    at = saturation._feedforward_at(bound.time, bound.angle, params, reference)
+    at = _feedforward_inputs(bound.time, bound.angle, params, reference)
     assert abs(at[bound.wheel - 1]) == pytest.approx(bound.limit, rel=1e-12)
 
 

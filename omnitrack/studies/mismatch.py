@@ -29,10 +29,9 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from .. import _kernels
 from .._validation import finite_float, integer, nonnegative_float, positive_float, states
 from ..controllers import (BoundedController, CylindricalController, PDPlusController,
-                           UnboundedController, _Controller)
+                           UnboundedController, BuiltinController, feedforward_at)
 from ..parameters import RobotParameters
 from ..reference import HarmonicReference
 from ..simulation import simulate
@@ -231,11 +230,8 @@ def missing_feedforward(t, plant: RobotParameters, model: RobotParameters, refer
     plant = _params(plant, "plant")
     model = _params(model, "model")
     reference = HarmonicReference.paper() if reference is None else reference
-    q0, dq0, ddq0 = reference.evaluate(np.asarray(t, dtype=float))
-    refs = tuple((q0[..., i], dq0[..., i], ddq0[..., i]) for i in range(3))
-    need = _kernels.feedforward(q0[..., 2], *refs, plant.kernel_vector())
-    give = _kernels.feedforward(q0[..., 2], *refs, model.kernel_vector())
-    return np.stack([np.broadcast_to(n - g, q0.shape[:-1]) for n, g in zip(need, give)], axis=-1)
+    q3 = reference.evaluate(np.asarray(t, dtype=float))[0][..., 2]
+    return feedforward_at(t, q3, plant, reference) - feedforward_at(t, q3, model, reference)
 
 
 # --------------------------------------------------------------------------- spectra
@@ -361,7 +357,7 @@ def linear_angle_amplitude(controller, params: RobotParameters | None = None, *,
     0.1271
     """
     params = _params(params, "params")
-    if not isinstance(controller, _Controller):
+    if not isinstance(controller, BuiltinController):
         raise TypeError(f"`controller` must be a controller, got {controller!r}.")
     torque = nonnegative_float(torque, "torque")
     omega = positive_float(omega, "omega")
@@ -542,7 +538,7 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
     n = next(iter(lengths.values()), 1)
     lists = {k: (_batch(v, k) if k in lengths else [v] * n) for k, v in inputs.items()}
     for c in lists["controller"]:
-        if not isinstance(c, _Controller):
+        if not isinstance(c, BuiltinController):
             raise TypeError(f"`controller` must be a controller or a sequence of them, got {c!r}.")
     plants = lists["params"]
     models = [p if m is None else m for p, m in zip(plants, lists["controller_params"])]

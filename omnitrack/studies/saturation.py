@@ -23,9 +23,8 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from .. import _kernels
 from .._validation import integer, positive_float
-from ..controllers import BoundedController, CylindricalController, _Controller
+from ..controllers import BoundedController, BuiltinController, CylindricalController, feedforward_at
 from ..model import input_matrix_inverse
 from ..parameters import RobotParameters
 from ..reference import HarmonicReference
@@ -72,7 +71,7 @@ def feedforward_inputs(t, params: RobotParameters | None = None, reference=None)
     params = _params(params, "params")
     reference = HarmonicReference.paper() if reference is None else reference
     t = np.asarray(t, dtype=float)
-    return _feedforward_at(t, reference.evaluate(t)[0][..., 2], params, reference)
+    return _feedforward_inputs_at(t, reference.evaluate(t)[0][..., 2], params, reference)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,14 +181,11 @@ class FeedforwardBound:
     angle: float
 
 
-def _feedforward_at(t, q3, params, reference):
-    q0, dq0, ddq0 = reference.evaluate(np.asarray(t, dtype=float))
-    q3 = np.asarray(q3, dtype=float)
-    refs = tuple((q0[..., i], dq0[..., i], ddq0[..., i]) for i in range(3))
-    U0 = _kernels.feedforward(q3, *refs, params.kernel_vector())
-    shape = np.broadcast_shapes(q3.shape, q0.shape[:-1])
-    U0 = np.stack([np.broadcast_to(u, shape) for u in U0], axis=-1)
-    return np.einsum("...ij,...j->...i", input_matrix_inverse(np.broadcast_to(q3, shape), params), U0)
+def _feedforward_inputs_at(t, q3, params, reference):
+    """The wheel inputs of the feedforward alone, P^-1(q3) U0, at times ``t`` and angles ``q3``."""
+    U0 = feedforward_at(t, q3, params, reference)
+    q3 = np.broadcast_to(np.asarray(q3, dtype=float), U0.shape[:-1])
+    return np.einsum("...ij,...j->...i", input_matrix_inverse(q3, params), U0)
 
 
 def feedforward_bound(params: RobotParameters | None = None, reference=None, *,
@@ -229,11 +225,11 @@ def feedforward_bound(params: RobotParameters | None = None, reference=None, *,
     t = period * np.arange(int(n_t)) / int(n_t)
     q3 = 2.0 * math.pi * np.arange(int(n_angle)) / int(n_angle)
     grid_t, grid_q3 = np.meshgrid(t, q3, indexing="ij")
-    U = np.abs(_feedforward_at(grid_t, grid_q3, params, reference))
+    U = np.abs(_feedforward_inputs_at(grid_t, grid_q3, params, reference))
     best = None
     for j in range(3):
         k = np.unravel_index(int(np.argmax(U[..., j])), grid_t.shape)
-        found = minimize(lambda x: -abs(float(_feedforward_at(x[0], x[1], params, reference)[j])),
+        found = minimize(lambda x: -abs(float(_feedforward_inputs_at(x[0], x[1], params, reference)[j])),
                          x0=[grid_t[k], grid_q3[k]], method="Nelder-Mead",
                          options={"xatol": 1e-10, "fatol": 1e-10, "maxiter": 2000})
         value, x = -float(found.fun), found.x
@@ -353,7 +349,7 @@ def saturated_runs(controllers: dict, limits, q0, dq0, t_final: float, *,
     params = _params(params, "params")
     frames = []
     for name, controller in controllers.items():
-        if not isinstance(controller, _Controller):
+        if not isinstance(controller, BuiltinController):
             raise TypeError(f"`controllers[{name!r}]` must be a controller, got {controller!r}.")
         res = simulate(controller, np.tile(q0, (limits.size, 1)), dq0, t_final, params=params,
                        input_limit=list(limits), rtol=rtol, atol=atol, settle_tol=settle_tol,
@@ -478,7 +474,7 @@ def reach(controller, limits, directions=DEFAULT_DIRECTIONS, *, t_final: float =
         ``r_min``), ``fails_at`` (smallest found not to settle; NaN if none), ``t_settle_at_reach``
         (s), ``runs``.
     """
-    if not isinstance(controller, _Controller):
+    if not isinstance(controller, BuiltinController):
         raise TypeError(f"`controller` must be a controller, got {controller!r}.")
     limits = _limits(limits)
     directions = np.atleast_1d(np.asarray(directions, dtype=float))
