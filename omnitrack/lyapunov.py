@@ -14,11 +14,18 @@ those of :func:`omnitrack.symbolic.world_frame_matrices`.
 
 - :func:`error_dynamics`: the error equations (3.5) and (3.18);
 - :func:`lyapunov_function`: (3.7) and (3.20), with :func:`arctan_integral`;
-- :func:`lyapunov_derivative_steps`: the chain (3.8)-(3.12), and (3.21);
+- :func:`lyapunov_derivative_steps`: the chain (3.8)-(3.12), and (3.21): the derivative along
+  solutions derived by sympy, the paper's intermediate formulas typed from the paper;
 - :func:`cross_term_coefficients`: the coefficients bounded in (3.13) and (3.22);
+- :func:`rate_form_coefficients`, :func:`cross_term_bound`, :func:`derivative_bound`,
+  :func:`diagonal_from_derivative`: the step from (3.12) to (3.13) carried out by sympy on the
+  derived derivative, to compare with the typed forms;
 - :func:`quadratic_form`, :func:`quadratic_form_matrix`, :func:`psd_conditions`,
-  :func:`condition_expression`, :func:`theorem2_damping_set`: the forms (3.15) and (3.24)
-  and the conditions (3.3) and (3.19) they give.
+  :func:`condition_expression`, :func:`theorem2_damping_set`: the forms (3.13), (3.15), (3.22) and
+  (3.24) as printed, and the conditions (3.3) and (3.19) they give.
+
+Identities between these expressions are decided by :func:`omnitrack.symbolic.trig_reduce` (an
+exact normal form), never by ``simplify``.
 
 **Numeric part.** :func:`lyapunov_values` evaluates (3.7) or (3.20) and the exact derivative
 (3.12) along a :class:`~omnitrack.simulation.SimulationResult`;
@@ -37,7 +44,8 @@ from .symbolic import derived_parameters, world_frame_matrices
 
 __all__ = ["KINDS", "SYMBOLS", "ErrorDynamics", "error_dynamics", "arctan_integral",
            "lyapunov_function", "time_derivative", "lyapunov_derivative_steps",
-           "cross_term_coefficients", "quadratic_form", "form_coefficients", "quadratic_form_matrix",
+           "cross_term_coefficients", "rate_form_coefficients", "cross_term_bound", "derivative_bound",
+           "form_symbol_values", "diagonal_from_derivative", "quadratic_form", "form_coefficients", "quadratic_form_matrix",
            "psd_conditions", "condition_expression", "theorem2_damping_set", "LyapunovValues", "lyapunov_values",
            "derivative_form_matrix"]
 
@@ -264,10 +272,25 @@ def lyapunov_function(kind: str = "unbounded") -> sp.Expr:
     return kinetic + potential
 
 
-def _paper_312(mu):
-    """The scalar form (3.12) with velocity gains ``mu`` (three sympy expressions)."""
+def _printed_matrices():
+    r"""The matrices of (3.9)-(3.11) as the paper prints them, at :math:`q_3 = q^{(0)}_3 + e_3`.
+
+    ``dA``: :math:`\partial A/\partial q_3 = \begin{pmatrix} 0&0&-c\\0&0&-s\\-c&-s&0 \end{pmatrix}`;
+    ``G``: :math:`\begin{pmatrix} 0&m_2&-c\\-m_2&0&-s\\0&0&0 \end{pmatrix}`, with
+    :math:`c = m_0 d\cos(\alpha + q_3)`, :math:`s = m_0 d\sin(\alpha + q_3)`.
+    """
     p = derived_parameters()
-    q3 = _q0[2] + _e[2]
+    angle = _MODEL_SYMBOLS["alpha"] + _q0[2] + _e[2]
+    m0d = _MODEL_SYMBOLS["m0"] * _MODEL_SYMBOLS["d"]
+    c, s, m2 = m0d * sp.cos(angle), m0d * sp.sin(angle), p["m2"]
+    dA = sp.Matrix([[0, 0, -c], [0, 0, -s], [-c, -s, 0]])
+    G = sp.Matrix([[0, m2, -c], [-m2, 0, -s], [0, 0, 0]])
+    return dA, G
+
+
+def _paper_312(mu):
+    """The scalar form (3.12) with velocity gains ``mu``, typed from the paper."""
+    p = derived_parameters()
     m0, d, alpha = _MODEL_SYMBOLS["m0"], _MODEL_SYMBOLS["d"], _MODEL_SYMBOLS["alpha"]
     h, m2 = p["h"], p["m2"]
     de1, de2, de3 = _de
@@ -279,40 +302,47 @@ def _paper_312(mu):
 
 @functools.lru_cache(maxsize=None)
 def lyapunov_derivative_steps(kind: str = "unbounded") -> dict:
-    r"""The chain of expressions for :math:`\dot V` in the proofs of Theorems 1 and 2.
+    r"""The expressions for :math:`\dot V` in the proofs of Theorems 1 and 2, each computed on its own.
 
-    Keys and the equations they hold (``"unbounded"``; for ``"bounded"`` the first key is
-    ``"3.21"`` and every later one has :math:`\mu = 0`, as the paper states):
+    Two kinds of entry: those **derived** by sympy from :func:`lyapunov_function` and
+    :func:`error_dynamics`, and those **typed** from the paper's printed formulas (with the printed
+    matrices :math:`\partial A/\partial q_3` and G, not the ones of the model). Comparing a derived
+    entry with a typed one is a check of the paper's step. Keys (``"unbounded"``; for
+    ``"bounded"`` the second and third keys are ``"3.21"`` and ``"3.21 with (3.18)"``, and every
+    typed entry has :math:`\mu = 0`, as the paper states):
 
-    ``"dV/dt"``
-        sympy's own time derivative of :func:`lyapunov_function` along solutions
-        (:func:`time_derivative`), with :math:`\ddot e` still present;
-    ``"3.8"`` (``"3.21"``)
-        the paper's form :math:`\tfrac12 \dot e^T \dot A \dot e + \dot e^T A \ddot e
-        + \sum_j \gamma_j e_j \dot e_j` (resp. :math:`\ldots + \sum_j \gamma_j \dot e_j \arctan e_j`)
-        with :math:`\dot A = \dot q_3\, \partial A/\partial q_3`;
-    ``"3.8 with (3.5)"``
-        (3.8) with :math:`A\ddot e` replaced by the right side ``acceleration`` of
-        :func:`error_dynamics` (exact: (3.8) is linear in :math:`\ddot e` with gradient
-        :math:`A\dot e`);
-    ``"3.9"``
-        :math:`\tfrac12\dot q_3\,\dot e^T \tfrac{\partial A}{\partial q_3}\dot e
-        - \dot e_3\,\dot e^T G\,\dot q^{(0)} - \dot q_3\,\dot e^T G\,\dot e
-        - \dot e^T \operatorname{diag}(h+\mu_1, h+\mu_2, 2a^2h+\mu_3)\,\dot e`;
-    ``"3.10"``
+    ``"dV/dt"`` (derived)
+        sympy's time derivative of :func:`lyapunov_function` along solutions
+        (:func:`time_derivative`, the chain rule on functions of t), :math:`\ddot e` still present;
+    ``"3.8"`` (``"3.21"``) (typed)
+        :math:`\tfrac12\dot q_3\,\dot e^T \tfrac{\partial A}{\partial q_3}\dot e + \dot e^T A \ddot e
+        + \sum_j \gamma_j e_j \dot e_j` (resp. :math:`\ldots + \sum_j \gamma_j \dot e_j \arctan e_j`),
+        :math:`\dot q_3 = \dot q^{(0)}_3 + \dot e_3`;
+    ``"3.8 with (3.5)"`` (``"3.21 with (3.18)"``)
+        the typed (3.8) with :math:`A\ddot e` replaced by the right side of the error equation,
+        :math:`w = -B\dot e - f\dot e_3 + U^{(1)} + U^{(2)}` (``acceleration`` of
+        :func:`error_dynamics`);
+    ``"3.9"`` (derived)
+        :math:`\dot V` along solutions of (3.5) (resp. (3.18)): ``"dV/dt"`` has the gradient
+        :math:`A\dot e` in :math:`\ddot e` (checked here; a ``RuntimeError`` otherwise), so along
+        solutions :math:`\dot e^T A\ddot e = \dot e^T w` and
+        :math:`\dot V = \text{"dV/dt"}|_{\ddot e = 0} + \dot e^T w`;
+    ``"3.10"`` (typed)
         the left side of (3.10), :math:`\tfrac12\dot q_3\,\dot e^T \tfrac{\partial A}{\partial q_3}\dot e
-        - \dot q_3\,\dot e^T G\,\dot e` (identically 0);
-    ``"3.11"``
-        :math:`-\dot e_3\,\dot e^T G\,\dot q^{(0)} - \dot e^T \operatorname{diag}(\ldots)\,\dot e`;
-    ``"3.12"``
+        - \dot q_3\,\dot e^T G\,\dot e` (which the paper says is 0);
+    ``"3.11"`` (typed)
+        :math:`-\dot e_3\,\dot e^T G\,\dot q^{(0)} - \dot e^T \operatorname{diag}(h+\mu_1, h+\mu_2,
+        2a^2h+\mu_3)\,\dot e`;
+    ``"3.12"`` (typed)
         .. math::
 
             -(h+\mu_1)\dot e_1^2 - (h+\mu_2)\dot e_2^2 - (2a^2h+\mu_3)\dot e_3^2
             + \big(m_0 d\,\dot q^{(0)}_3\cos(\alpha+q_3) - m_2\dot q^{(0)}_2\big)\dot e_1\dot e_3
             + \big(m_2\dot q^{(0)}_1 + m_0 d\,\dot q^{(0)}_3\sin(\alpha+q_3)\big)\dot e_2\dot e_3 .
 
-    Each value is a sympy expression; the book and ``tests/test_lyapunov.py`` verify that
-    consecutive steps are identical.
+    The proof's steps are then: ``"dV/dt"`` = ``"3.8"``; ``"3.8 with (3.5)"`` = ``"3.9"``;
+    ``"3.10"`` = 0; ``"3.9"`` - ``"3.10"`` = ``"3.11"``; ``"3.11"`` = ``"3.12"``. The book and
+    ``tests/test_lyapunov.py`` verify them with :func:`omnitrack.symbolic.trig_reduce`.
 
     Examples
     --------
@@ -322,35 +352,39 @@ def lyapunov_derivative_steps(kind: str = "unbounded") -> dict:
     """
     kind = _check_kind(kind)
     ed = error_dynamics(kind)
-    A, G = ed.A, ed.G
+    A = ed.A
     de, dde, dq0 = _vec(_de), _vec(_dde), _vec(_dq0)
     dq3 = _dq0[2] + _de[2]
     mu = _mu if kind == "unbounded" else (0, 0, 0)
-    dA = A.diff(_e[2])  # = dA/dq3, since A depends on q3 = q30 + e3 only
+    dA_printed, G_printed = _printed_matrices()
+    # (3.8) / (3.21) as printed
     if kind == "unbounded":
         potential_rate = sum(_gamma[i] * _e[i] * _de[i] for i in range(3))
     else:
         potential_rate = sum(_gamma[i] * _de[i] * sp.atan(_e[i]) for i in range(3))
-    kinetic_rate = dq3 * (de.T * dA * de)[0, 0] / 2
+    kinetic_rate = dq3 * (de.T * dA_printed * de)[0, 0] / 2
     first = kinetic_rate + (de.T * A * dde)[0, 0] + potential_rate
-    gradient = sp.Matrix([first.diff(x) for x in _dde])
-    if sp.expand(gradient - A * de) != sp.zeros(3, 1):  # pragma: no cover - structural guard
-        raise RuntimeError("(3.8) is not linear in e'' with gradient A e'; the elimination below "
-                           "would be invalid.")
     eliminated = kinetic_rate + (de.T * ed.acceleration)[0, 0] + potential_rate
+    # V' along solutions, from sympy's chain rule: the e''-part is e'^T A e'' = e'^T w
+    derivative = time_derivative(lyapunov_function(kind))
+    gradient = sp.Matrix([derivative.diff(x) for x in _dde])
+    if sp.expand(gradient - A * de) != sp.zeros(3, 1):  # pragma: no cover - structural guard
+        raise RuntimeError("dV/dt is not linear in e'' with gradient A e'; e'' cannot be eliminated "
+                           "through e'^T A e''.")
+    along = derivative.xreplace({x: 0 for x in _dde}) + (de.T * ed.acceleration)[0, 0]
+    # (3.10) and (3.11) as printed
     p = derived_parameters()
-    D = sp.diag(p["h"] + mu[0], p["h"] + mu[1], 2 * _a**2 * p["h"] + mu[2])
-    eq310 = kinetic_rate - dq3 * (de.T * G * de)[0, 0]
-    eq311 = -_de[2] * (de.T * G * dq0)[0, 0] - (de.T * D * de)[0, 0]
-    eq39 = eq310 + eq311
-    return {"dV/dt": time_derivative(lyapunov_function(kind)),
+    damping = sp.diag(p["h"] + mu[0], p["h"] + mu[1], 2 * _a**2 * p["h"] + mu[2])
+    eq310 = dq3 * (de.T * dA_printed * de)[0, 0] / 2 - dq3 * (de.T * G_printed * de)[0, 0]
+    eq311 = -_de[2] * (de.T * G_printed * dq0)[0, 0] - (de.T * damping * de)[0, 0]
+    return {"dV/dt": derivative,
             "3.8" if kind == "unbounded" else "3.21": first,
             "3.8 with (3.5)" if kind == "unbounded" else "3.21 with (3.18)": eliminated,
-            "3.9": eq39, "3.10": eq310, "3.11": eq311, "3.12": _paper_312(mu)}
+            "3.9": along, "3.10": eq310, "3.11": eq311, "3.12": _paper_312(mu)}
 
 
 def cross_term_coefficients() -> tuple:
-    r"""The coefficients of :math:`\dot e_1\dot e_3` and :math:`\dot e_2\dot e_3` in (3.12).
+    r"""The coefficients of :math:`\dot e_1\dot e_3` and :math:`\dot e_2\dot e_3` in (3.12) as printed.
 
     .. math::
 
@@ -358,7 +392,8 @@ def cross_term_coefficients() -> tuple:
         k_{23} = m_2 \dot q^{(0)}_1 + m_0 d\,\dot q^{(0)}_3 \sin(\alpha + q_3).
 
     With the bounds (2.7) each has absolute value at most
-    :math:`K = m_0 d\,\eta_2 + m_2\eta_1` (the step to (3.13)).
+    :math:`K = m_0 d\,\eta_2 + m_2\eta_1` (the step to (3.13)). The same coefficients of the
+    derived :math:`\dot V` are ``rate_form_coefficients(lyapunov_derivative_steps()["3.9"])``.
 
     Returns
     -------
@@ -368,39 +403,177 @@ def cross_term_coefficients() -> tuple:
     return (expr.coeff(_de[0]).coeff(_de[2]), expr.coeff(_de[1]).coeff(_de[2]))
 
 
+# --------------------------------------------------------------------------- from (3.12) to (3.13)
+def rate_form_coefficients(expr) -> dict:
+    r"""The coefficients of a quadratic form in the error rates :math:`\dot e`.
+
+    ``expr`` must be a homogeneous polynomial of degree 2 in ``de1, de2, de3`` (after expansion;
+    its coefficients may contain anything else). Returns ``{(i, j): coefficient}`` for
+    :math:`0 \le i \le j \le 2`, the coefficient of :math:`\dot e_{i+1}\dot e_{j+1}` (0 where
+    absent).
+
+    Raises
+    ------
+    ValueError
+        If ``expr`` has a term that is not of degree 2 in the error rates.
+
+    Examples
+    --------
+    >>> de1, de3 = SYMBOLS["de1"], SYMBOLS["de3"]
+    >>> rate_form_coefficients(-2 * de1**2 + 5 * de1 * de3)[(0, 2)]
+    5
+    """
+    poly = sp.Poly(sp.expand(expr), *_de)
+    bad = [m for m in poly.monoms() if sum(m) != 2]
+    if bad:
+        raise ValueError(f"`expr` is not a quadratic form in the error rates: it has terms of degree "
+                         f"{sorted({sum(m) for m in bad})} in de1, de2, de3.")
+    out = {(i, j): sp.S.Zero for i in range(3) for j in range(i, 3)}
+    for monom, coeff in poly.terms():
+        i, j = [k for k in range(3) for _ in range(monom[k])]
+        out[(i, j)] = sp.expand(coeff)
+    return out
+
+
+def cross_term_bound(coefficient) -> sp.Expr:
+    r"""The bound on :math:`|k|` that the triangle inequality and (2.7) give, term by term.
+
+    ``coefficient`` is expanded into terms :math:`c\,t\,\dot q^{(0)}_j`, each with a factor c free of
+    the state and the reference, at most one sine or cosine t and one reference rate; each term
+    contributes :math:`|c|\,\eta(j)` with :math:`\eta(1) = \eta(2) = \eta_1`,
+    :math:`\eta(3) = \eta_2` (the bounds (2.7)), since :math:`|t| \le 1`. A term without a reference
+    rate contributes :math:`|c|`. For a coefficient of (3.12) this is the proof's step to (3.13).
+
+    Raises
+    ------
+    ValueError
+        If a term has another shape (a product of two rates, two sines, a state variable ...).
+
+    Examples
+    --------
+    >>> k13, _ = cross_term_coefficients()
+    >>> cross_term_bound(k13)
+    d*eta2*m0 + 3*eta1*m1*rho3**2/(2*r**2)
+    """
+    eta = {_dq0[0]: _eta1, _dq0[1]: _eta1, _dq0[2]: _eta2}
+    state = set(_e) | set(_de) | set(_dde) | set(_q0) | set(_ddq0)
+    total = sp.S.Zero
+    for term in sp.Add.make_args(sp.expand(coefficient)):
+        factors = sp.Mul.make_args(term)
+        rates = [f for f in factors if f in eta]
+        trig = [f for f in factors if isinstance(f, (sp.sin, sp.cos))]
+        rest = sp.Mul(*[f for f in factors if f not in rates and f not in trig])
+        if len(rates) > 1 or len(trig) > 1 or rest.free_symbols & (state | set(eta)) \
+                or rest.has(sp.sin, sp.cos):
+            raise ValueError(f"cannot bound the term {term} of `coefficient` under (2.7).")
+        total += sp.Abs(rest) * (eta[rates[0]] if rates else 1)
+    return total
+
+
+def derivative_bound(expr) -> sp.Expr:
+    r"""The step from (3.12) to (3.13) applied to a derivative ``expr``: a form in x, y, z.
+
+    ``expr`` is a quadratic form in :math:`\dot e` (:func:`rate_form_coefficients`). Each square
+    :math:`\dot e_i^2` becomes :math:`x_i^2` with its coefficient unchanged, and each cross term
+    :math:`k_{ij}\dot e_i\dot e_j` is bounded by :math:`\bar k_{ij}\,x_i x_j`, with
+    :math:`\bar k_{ij}` = :func:`cross_term_bound` of :math:`k_{ij}` and
+    :math:`(x_1, x_2, x_3) = (x, y, z) = (|\dot e_1|, |\dot e_2|, |\dot e_3|)`. So
+    :math:`\mathrm{expr} \le` the result at every state allowed by (2.7). The diagonal
+    coefficients must be free of the state and the reference (else ``ValueError``).
+
+    The result is in the model's symbols (``cv``, ``m1``, ...) and ``eta1, eta2``; compare it with
+    :func:`quadratic_form` after substituting :func:`form_symbol_values`.
+    """
+    coefficients = rate_form_coefficients(expr)
+    moving = set(_e) | set(_q0) | set(_dq0) | set(_ddq0)
+    w = _xyz
+    out = sp.S.Zero
+    for (i, j), coeff in coefficients.items():
+        if i == j:
+            if coeff.free_symbols & moving or coeff.has(sp.sin, sp.cos):
+                raise ValueError(f"the coefficient {coeff} of de{i + 1}**2 depends on the state or time.")
+            out += coeff * w[i] ** 2
+        elif coeff != 0:
+            out += cross_term_bound(coeff) * w[i] * w[j]
+    return sp.expand(out)
+
+
+def form_symbol_values() -> dict:
+    r"""The values of the symbols ``h`` and ``K`` of the forms in the model's symbols.
+
+    :math:`h = 3c_v/(2r^2)` (:func:`omnitrack.symbolic.derived_parameters`) and
+    :math:`K = m_0 d\,\eta_2 + m_2\eta_1` as (3.3) and (3.13) print it.
+    """
+    p = derived_parameters()
+    return {_h: p["h"], _K: _MODEL_SYMBOLS["m0"] * _MODEL_SYMBOLS["d"] * _eta2 + p["m2"] * _eta1}
+
+
+def diagonal_from_derivative(kind: str = "unbounded") -> tuple:
+    r"""The diagonal :math:`(a_1, a_2, a_3)` of the matrix of (3.15) resp. (3.24), derived from :math:`\dot V`.
+
+    :math:`a_i = -(\text{coefficient of } \dot e_i^2 \text{ in } \dot V) - \varepsilon\,w_i`, with
+    :math:`\dot V` the derivative along solutions derived by sympy (``"3.9"`` of
+    :func:`lyapunov_derivative_steps`) and :math:`(w_1, w_2, w_3) = (1, 1, 2a^2)` the weights of
+    :math:`\varepsilon(\dot e_1^2 + \dot e_2^2 + 2a^2\dot e_3^2)` in (3.14) and (3.23). Written in
+    the symbol ``h`` of the forms (:math:`c_v = 2r^2h/3`), to compare with :func:`form_coefficients`,
+    which are typed from the forms.
+
+    Examples
+    --------
+    >>> diagonal_from_derivative("bounded")
+    (-epsilon + h, -epsilon + h, -2*a**2*epsilon + 2*a**2*h)
+    """
+    kind = _check_kind(kind)
+    coefficients = rate_form_coefficients(lyapunov_derivative_steps(kind)["3.9"])
+    cv, r = _MODEL_SYMBOLS["cv"], _MODEL_SYMBOLS["r"]
+    weights = (1, 1, 2 * _a**2)
+    return tuple(sp.expand((-coefficients[(i, i)] - _eps * weights[i]).subs(cv, 2 * r**2 * _h / 3))
+                 for i in range(3))
+
+
 # --------------------------------------------------------------------------- quadratic forms
 def _form_coefficients(kind):
+    """The diagonal of the matrix of (3.15) resp. (3.24), typed from those forms."""
     kind = _check_kind(kind)
     mu = _mu if kind == "unbounded" else (0, 0, 0)
     return (_h + mu[0] - _eps, _h + mu[1] - _eps, 2 * _a**2 * (_h - _eps) + mu[2])
 
 
 def quadratic_form(kind: str = "unbounded", *, subtract_eps: bool = True) -> sp.Expr:
-    r"""The right side of (3.13) (``"unbounded"``) or (3.22) (``"bounded"``) as a form in
-    :math:`x = |\dot e_1|, y = |\dot e_2|, z = |\dot e_3|`.
+    r"""The paper's bounds on :math:`\dot V` as forms in :math:`x = |\dot e_1|, y = |\dot e_2|, z = |\dot e_3|`,
+    each typed from its printed formula.
 
-    With ``subtract_eps=False``:
+    With ``subtract_eps=False``, the right side of (3.13) (``"unbounded"``) resp. (3.22)
+    (``"bounded"``):
 
     .. math::
 
-        -(h+\mu_1)x^2 - (h+\mu_2)y^2 - (2a^2h+\mu_3)z^2 + K z (x + y)
+        -(h+\mu_1)x^2 - (h+\mu_2)y^2 - (2a^2h+\mu_3)z^2 + K z (x + y), \qquad
+        -h(x^2 + y^2) - 2a^2 h z^2 + K z(x + y);
 
-    (:math:`\mu = 0` for (3.22)); with ``subtract_eps=True`` (default) the form (3.15) of the proof of
-    Theorem 1 resp. (3.24) of Theorem 2, that bound plus :math:`\varepsilon(x^2 + y^2 + 2a^2z^2)`:
+    with ``subtract_eps=True`` (default) the form (3.15) of the proof of Theorem 1 resp. (3.24) of
+    Theorem 2, which the paper obtains by moving :math:`\varepsilon(x^2 + y^2 + 2a^2z^2)` out of
+    the bound:
 
     .. math::
 
         -(h+\mu_1-\varepsilon)x^2 - (h+\mu_2-\varepsilon)y^2 - \big(2a^2(h-\varepsilon)+\mu_3\big)z^2
-        + K z (x + y).
+        + K z (x + y), \qquad -(h-\varepsilon)(x^2 + y^2 + 2a^2z^2) + K z(x + y).
 
-    Symbols ``h``, ``K``, ``epsilon``, ``x, y, z`` of :data:`SYMBOLS` and ``a`` of the model.
+    Symbols ``h``, ``K``, ``epsilon``, ``x, y, z`` of :data:`SYMBOLS` and ``a`` of the model
+    (:func:`form_symbol_values` gives h and K in the model's symbols).
     """
-    a1, a2, a3 = _form_coefficients(kind)
+    kind = _check_kind(kind)
     x, y, z = _xyz
-    form = -a1 * x**2 - a2 * y**2 - a3 * z**2 + _K * z * (x + y)
-    if not subtract_eps:
-        form = form - _eps * (x**2 + y**2 + 2 * _a**2 * z**2)
-    return form
+    mu1, mu2, mu3 = _mu
+    if kind == "unbounded" and not subtract_eps:      # (3.13)
+        return -(_h + mu1) * x**2 - (_h + mu2) * y**2 - (2 * _a**2 * _h + mu3) * z**2 + _K * z * (x + y)
+    if kind == "unbounded":                            # (3.15)
+        return (-(_h + mu1 - _eps) * x**2 - (_h + mu2 - _eps) * y**2 - (2 * _a**2 * (_h - _eps) + mu3) * z**2
+                + _K * z * (x + y))
+    if not subtract_eps:                               # (3.22)
+        return -_h * (x**2 + y**2) - 2 * _a**2 * _h * z**2 + _K * z * (x + y)
+    return -(_h - _eps) * (x**2 + y**2 + 2 * _a**2 * z**2) + _K * z * (x + y)   # (3.24)
 
 
 def form_coefficients(kind: str = "unbounded") -> tuple:

@@ -13,9 +13,10 @@ from scipy.integrate import quad
 from omnitrack import (BoundedController, CylindricalController, PDPlusController, RobotParameters,
                        paper, simulate, theorem1_condition, theorem2_condition)
 from omnitrack import lyapunov as ly
+from omnitrack.checks import CheckFailed, check_identity
 from omnitrack.model import kinetic_energy
 from omnitrack.plotting import theory
-from omnitrack.symbolic import SYMBOLS as MODEL, derived_parameters, substitute_parameters
+from omnitrack.symbolic import SYMBOLS as MODEL, derived_parameters, substitute_parameters, trig_reduce
 
 S = ly.SYMBOLS
 e = [S[f"e{i}"] for i in (1, 2, 3)]
@@ -36,6 +37,12 @@ def is_zero(expr) -> bool:
     if isinstance(expr, sp.MatrixBase):
         return all(sp.simplify(x) == 0 for x in expr)
     return sp.simplify(expr) == 0
+
+
+def same(lhs, rhs=0) -> bool:
+    """The comparison the chapters make: exact normal form of sines and cosines of the difference is 0."""
+    diff = trig_reduce(sp.expand(lhs - rhs))
+    return diff == (sp.zeros(*diff.shape) if isinstance(diff, sp.MatrixBase) else 0)
 
 
 # ----------------------------------------------------------------------------- error dynamics
@@ -76,23 +83,64 @@ def test_bad_kind():
 # ----------------------------------------------------------------------------- derivative chain
 @pytest.mark.parametrize("kind", ly.KINDS)
 def test_derivative_chain(kind):
-    """dV/dt = (3.8) [(3.21)]; (3.8) - (3.8 with (3.5)) = e'^T (residual of (3.5)); = (3.9);
-    (3.10) = 0; (3.9) - (3.10) = (3.11); (3.11) = (3.12)."""
+    """sympy's dV/dt = (3.8) [(3.21)] as typed; (3.8) - (3.8 with (3.5)) = e'^T (residual of (3.5));
+    (3.8 with (3.5)) = derived V' along solutions; typed (3.10) = 0; derived V' - typed (3.10) =
+    typed (3.11); typed (3.11) = typed (3.12)."""
     steps = ly.lyapunov_derivative_steps(kind)
     first, eliminated = list(steps)[1:3]
     residual = ly.error_dynamics(kind).paper_form
-    assert is_zero(steps["dV/dt"] - steps[first])
-    assert is_zero(steps[first] - steps[eliminated] - (sp.Matrix(de).T * residual)[0, 0])
-    assert is_zero(steps[eliminated] - steps["3.9"])
-    assert is_zero(steps["3.10"])
-    assert is_zero(steps["3.9"] - steps["3.10"] - steps["3.11"])
-    assert is_zero(steps["3.11"] - steps["3.12"])
+    assert same(steps["dV/dt"], steps[first])
+    assert same(steps[first] - steps[eliminated], (sp.Matrix(de).T * residual)[0, 0])
+    assert same(steps[eliminated], steps["3.9"])
+    assert same(steps["3.10"])
+    assert same(steps["3.9"] - steps["3.10"], steps["3.11"])
+    assert same(steps["3.11"], steps["3.12"])
+    assert not set(dde) & steps["3.9"].free_symbols
+
+
+def test_derivative_along_solutions_is_sympys_chain_rule():
+    """The derived V' ("3.9") is dV/dt with e'' eliminated through the error equation solved with
+    A^-1: both agree at sampled states with numbers for every symbol (A^-1 taken numerically)."""
+    steps = ly.lyapunov_derivative_steps("unbounded")
+    ed = ly.error_dynamics("unbounded")
+    rng = np.random.default_rng(5)
+    symbols = sorted((steps["dV/dt"].free_symbols | ed.A.free_symbols | ed.acceleration.free_symbols) - set(dde),
+                     key=str)
+    for _ in range(5):
+        values = {x: float(rng.uniform(0.2, 2.0)) for x in symbols}
+        A = np.array(ed.A.subs(values).evalf(), dtype=float)
+        w = np.array(ed.acceleration.subs(values).evalf(), dtype=float).ravel()
+        values.update(zip(dde, np.linalg.solve(A, w)))
+        assert float(steps["dV/dt"].subs(values)) == pytest.approx(float(steps["3.9"].subs(values)), rel=1e-10)
+
+
+def test_chain_has_teeth():
+    """(3.9) - (3.10) = (3.11) fails for a (3.11) with the sign of the reference term flipped, for a
+    (3.10) without its factor 1/2, and for a derivative taken along wrong dynamics."""
+    steps = ly.lyapunov_derivative_steps("unbounded")
+    dA, G = ly._printed_matrices()
+    e_dot, dq0_vec = sp.Matrix(de), sp.Matrix(dq0)
+    flipped = steps["3.11"] + 2 * (-de[2] * (e_dot.T * G * dq0_vec)[0, 0])
+    assert not same(steps["3.9"] - steps["3.10"], flipped)
+    with pytest.raises(CheckFailed):
+        check_identity("(3.9) - (3.10) = (3.11)", steps["3.9"] - steps["3.10"], flipped, simplify=trig_reduce)
+    q3_rate = dq0[2] + de[2]
+    no_half = q3_rate * (e_dot.T * dA * e_dot)[0, 0] - q3_rate * (e_dot.T * G * e_dot)[0, 0]
+    assert not same(no_half)
+    assert not same(steps["3.9"] - no_half, steps["3.11"])
+    # the derivative along dynamics whose damping is doubled is not (3.11)
+    ed = ly.error_dynamics("unbounded")
+    wrong = (steps["dV/dt"].xreplace({x: 0 for x in dde})
+             + (e_dot.T * (ed.acceleration - sp.diag(*[derived_parameters()["h"]] * 3) * e_dot))[0, 0])
+    assert not same(wrong - steps["3.10"], steps["3.11"])
 
 
 def test_theorem2_derivative_is_312_without_mu():
-    """(3.21) satisfies (3.12) with mu1 = mu2 = mu3 = 0, as the proof of Theorem 2 states."""
+    """(3.21) satisfies (3.12) with mu1 = mu2 = mu3 = 0, as the proof of Theorem 2 states: the
+    derivative derived from (3.20) and (3.18) equals the typed (3.12) of Theorem 1 at mu = 0."""
     one = ly.lyapunov_derivative_steps("unbounded")["3.12"].subs(NO_MU)
-    assert is_zero(ly.lyapunov_derivative_steps("bounded")["3.12"] - one)
+    assert same(ly.lyapunov_derivative_steps("bounded")["3.9"], one)
+    assert not same(ly.lyapunov_derivative_steps("unbounded")["3.9"], one)
 
 
 def test_gyroscopic_part_is_skew():
@@ -147,12 +195,107 @@ def test_cross_term_bound_numeric(q3, u1, u2, u3):
 
 @pytest.mark.parametrize("kind", ly.KINDS)
 def test_quadratic_form_and_matrix(kind):
+    """The typed forms: (3.15) [(3.24)] = -w^T M w; right side of (3.13) [(3.22)] = (3.15) [(3.24)]
+    minus eps (x^2 + y^2 + 2a^2 z^2), two formulas typed separately."""
     x, y, z = S["x"], S["y"], S["z"]
     w = sp.Matrix([x, y, z])
     M = ly.quadratic_form_matrix(kind)
-    assert is_zero(ly.quadratic_form(kind) + (w.T * M * w)[0, 0])
+    assert same(ly.quadratic_form(kind) + (w.T * M * w)[0, 0])
     rewrite = ly.quadratic_form(kind) - eps * (x**2 + y**2 + 2 * a**2 * z**2)
-    assert is_zero(ly.quadratic_form(kind, subtract_eps=False) - rewrite)
+    assert same(ly.quadratic_form(kind, subtract_eps=False) - rewrite)
+
+
+def test_rate_form_coefficients_and_bounds():
+    c = ly.rate_form_coefficients(-3 * de[0] ** 2 + 2 * de[0] * de[1])
+    assert c[(0, 0)] == -3 and c[(0, 1)] == 2 and c[(2, 2)] == 0
+    with pytest.raises(ValueError, match="quadratic form"):
+        ly.rate_form_coefficients(de[0] ** 2 + e[0] * de[0])
+    with pytest.raises(ValueError, match="bound"):
+        ly.cross_term_bound(dq0[0] * dq0[1])
+    with pytest.raises(ValueError, match="bound"):
+        ly.cross_term_bound(e[0] * dq0[1])
+    with pytest.raises(ValueError, match="depends"):
+        ly.derivative_bound(sp.cos(e[2]) * de[0] ** 2)
+    assert ly.cross_term_bound(-2 * sp.sin(e[2]) * dq0[2] + 3) == 2 * S["eta2"] + 3
+
+
+@pytest.mark.parametrize("kind", ly.KINDS)
+def test_bound_313_from_the_derived_derivative(kind):
+    """(3.13) [(3.22)]: the derived V' with its cross terms bounded under (2.7) is the typed right
+    side of (3.13) [(3.22)] and the typed (3.15) [(3.24)] minus eps (x^2 + y^2 + 2a^2 z^2)."""
+    x, y, z = S["x"], S["y"], S["z"]
+    bound = ly.derivative_bound(ly.lyapunov_derivative_steps(kind)["3.9"])
+    values = ly.form_symbol_values()
+    assert same(bound, ly.quadratic_form(kind, subtract_eps=False).subs(values))
+    assert same(bound, (ly.quadratic_form(kind) - eps * (x**2 + y**2 + 2 * a**2 * z**2)).subs(values))
+    # (3.22) is (3.13) at mu = 0: the bound derived from (3.20)/(3.18) against the typed (3.13)
+    if kind == "bounded":
+        assert same(bound, ly.quadratic_form("unbounded", subtract_eps=False).subs(NO_MU).subs(values))
+
+
+def test_bound_313_has_teeth():
+    """A wrong coefficient in the typed (3.15), a wrong K, a (3.13) left at mu != 0, or a wrong V'
+    make the comparisons fail."""
+    x, y, z = S["x"], S["y"], S["z"]
+    W = x**2 + y**2 + 2 * a**2 * z**2
+    values = ly.form_symbol_values()
+    bound = ly.derivative_bound(ly.lyapunov_derivative_steps("unbounded")["3.9"])
+    wrong_315 = ly.quadratic_form("unbounded") + 2 * (a**2 - 1) * eps * z**2   # 2a^2 h - eps + mu3 on z^2
+    assert not same(bound, (wrong_315 - eps * W).subs(values))
+    swapped = {h: values[h], K: MODEL["m0"] * MODEL["d"] * S["eta1"] + derived_parameters()["m2"] * S["eta2"]}
+    assert not same(bound, ly.quadratic_form("unbounded", subtract_eps=False).subs(swapped))
+    bounded = ly.derivative_bound(ly.lyapunov_derivative_steps("bounded")["3.9"])
+    assert not same(bounded, ly.quadratic_form("unbounded", subtract_eps=False).subs(values))   # mu not set to 0
+    wrong_312 = ly.lyapunov_derivative_steps("bounded")["3.12"] - values[h] * de[0] ** 2
+    assert not same(ly.derivative_bound(wrong_312), ly.quadratic_form("bounded", subtract_eps=False).subs(values))
+    # the bound of a cross coefficient is the printed K, and a wrong one is not
+    k13, k23 = ly.rate_form_coefficients(ly.lyapunov_derivative_steps("unbounded")["3.9"])[(0, 2)], \
+        ly.rate_form_coefficients(ly.lyapunov_derivative_steps("unbounded")["3.9"])[(1, 2)]
+    assert same(ly.cross_term_bound(k13), values[K]) and same(ly.cross_term_bound(k23), values[K])
+    assert not same(ly.cross_term_bound(k13 + dq0[0]), values[K])
+
+
+@pytest.mark.parametrize("kind", ly.KINDS)
+def test_diagonal_of_315_from_312(kind):
+    """The diagonal of M typed in form_coefficients is the derived one; a wrong one is not."""
+    derived = sp.Matrix(ly.diagonal_from_derivative(kind))
+    assert same(derived, sp.Matrix(ly.form_coefficients(kind)))
+    a1, a2, a3 = ly.form_coefficients(kind)
+    mu3 = mu[2] if kind == "unbounded" else 0
+    for wrong in ((a1, a2, 2 * a**2 * h - eps + mu3), (a1 + eps, a2, a3), (a1, a2 - mu[1], a3)):
+        assert not same(derived, sp.Matrix(wrong))
+
+
+def test_diagonal_has_teeth(monkeypatch):
+    """With a mistyped diagonal in _form_coefficients the chapter's comparison raises."""
+    monkeypatch.setattr(ly, "_form_coefficients", lambda kind: (h - eps, h - eps, 2 * a**2 * h - eps))
+    with pytest.raises(CheckFailed):
+        check_identity("diagonal", sp.Matrix(ly.diagonal_from_derivative("bounded")),
+                       sp.Matrix(ly.form_coefficients("bounded")), simplify=trig_reduce)
+
+
+def boundary_sign_facts(condition):
+    """The chapter's check of the boundary of (3.19): det M of (3.24) at the root h* of the typed
+    condition, its h-derivative there, and det M halfway between eps and h*."""
+    root = sp.solve(sp.Eq(condition, 0), h)
+    assert len(root) == 1
+    det = ly.quadratic_form_matrix("bounded").det()
+    at = sp.factor(det.subs(h, root[0]))
+    slope = sp.factor(det.diff(h).subs(h, root[0]))
+    inside = sp.factor(det.subs(h, (root[0] + eps) / 2))
+    return at, slope, inside
+
+
+def test_boundary_of_319_is_where_det_changes_sign():
+    at, slope, inside = boundary_sign_facts(ly.condition_expression(2))
+    assert at == 0 and slope.is_positive and inside.is_negative
+
+
+def test_boundary_check_has_teeth():
+    """A mistyped (3.19) (K/a in place of K/(2a), or K/(4a)) is caught: det M does not vanish there."""
+    for wrong in (h - eps - K / a, h - eps - K / (4 * a)):
+        at, _, _ = boundary_sign_facts(wrong)
+        assert at != 0
 
 
 def test_ldl_gives_condition_33():
