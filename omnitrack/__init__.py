@@ -1,8 +1,7 @@
 """omnitrack: the omnidirectional robot with a displaced mass center of Andreev & Peregudova (2020),
 its four tracking controllers, their conditions and a fast closed-loop simulator.
 
-Importing omnitrack loads numpy and scipy only; numba is loaded by the first simulation,
-sympy only by :mod:`omnitrack.symbolic`, matplotlib only by :mod:`omnitrack.plotting`.
+Importing omnitrack loads numpy only; scipy and numba are loaded by the first simulation.
 """
 from .conditions import ConditionReport, theorem1_condition, theorem2_condition
 from .controllers import (CONTROLLERS, BoundedController, BuiltinController, ControlParts,

@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-__all__ = ["Check", "CheckFailed", "check", "check_close", "check_identity", "check_all"]
+__all__ = ["Check", "CheckFailed", "check", "check_close", "check_identity"]
 
 
 class CheckFailed(AssertionError):
@@ -85,8 +85,3 @@ def check_identity(name: str, lhs, rhs=0, *, simplify=None) -> Check:
         zero = reduced == 0
     return check(name, zero, "difference simplifies to 0" if zero else f"difference is {reduced}")
 
-
-def check_all(checks) -> str:
-    """Summarize a list of :class:`Check` (each already held) in one line."""
-    checks = list(checks)
-    return f"{len(checks)} of {len(checks)} checks hold"

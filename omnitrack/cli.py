@@ -56,6 +56,7 @@ import sys
 from typing import Sequence
 
 from . import controllers as _controllers
+from ._validation import finite_float, integer, nonnegative_float, positive_float, vector3
 
 __all__ = ["main", "build_parser", "UsageError"]
 
@@ -108,48 +109,42 @@ def _cli_message(exc: BaseException) -> str:
     return re.sub(r"`([A-Za-z_][A-Za-z0-9_]*)`", option, message)
 
 
-def _number(text: str, option: str, *, positive: bool = False, nonnegative: bool = False) -> float:
-    """Parse one finite number given to ``option``; raise :class:`UsageError` naming it."""
+def _checked(check, value, name: str, **kwargs):
+    """``check(value, name)`` of :mod:`omnitrack._validation`, its error as a :class:`UsageError`
+    that names the option."""
+    try:
+        return check(value, name, **kwargs)
+    except (TypeError, ValueError) as exc:
+        raise UsageError(_cli_message(exc)) from None
+
+
+def _number(text: str, name: str, check=finite_float) -> float:
+    """Parse the number given to the option of argument ``name`` and check it with ``check``."""
     try:
         value = float(text)
     except (TypeError, ValueError):
-        raise UsageError(f"{option} must be a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise UsageError(f"{option} must be a finite number, got {text!r}")
-    if positive and value <= 0.0:
-        raise UsageError(f"{option} must be a positive number, got {text!r}")
-    if nonnegative and value < 0.0:
-        raise UsageError(f"{option} must be a non-negative number, got {text!r}")
-    return value
+        raise UsageError(f"{_OPTION_OF[name]} must be a number, got {text!r}") from None
+    return _checked(check, value, name)
 
 
-def _triple(text: str, option: str, *, positive: bool = False,
-            nonnegative: bool = False) -> tuple[float, float, float]:
-    """Parse ``"a,b,c"`` given to ``option`` into three finite floats."""
-    parts = text.split(",")
+def _triple(text: str, name: str, **kwargs) -> tuple[float, float, float]:
+    """Parse ``"a,b,c"`` given to the option of argument ``name`` into three checked floats."""
     try:
-        values = tuple(float(p) for p in parts)
+        values = [float(part) for part in text.split(",")]
     except ValueError:
-        values = ()
+        values = []
     if len(values) != 3:
-        raise UsageError(f"{option} must be three comma-separated numbers, got {text!r}")
-    if not all(math.isfinite(v) for v in values):
-        raise UsageError(f"{option} must be three finite numbers (no nan or inf), got {text!r}")
-    if positive and any(v <= 0.0 for v in values):
-        raise UsageError(f"{option} must be three positive numbers, got {text!r}")
-    if nonnegative and any(v < 0.0 for v in values):
-        raise UsageError(f"{option} must be three non-negative numbers, got {text!r}")
-    return values  # type: ignore[return-value]
+        raise UsageError(f"{_OPTION_OF[name]} must be three comma-separated numbers, got {text!r}")
+    return _checked(vector3, values, name, **kwargs)
 
 
-def _positive_int(text: str, option: str) -> int:
+def _count(text: str, name: str) -> int:
+    """Parse the positive integer given to the option of argument ``name``."""
     try:
         value = int(text)
     except (TypeError, ValueError):
-        raise UsageError(f"{option} must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise UsageError(f"{option} must be a positive integer, got {text!r}")
-    return value
+        raise UsageError(f"{_OPTION_OF[name]} must be a positive integer, got {text!r}") from None
+    return _checked(integer, value, name)
 
 
 def _attach_negative_values(argv: Sequence[str]) -> list[str]:
@@ -238,12 +233,12 @@ def _simulate_inputs(args) -> dict:
     if name not in _CONTROLLER_NAMES:
         raise UsageError(f"--controller must be one of {', '.join(_CONTROLLER_NAMES)}, "
                          f"got {args.controller!r}")
-    gamma = _triple(args.gamma, "--gamma", positive=True)
+    gamma = _triple(args.gamma, "gamma", positive=True)
     if name == "unbounded":
         if args.mu is None:
             raise UsageError("--mu is required by --controller unbounded "
                              "(three comma-separated velocity gains >= 0)")
-        mu = _triple(args.mu, "--mu", nonnegative=True)
+        mu = _triple(args.mu, "mu", nonnegative=True)
     else:
         if args.mu is not None:
             raise UsageError(f"--mu must not be given: --controller {name} has no velocity gains")
@@ -256,16 +251,16 @@ def _simulate_inputs(args) -> dict:
             raise UsageError(f"--third must be one of {', '.join(_THIRD_READINGS)}, got {args.third!r}")
         options["third"] = args.third
     inputs = dict(name=name, gamma=gamma, mu=mu, options=options,
-                  q0=_triple(args.q0, "--q0"), dq0=_triple(args.dq0, "--dq0"),
-                  t_final=_number(args.t_final, "--t-final", positive=True),
-                  h=None if args.h is None else _number(args.h, "--h", nonnegative=True),
+                  q0=_triple(args.q0, "q0"), dq0=_triple(args.dq0, "dq0"),
+                  t_final=_number(args.t_final, "t_final", positive_float),
+                  h=None if args.h is None else _number(args.h, "h", nonnegative_float),
                   solver={})
     for option in ("rtol", "atol"):
         text = getattr(args, option)
         if text is not None:
-            inputs["solver"][option] = _number(text, f"--{option}", positive=True)
+            inputs["solver"][option] = _number(text, option, positive_float)
     if args.max_steps is not None:
-        inputs["solver"]["max_steps"] = _positive_int(args.max_steps, "--max-steps")
+        inputs["solver"]["max_steps"] = _count(args.max_steps, "max_steps")
     return inputs
 
 

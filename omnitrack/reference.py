@@ -8,7 +8,7 @@ from typing import Callable
 import numpy as np
 
 from . import _kernels
-from ._validation import nonnegative_float, positive_float, vector3
+from ._validation import integer, nonnegative_float, positive_float, vector3
 
 __all__ = ["ReferenceBounds", "HarmonicReference", "CallableReference", "estimate_bounds"]
 
@@ -173,8 +173,7 @@ def estimate_bounds(reference, t_final: float, n: int = 20001) -> ReferenceBound
     only when a sample hits the extremum. Prefer known bounds where you have them.
     """
     t_final = positive_float(t_final, "t_final")
-    if not isinstance(n, int) or n < 2:
-        raise ValueError(f"`n` must be an integer >= 2, got {n!r}.")
+    n = integer(n, "n", 2)
     _, dq0, ddq0 = reference.evaluate(np.linspace(0.0, t_final, n))
     return ReferenceBounds(eta1=float(np.abs(dq0[:, :2]).max()), eta2=float(np.abs(dq0[:, 2]).max()),
                            zeta1=float(np.abs(ddq0[:, :2]).max()), zeta2=float(np.abs(ddq0[:, 2]).max()))

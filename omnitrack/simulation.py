@@ -517,8 +517,6 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
     t_final = positive_float(t_final, "t_final")
     rtol, atol = _check_tolerances(rtol, atol)
     max_step = np.inf if max_step == np.inf else positive_float(max_step, "max_step")
-    if not (isinstance(max_step, float) and max_step > 0):
-        raise ValueError(f"`max_step` must be positive, got {max_step!r}.")
     settle_tol = positive_float(settle_tol, "settle_tol")
     blowup = positive_float(blowup, "blowup")
     max_steps = integer(max_steps, "max_steps", 1)

@@ -41,7 +41,8 @@ def dissipation_matrix(params):
 
 # ----------------------------------------------------------------------------- the matrices
 def test_matrices_closed_form(params):
-    """Reference: the matrices A, B, P of (2.6) as printed in READING-NOTES.md, entry by entry."""
+    """The matrices A, B, P of (2.6) entry by entry, as the paper prints them (m = 23.735 kg,
+    Is = 0.914875 kg m^2, m2 = 0.735 kg, h = 9 N s/m, a = 0.25 m for the parameters (4.1))."""
     q3, w = 0.7, -2.3
     s, c = math.sin(math.pi / 6 + q3), math.cos(math.pi / 6 + q3)  # m0 d = 1
     m, Is, m2, h, a = 23.735, 0.914875, 0.735, 9.0, 0.25
@@ -57,7 +58,7 @@ def test_matrices_closed_form(params):
 
 @given(robot_parameters(), angles)
 def test_input_matrix_inverse(p, q3):
-    """P P^-1 = E and P P^T = diag(3/2, 3/2, 3 a^2) (closed form, READING-NOTES.md, (2.6))."""
+    """P P^-1 = E and P P^T = diag(3/2, 3/2, 3 a^2): the closed form P^-1 = P^T diag(2/3, 2/3, 1/(3 a^2)) of (2.6)."""
     P = input_matrix(q3, p)
     np.testing.assert_allclose(P @ input_matrix_inverse(q3, p), np.eye(3), atol=1e-12)
     np.testing.assert_allclose(input_matrix_inverse(q3, p) @ P, np.eye(3), atol=1e-12)

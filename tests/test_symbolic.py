@@ -22,7 +22,7 @@ M = sp.Matrix(S.VECTORS["M"])
 U = sp.Matrix(S.VECTORS["U"])
 Vx, Vy, Om = (S.DERIVATION_SYMBOLS[n] for n in ("V_x", "V_y", "Omega"))
 
-# ---- hand-written expectations (the paper's Sect. 2 as read in READING-NOTES.md)
+# ---- hand-written expectations (the paper's Sect. 2, its formulas written out here by hand)
 ms = m0 + 3 * m1
 m2 = 3 * m1 * rho3**2 / (2 * r**2)
 m = ms + m2
