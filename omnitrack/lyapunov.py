@@ -43,7 +43,7 @@ from .symbolic import SYMBOLS as _MODEL_SYMBOLS
 from .symbolic import derived_parameters, world_frame_matrices
 
 __all__ = ["KINDS", "SYMBOLS", "ErrorDynamics", "error_dynamics", "arctan_integral",
-           "lyapunov_function", "time_derivative", "lyapunov_derivative_steps",
+           "lyapunov_function", "time_derivative", "printed_matrices", "lyapunov_derivative_steps",
            "cross_term_coefficients", "rate_form_coefficients", "cross_term_bound", "derivative_bound",
            "form_symbol_values", "diagonal_from_derivative", "quadratic_form", "form_coefficients", "quadratic_form_matrix",
            "psd_conditions", "condition_expression", "theorem2_damping_set", "LyapunovValues", "lyapunov_values",
@@ -272,8 +272,8 @@ def lyapunov_function(kind: str = "unbounded") -> sp.Expr:
     return kinetic + potential
 
 
-def _printed_matrices():
-    r"""The matrices of (3.9)-(3.11) as the paper prints them, at :math:`q_3 = q^{(0)}_3 + e_3`.
+def printed_matrices() -> tuple:
+    r"""The matrices ``(dA, G)`` of (3.9)-(3.11) as the paper prints them, at :math:`q_3 = q^{(0)}_3 + e_3`.
 
     ``dA``: :math:`\partial A/\partial q_3 = \begin{pmatrix} 0&0&-c\\0&0&-s\\-c&-s&0 \end{pmatrix}`;
     ``G``: :math:`\begin{pmatrix} 0&m_2&-c\\-m_2&0&-s\\0&0&0 \end{pmatrix}`, with
@@ -356,7 +356,7 @@ def lyapunov_derivative_steps(kind: str = "unbounded") -> dict:
     de, dde, dq0 = _vec(_de), _vec(_dde), _vec(_dq0)
     dq3 = _dq0[2] + _de[2]
     mu = _mu if kind == "unbounded" else (0, 0, 0)
-    dA_printed, G_printed = _printed_matrices()
+    dA_printed, G_printed = printed_matrices()
     # (3.8) / (3.21) as printed
     if kind == "unbounded":
         potential_rate = sum(_gamma[i] * _e[i] * _de[i] for i in range(3))

@@ -1,6 +1,9 @@
 """The Lyapunov analysis of Theorems 1 and 2 (omnitrack.lyapunov): the symbolic proof steps
-(3.5)-(3.24) as exact sympy identities, and the numeric Lyapunov functions (3.7)/(3.20) and their
-derivative (3.12) against independent computations along simulated runs."""
+(3.5)-(3.24) as exact comparisons of what sympy derives from V and the error equations with the
+formulas typed from the paper (each with a test that a deliberately wrong piece makes the comparison
+fail), and the numeric Lyapunov functions (3.7)/(3.20) and their derivative (3.12) against
+independent computations along simulated runs."""
+import dataclasses
 import math
 
 import numpy as np
@@ -118,7 +121,7 @@ def test_chain_has_teeth():
     """(3.9) - (3.10) = (3.11) fails for a (3.11) with the sign of the reference term flipped, for a
     (3.10) without its factor 1/2, and for a derivative taken along wrong dynamics."""
     steps = ly.lyapunov_derivative_steps("unbounded")
-    dA, G = ly._printed_matrices()
+    dA, G = ly.printed_matrices()
     e_dot, dq0_vec = sp.Matrix(de), sp.Matrix(dq0)
     flipped = steps["3.11"] + 2 * (-de[2] * (e_dot.T * G * dq0_vec)[0, 0])
     assert not same(steps["3.9"] - steps["3.10"], flipped)
@@ -364,15 +367,15 @@ def test_derivative_form_matrix_input(params):
 def short_unbounded():
     """Figs 2-4 set-up over 2 s on a dense grid (condition (3.3) holds)."""
     setup = paper.SETUPS["fig2-4"]
-    return simulate(setup.controller, setup.q0, setup.dq0, 2.0, n_points=4001)
+    return dataclasses.replace(setup, t_final=2.0).simulate(n_points=4001)
 
 
 @pytest.fixture(scope="module")
 def short_bounded_h70():
     """Figs 5-7 set-up with h = 70 > 64.1 (condition (3.19) holds), over 3 s."""
     setup = paper.SETUPS["fig5-7"]
-    return simulate(setup.controller, setup.q0, setup.dq0, 3.0, n_points=3001,
-                    params=RobotParameters.paper().with_damping(70.0))
+    return dataclasses.replace(setup, t_final=3.0).simulate(n_points=3001,
+                                                           params=RobotParameters.paper().with_damping(70.0))
 
 
 def test_values_against_independent_computation(short_unbounded, short_bounded_h70):
