@@ -14,7 +14,7 @@ Cases
     extra state. Both ISI values must agree to 1e-6 relative (a correctness cross-check).
     Ratio = baseline time / omnitrack time (best of N each); target >= 4x.
 (b) batch: 1,000 seeded random initial conditions, T = 50 s, rtol = atol = 1e-8, through one
-    ``omnitrack.simulate`` call with q0 of shape (1000, 3). Reported as ms per trajectory
+    ``omnitrack.simulate`` call with q_initial of shape (1000, 3). Reported as ms per trajectory
     (target <= 2 ms on a 2-core machine); the ratio is the per-trajectory time of a loop of
     single ``simulate`` calls on the first 20 initial conditions over that of the batch.
 
@@ -124,12 +124,12 @@ def batch_initial_conditions(n: int, seed: int = 2020):
     direction = rng.uniform(0.0, 2.0 * np.pi, n)
     speed = rng.uniform(0.0, 20.0, n)
     heading = rng.uniform(0.0, 2.0 * np.pi, n)
-    q0 = np.column_stack([ref_q[0] + distance * np.cos(direction),
+    q_initial = np.column_stack([ref_q[0] + distance * np.cos(direction),
                           ref_q[1] + distance * np.sin(direction),
                           rng.uniform(-8.0 * np.pi, 8.0 * np.pi, n)])
-    dq0 = np.column_stack([speed * np.cos(heading), speed * np.sin(heading),
+    dq_initial = np.column_stack([speed * np.cos(heading), speed * np.sin(heading),
                            rng.uniform(-20.0, 20.0, n)])
-    return q0, dq0
+    return q_initial, dq_initial
 
 
 # --------------------------------------------------------------------------- the cases

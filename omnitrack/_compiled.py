@@ -46,10 +46,10 @@ N_STATS = 6
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _rhs(t, y, run, ref, kind, gains, out):
+def _rhs(t, y, loop, ref, kind, gains, out):
     r1, r2, r3 = _kernels.harmonic_reference(t, ref)
     d = _kernels.closed_loop_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
-                                        run, kind, gains)
+                                        loop, kind, gains)
     for i in range(_kernels.N_AUG):
         out[i] = d[i]
 

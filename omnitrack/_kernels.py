@@ -5,7 +5,7 @@ arithmetic and numpy ufuncs. Called from Python they work element-wise on arrays
 integrator (``_compiled.py``) registers them with numba, so both paths run the same equations.
 
 Parameter vector ``par`` (see ``RobotParameters.kernel_vector``): ``m, m2, Is, m0d, alpha, h, a``.
-Run vector ``run`` (15 floats) of the closed loop: the plant's ``par`` (7), the ``par`` the
+Closed-loop vector ``loop`` (15 floats): the plant's ``par`` (7), the ``par`` the
 controller's feedforward uses (7), and the bound on each wheel input ``|U_j|`` (``inf``: none).
 Harmonic reference vector ``ref`` (15 floats): offsets, rates, amplitudes, frequencies, phases,
 three of each; component i is ``off_i + rate_i t + amp_i cos(freq_i t + phase_i)``.
@@ -35,7 +35,7 @@ BLOWUP = 3
 MAX_STEPS = 4
 
 N_AUG = 11  # q (3), q' (3), and five running integrals, see ``closed_loop_derivative``
-N_RUN = 15  # plant parameters (7), controller parameters (7), input bound (1)
+N_LOOP = 15  # the closed-loop vector: plant parameters (7), controller parameters (7), input bound (1)
 
 
 def displaced_mass_terms(q3, m0d, alpha):
@@ -155,11 +155,11 @@ def saturate(u, bound):
     return np.minimum(np.maximum(u, -bound), bound)
 
 
-def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, run, kind, gains):
+def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, gains):
     """Time derivative of the augmented closed-loop state.
 
     The state is ``q, q'`` and five running integrals: ``||U||^2`` (ISI), ``||e||^2``,
-    ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2``. ``run`` holds the plant's
+    ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2``. ``loop`` holds the plant's
     parameters, the controller's and the input bound (see the module docstring); with the
     controller's parameters equal to the plant's and no bound this is exactly (2.6) under
     (3.1)/(3.16)/(4.7)/(4.9). Under a bound, ISI integrates the applied (saturated) inputs.
@@ -171,9 +171,9 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, run, kind, gai
     de1 = dq1 - r1[1]
     de2 = dq2 - r2[1]
     de3 = dq3 - r3[1]
-    plant = run[0:7]
-    model = run[7:14]
-    bound = run[14]
+    plant = loop[0:7]
+    model = loop[7:14]
+    bound = loop[14]
     a = plant[6]
     f01, f02, f03 = feedforward(q3, r1, r2, r3, model)
     u11, u12, u13, u21, u22, u23 = stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains)

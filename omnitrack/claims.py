@@ -106,13 +106,13 @@ def _condition_claims() -> list:
 
 
 def _tracking_claims() -> list:
-    from .paper import SETUPS, PDPlusController, GAMMA_PDPLUS, GAMMA_PDPLUS_LOW, Q0_FIG5, DQ0_FIG5
+    from .paper import SETUPS, PDPlusController, GAMMA_PDPLUS, GAMMA_PDPLUS_LOW, Q_INITIAL_FIG5, DQ_INITIAL_FIG5
     from .simulation import simulate
 
     fig24 = SETUPS["fig2-4"].simulate(n_points=2)
     fig57 = SETUPS["fig5-7"].simulate(n_points=2)
-    low = simulate(PDPlusController(GAMMA_PDPLUS_LOW), Q0_FIG5, DQ0_FIG5, 400.0, t_eval=[120.0, 400.0])
-    pd48 = simulate(PDPlusController(GAMMA_PDPLUS), Q0_FIG5, DQ0_FIG5, 300.0, t_eval=[120.0, 300.0])
+    low = simulate(PDPlusController(GAMMA_PDPLUS_LOW), Q_INITIAL_FIG5, DQ_INITIAL_FIG5, 400.0, t_eval=[120.0, 400.0])
+    pd48 = simulate(PDPlusController(GAMMA_PDPLUS), Q_INITIAL_FIG5, DQ_INITIAL_FIG5, 300.0, t_eval=[120.0, 300.0])
     settled = np.isfinite(fig24.t_settle) and np.isfinite(fig57.t_settle)
     e_low = float(np.linalg.norm(low.e[0]))
     e_48 = float(np.linalg.norm(pd48.e[0]))
@@ -152,9 +152,9 @@ def _global_claim(n: int = 200, seed: int = 2020) -> Claim:
 
     init = sample_initial_errors(n, seed)
     horizon = float(np.max(force_bound_horizon(init.position_error, init.velocity_error, GAMMA_BOUNDED[0])))
-    runs = {"unbounded": simulate(UnboundedController(GAMMA_UNBOUNDED, MU_UNBOUNDED), init.q0, init.dq0, 60.0,
+    runs = {"unbounded": simulate(UnboundedController(GAMMA_UNBOUNDED, MU_UNBOUNDED), init.q_initial, init.dq_initial, 60.0,
                                   rtol=1e-7, atol=1e-7, on_failure="record"),
-            "bounded": simulate(BoundedController(GAMMA_BOUNDED), init.q0, init.dq0, horizon,
+            "bounded": simulate(BoundedController(GAMMA_BOUNDED), init.q_initial, init.dq_initial, horizon,
                                 rtol=1e-7, atol=1e-7, on_failure="record")}
     shares = {k: float(r.settled.mean()) for k, r in runs.items()}
     return Claim("Global tracking: the two proposed controllers bring the robot onto the reference from very "

@@ -7,7 +7,7 @@ Commands
     ``--h``) tracking the ellipse (4.2), under one of the four controllers::
 
         python -m omnitrack simulate --controller {unbounded,bounded,pdplus,cylindrical}
-            --gamma G1,G2,G3 [--mu M1,M2,M3] --q0 X,Y,PSI --dq0 VX,VY,W --t-final T
+            --gamma G1,G2,G3 [--mu M1,M2,M3] --q-initial X,Y,PSI --dq-initial VX,VY,W --t-final T
             [--h H] [--third {sin,sin_half,two_sin_half}] [--rtol R] [--atol A]
             [--max-steps N] [--json]
 
@@ -33,15 +33,15 @@ Examples
 The Table 1 run of the bounded controller (4.5) from (4.6)::
 
     $ python -m omnitrack simulate --controller bounded --gamma 32,32,1.5 \\
-          --q0 101,-98,-2.21 --dq0 25,-15,20 --t-final 120 --json
+          --q-initial 101,-98,-2.21 --dq-initial 25,-15,20 --t-final 120 --json
 
 Numbers that begin with a minus sign may follow their option directly
-(``--dq0 -25,15,20``) or be attached with ``=`` (``--dq0=-25,15,20``).
+(``--dq-initial -25,15,20``) or be attached with ``=`` (``--dq-initial=-25,15,20``).
 
 >>> import contextlib, sys
 >>> with contextlib.redirect_stderr(sys.stdout):
-...     status = main(["simulate", "--controller", "bounded", "--gamma", "1,2", "--q0", "0,0,0",
-...                        "--dq0", "0,0,0", "--t-final", "10"])
+...     status = main(["simulate", "--controller", "bounded", "--gamma", "1,2", "--q-initial", "0,0,0",
+...                        "--dq-initial", "0,0,0", "--t-final", "10"])
 omnitrack: error: --gamma must be three comma-separated numbers, got '1,2'
 >>> status
 2
@@ -68,13 +68,13 @@ _THIRD_READINGS = tuple(_controllers._THIRD_READINGS)
 _THIRD_DEFAULT = _controllers.CylindricalController.third
 
 # Package argument names (as they appear in backticks in its error messages) -> CLI options.
-_OPTION_OF = {"gamma": "--gamma", "mu": "--mu", "q0": "--q0", "dq0": "--dq0",
+_OPTION_OF = {"gamma": "--gamma", "mu": "--mu", "q_initial": "--q-initial", "dq_initial": "--dq-initial",
               "t_final": "--t-final", "h": "--h", "rtol": "--rtol", "atol": "--atol",
               "third": "--third", "max_steps": "--max-steps"}
 
 # Options that take a value; a value that starts with a minus sign is attached to them
 # before argparse sees it (argparse would take "-25,15,20" or "-1e-3" for an option).
-_VALUE_OPTIONS = ("--controller", "--gamma", "--mu", "--q0", "--dq0", "--t-final", "--h",
+_VALUE_OPTIONS = ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initial", "--t-final", "--h",
                   "--third", "--rtol", "--atol", "--max-steps", "--out")
 
 
@@ -150,7 +150,7 @@ def _count(text: str, name: str) -> int:
 def _attach_negative_values(argv: Sequence[str]) -> list[str]:
     """Join ``--opt -value`` into ``--opt=-value`` for the value-taking options.
 
-    Only a following token that starts with a single ``-`` is attached (``--dq0 -25,15,20``,
+    Only a following token that starts with a single ``-`` is attached (``--dq-initial -25,15,20``,
     ``--h -1``); one that starts with ``--`` is left alone, so ``--gamma --mu ...`` still
     reports the missing value of ``--gamma``.
     """
@@ -193,7 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
         "simulate", allow_abbrev=False, help="run one closed-loop simulation",
         description="Simulate the robot (2.6) with the parameters (4.1) tracking the ellipse (4.2) "
                     "under one controller, and print the final errors and the indices of Sect. 4.",
-        epilog="Vectors are three comma-separated numbers, e.g. --q0 101,-98,-2.21.")
+        epilog="Vectors are three comma-separated numbers, e.g. --q-initial 101,-98,-2.21.")
     sim.add_argument("--controller", required=True, metavar="{" + ",".join(_CONTROLLER_NAMES) + "}",
                      help="the controller: unbounded (3.1)-(3.2), bounded (3.16)-(3.17), "
                           "pdplus (4.7), cylindrical (4.9)-(4.10)")
@@ -201,9 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="position gains, each > 0")
     sim.add_argument("--mu", metavar="M1,M2,M3",
                      help="velocity gains, each >= 0 (required by, and only by, unbounded)")
-    sim.add_argument("--q0", required=True, metavar="X,Y,PSI",
+    sim.add_argument("--q-initial", required=True, metavar="X,Y,PSI",
                      help="initial configuration q(0): m, m, rad")
-    sim.add_argument("--dq0", required=True, metavar="VX,VY,W",
+    sim.add_argument("--dq-initial", required=True, metavar="VX,VY,W",
                      help="initial rate q'(0): m/s, m/s, rad/s")
     sim.add_argument("--t-final", required=True, metavar="T", dest="t_final",
                      help="horizon T > 0, s")
@@ -251,7 +251,7 @@ def _simulate_inputs(args) -> dict:
             raise UsageError(f"--third must be one of {', '.join(_THIRD_READINGS)}, got {args.third!r}")
         options["third"] = args.third
     inputs = dict(name=name, gamma=gamma, mu=mu, options=options,
-                  q0=_triple(args.q0, "q0"), dq0=_triple(args.dq0, "dq0"),
+                  q_initial=_triple(args.q_initial, "q_initial"), dq_initial=_triple(args.dq_initial, "dq_initial"),
                   t_final=_number(args.t_final, "t_final", positive_float),
                   h=None if args.h is None else _number(args.h, "h", nonnegative_float),
                   solver={})
@@ -297,7 +297,7 @@ def _readable_summary(summary: dict, inputs: dict) -> str:
     rows = [
         ("controller", f"{ctrl['controller']} {ctrl['equation']}, {gains}"),
         ("horizon", f"T = {summary['t_final']:g} s, h = {summary['h']:.6g} N s/m, "
-                    f"q(0) = {_vector_text(inputs['q0'])}, q'(0) = {_vector_text(inputs['dq0'])}"),
+                    f"q(0) = {_vector_text(inputs['q_initial'])}, q'(0) = {_vector_text(inputs['dq_initial'])}"),
         ("e(T)", _vector_text(summary["e_final"])),
         ("e'(T)", _vector_text(summary["de_final"])),
         ("ISI", f"{summary['isi']:.7e}"),
@@ -323,7 +323,7 @@ def _run_simulate(args) -> int:
         params = RobotParameters.paper()
         if inputs["h"] is not None:
             params = params.with_damping(inputs["h"])
-        result = simulate(controller, inputs["q0"], inputs["dq0"], inputs["t_final"], params=params,
+        result = simulate(controller, inputs["q_initial"], inputs["dq_initial"], inputs["t_final"], params=params,
                           reference=HarmonicReference.paper(), **inputs["solver"])
     except SimulationError as exc:
         print(f"{PROG}: error: {_cli_message(exc)}", file=sys.stderr)
@@ -332,7 +332,7 @@ def _run_simulate(args) -> int:
         raise UsageError(_cli_message(exc)) from None
     summary = result.summary()
     if args.json:
-        record = dict(summary, q_initial=list(inputs["q0"]), dq_initial=list(inputs["dq0"]))
+        record = dict(summary, q_initial=list(inputs["q_initial"]), dq_initial=list(inputs["dq_initial"]))
         print(json.dumps(_json_safe(record), allow_nan=False))
     else:
         print(_readable_summary(summary, inputs))
@@ -384,8 +384,8 @@ def main(argv: list[str] | None = None) -> int:
 
     Examples
     --------
-    >>> main(["simulate", "--controller", "bounded", "--gamma", "32,32,1.5", "--q0", "101,-98,-2.21",
-    ...       "--dq0", "25,-15,20", "--t-final", "0"])
+    >>> main(["simulate", "--controller", "bounded", "--gamma", "32,32,1.5", "--q-initial", "101,-98,-2.21",
+    ...       "--dq-initial", "25,-15,20", "--t-final", "0"])
     2
     """
     argv = list(sys.argv[1:] if argv is None else argv)

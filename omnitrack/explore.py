@@ -90,7 +90,7 @@ class Explorer:
         q_ref, dq_ref, _ = ref.evaluate(0.0)
         self._reference = ref
         self._start = (np.asarray(q_ref), np.asarray(dq_ref))
-        self._error0 = (np.asarray(self.setup.q0) - q_ref, np.asarray(self.setup.dq0) - dq_ref)
+        self._error0 = (np.asarray(self.setup.q_initial) - q_ref, np.asarray(self.setup.dq_initial) - dq_ref)
 
     @property
     def defaults(self) -> dict:
@@ -118,9 +118,9 @@ class Explorer:
         from .simulation import simulate
 
         ctrl = self.controller(gamma12, gamma3, mu12, mu3)
-        q0 = self._start[0] + error_scale * self._error0[0]
-        dq0 = self._start[1] + error_scale * self._error0[1]
-        res = simulate(ctrl, q0, dq0, t_final, params=RobotParameters.paper().with_damping(h),
+        q_initial = self._start[0] + error_scale * self._error0[0]
+        dq_initial = self._start[1] + error_scale * self._error0[1]
+        res = simulate(ctrl, q_initial, dq_initial, t_final, params=RobotParameters.paper().with_damping(h),
                        rtol=self.rtol, atol=self.rtol, n_points=1501)
         fig = InlineFigure(figsize=(10.0, 4.0), layout="constrained")
         ax_path, ax_err = fig.subplots(1, 2)

@@ -32,8 +32,8 @@ import pandas as pd
 from ._validation import positive_float
 from .controllers import (BoundedController, CylindricalController, PDPlusController,
                           UnboundedController)
-from .paper import (DQ0_FIG2, DQ0_FIG5, FIGURE_AXES, GAMMA_BOUNDED, GAMMA_PDPLUS,
-                    GAMMA_PDPLUS_LOW, Q0_FIG2, Q0_FIG5, SETUPS, TABLE1_PUBLISHED, Setup,
+from .paper import (DQ_INITIAL_FIG2, DQ_INITIAL_FIG5, FIGURE_AXES, GAMMA_BOUNDED, GAMMA_PDPLUS,
+                    GAMMA_PDPLUS_LOW, Q_INITIAL_FIG2, Q_INITIAL_FIG5, SETUPS, TABLE1_PUBLISHED, Setup,
                     table2_initial_state)
 from .parameters import RobotParameters
 from .reference import HarmonicReference
@@ -494,7 +494,7 @@ def initial_condition_candidates() -> dict:
     Returns
     -------
     dict of str to tuple
-        ``reading -> (q0, dq0)`` for: ``"(4.6)"`` (the start of the bounded controller's
+        ``reading -> (q_initial, dq_initial)`` for: ``"(4.6)"`` (the start of the bounded controller's
         Figs 5-7), ``"(4.4)"`` (the start of Figs 2-4), ``"Table 2, deviations"``
         (:math:`q(0) = q^{(0)}(0) + e(0)`, :math:`\\dot q(0) = \\dot q^{(0)}(0) + \\dot e(0)`)
         and ``"Table 2, absolute"`` (the printed numbers taken as :math:`q(0), \\dot q(0)`).
@@ -504,8 +504,8 @@ def initial_condition_candidates() -> dict:
     >>> list(initial_condition_candidates())
     ['(4.6)', '(4.4)', 'Table 2, deviations', 'Table 2, absolute']
     """
-    return {"(4.6)": (tuple(Q0_FIG5), tuple(DQ0_FIG5)),
-            "(4.4)": (tuple(Q0_FIG2), tuple(DQ0_FIG2)),
+    return {"(4.6)": (tuple(Q_INITIAL_FIG5), tuple(DQ_INITIAL_FIG5)),
+            "(4.4)": (tuple(Q_INITIAL_FIG2), tuple(DQ_INITIAL_FIG2)),
             "Table 2, deviations": table2_initial_state("deviation"),
             "Table 2, absolute": table2_initial_state("absolute")}
 
@@ -547,15 +547,15 @@ def initial_condition_evidence(gamma=GAMMA_PDPLUS_LOW, t_final: float = 120.0, *
     ctrl = PDPlusController(gamma)
     angle_spec = FIGURES[9]
     rows = []
-    for reading, (q0, dq0) in initial_condition_candidates().items():
-        run = simulate(ctrl, q0, dq0, t_final, t_eval=_grid(t_final, time_step))
+    for reading, (q_initial, dq_initial) in initial_condition_candidates().items():
+        run = simulate(ctrl, q_initial, dq_initial, t_final, t_eval=_grid(t_final, time_step))
         ext = path_extent(run)
         cx = compare_axis(ext.x, FIGURE_AXES["fig8"]["x"], TICK_STEPS["fig8"]["x"])
         cy = compare_axis(ext.y, FIGURE_AXES["fig8"]["y"], TICK_STEPS["fig8"]["y"])
         window = angle_spec.time_window(t_final)
         ang = angle_extent(run, window)
         ca = compare_axis(ang, FIGURE_AXES["fig9"]["y"], TICK_STEPS["fig9"]["y"])
-        rows.append({"reading": reading, "q(0)": _vec(q0), "q'(0)": _vec(dq0),
+        rows.append({"reading": reading, "q(0)": _vec(q_initial), "q'(0)": _vec(dq_initial),
                      "x range": _fmt_range((round(ext.x[0], 1), round(ext.x[1], 1))),
                      "y range": _fmt_range((round(ext.y[0], 1), round(ext.y[1], 1))),
                      "Fig. 8 x": cx.verdict, "Fig. 8 y": cy.verdict,
@@ -579,11 +579,11 @@ def pdplus_isi_by_start(gamma=GAMMA_PDPLUS, t_final: float = 120.0) -> pd.DataFr
     >>> table.set_index("reading")["above bounded"].to_dict()
     {'(4.6)': True, '(4.4)': False, 'Table 2, deviations': False, 'Table 2, absolute': False}
     """
-    bounded = simulate(BoundedController(GAMMA_BOUNDED), Q0_FIG5, DQ0_FIG5, t_final, n_points=2).isi
+    bounded = simulate(BoundedController(GAMMA_BOUNDED), Q_INITIAL_FIG5, DQ_INITIAL_FIG5, t_final, n_points=2).isi
     ctrl = PDPlusController(gamma)
     rows = []
-    for reading, (q0, dq0) in initial_condition_candidates().items():
-        isi = simulate(ctrl, q0, dq0, t_final, n_points=2).isi
+    for reading, (q_initial, dq_initial) in initial_condition_candidates().items():
+        isi = simulate(ctrl, q_initial, dq_initial, t_final, n_points=2).isi
         rows.append({"reading": reading, "ISI (4.7), (4.8)": round(isi, 1),
                      "Table 1": TABLE1_PUBLISHED["pdplus"],
                      "relative deviation": round(isi / TABLE1_PUBLISHED["pdplus"] - 1.0, 5),
@@ -741,7 +741,7 @@ def settling_times(setup: Setup, tolerances: Iterable[float], t_final: float | N
     out = {}
     for tol in tolerances:
         tol = positive_float(tol, "tolerances")
-        run = simulate(setup.controller, setup.q0, setup.dq0, horizon, n_points=2, settle_tol=tol)
+        run = simulate(setup.controller, setup.q_initial, setup.dq_initial, horizon, n_points=2, settle_tol=tol)
         out[tol] = float(run.t_settle)
     return out
 

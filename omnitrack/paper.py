@@ -24,8 +24,8 @@ class Setup:
 
     key: str
     controller: object
-    q0: tuple
-    dq0: tuple
+    q_initial: tuple
+    dq_initial: tuple
     t_final: float
     used_for: str
     source: str
@@ -33,14 +33,14 @@ class Setup:
     def simulate(self, **options):
         """Run this set-up with :func:`omnitrack.simulation.simulate` (options passed on)."""
         from .simulation import simulate
-        return simulate(self.controller, self.q0, self.dq0, self.t_final, **options)
+        return simulate(self.controller, self.q_initial, self.dq_initial, self.t_final, **options)
 
 
 #: Initial conditions (4.4) of Figs 2-4 and (4.6) of Figs 5-7.
-Q0_FIG2 = (51.0, -68.0, -2.21)
-DQ0_FIG2 = (25.0, -15.0, 20.0)
-Q0_FIG5 = (101.0, -98.0, -2.21)
-DQ0_FIG5 = (25.0, -15.0, 20.0)
+Q_INITIAL_FIG2 = (51.0, -68.0, -2.21)
+DQ_INITIAL_FIG2 = (25.0, -15.0, 20.0)
+Q_INITIAL_FIG5 = (101.0, -98.0, -2.21)
+DQ_INITIAL_FIG5 = (25.0, -15.0, 20.0)
 
 GAMMA_UNBOUNDED = (25.0, 25.0, 20.0)   # section 4, before (4.4)
 MU_UNBOUNDED = (35.0, 35.0, 20.0)
@@ -50,15 +50,15 @@ GAMMA_PDPLUS = (1.0, 1.0, 0.4)         # (4.8)
 
 #: The simulations of section 4 by key: controller, initial state, horizon and where each is used.
 SETUPS = {
-    "fig2-4": Setup("fig2-4", UnboundedController(GAMMA_UNBOUNDED, MU_UNBOUNDED), Q0_FIG2, DQ0_FIG2,
+    "fig2-4": Setup("fig2-4", UnboundedController(GAMMA_UNBOUNDED, MU_UNBOUNDED), Q_INITIAL_FIG2, DQ_INITIAL_FIG2,
                     50.0, "Figs 2-4", "Sect. 4: gains before (4.4), initial state (4.4), T = 50 s"),
-    "fig5-7": Setup("fig5-7", BoundedController(GAMMA_BOUNDED), Q0_FIG5, DQ0_FIG5, 120.0,
+    "fig5-7": Setup("fig5-7", BoundedController(GAMMA_BOUNDED), Q_INITIAL_FIG5, DQ_INITIAL_FIG5, 120.0,
                     "Figs 5-7, Table 1", "(4.5), (4.6), h = 9, T = 120 s"),
     # "(4.11)" is cited for Figs 8-10 but never printed; (4.6) is the reading the book checks
     # first (the same start as the bounded controller it is compared with). See the ledger.
-    "fig8-10": Setup("fig8-10", PDPlusController(GAMMA_PDPLUS_LOW), Q0_FIG5, DQ0_FIG5, 120.0,
+    "fig8-10": Setup("fig8-10", PDPlusController(GAMMA_PDPLUS_LOW), Q_INITIAL_FIG5, DQ_INITIAL_FIG5, 120.0,
                      "Figs 8-10", "(4.7) with gamma = (0.5, 0.5, 0.4); initial state '(4.11)' not printed"),
-    "fig11-12": Setup("fig11-12", PDPlusController(GAMMA_PDPLUS), Q0_FIG5, DQ0_FIG5, 120.0,
+    "fig11-12": Setup("fig11-12", PDPlusController(GAMMA_PDPLUS), Q_INITIAL_FIG5, DQ_INITIAL_FIG5, 120.0,
                       "Figs 11-12, Table 1", "(4.7), (4.8); initial state as Figs 8-10"),
 }
 
@@ -92,7 +92,7 @@ def table2_controllers(third: str = "sin_half"):
 
 
 def table2_initial_state(reading: str = "absolute"):
-    """Initial ``(q0, dq0)`` of Table 2 under a reading of its "initial deviations".
+    """Initial ``(q_initial, dq_initial)`` of Table 2 under a reading of its "initial deviations".
 
     ``"absolute"`` (the ledger's reading, the default): the printed numbers are ``q(0)`` and
     ``q'(0)`` themselves; ``"deviation"``: ``q(0) = q0(0) + e(0)``, ``q'(0) = q0'(0) + e'(0)``

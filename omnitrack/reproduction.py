@@ -163,15 +163,15 @@ def table2(initial: str | None = None, t_final: float | None = None, third: str 
     [['ISI', 'bounded', 8655024.7], ['RMSE(e)', 'bounded', 28.72], ["RMSE(e')", 'bounded', 6.48]]
     """
     reading = _reading(initial, t_final, third, rmse)
-    q0, dq0 = table2_initial_state(reading["initial"])
+    q_initial, dq_initial = table2_initial_state(reading["initial"])
     T = float(reading["t_final"])
     rows = []
     for key, controller in paper.table2_controllers(reading["third"]).items():
         if reading["rmse"] == "integral":
-            result = simulate(controller, q0, dq0, T, n_points=2, **options)
+            result = simulate(controller, q_initial, dq_initial, T, n_points=2, **options)
             values = {"isi": result.isi, "rmse_e": result.rmse_e, "rmse_de": result.rmse_de}
         else:
-            result = simulate(controller, q0, dq0, T, n_points=int(round(T / 0.002)) + 1, **options)
+            result = simulate(controller, q_initial, dq_initial, T, n_points=int(round(T / 0.002)) + 1, **options)
             values = {"isi": result.isi,
                       "rmse_e": math.sqrt(np.trapezoid(np.sum(result.e[:, :2] ** 2, axis=1), result.t) / T),
                       "rmse_de": math.sqrt(np.trapezoid(np.sum(result.de[:, :2] ** 2, axis=1), result.t) / T)}
@@ -182,7 +182,7 @@ def table2(initial: str | None = None, t_final: float | None = None, third: str 
 
 
 def table2_initial_state(reading: str = "absolute"):
-    r"""Initial ``(q0, dq0)`` of Table 2 under a reading of its printed "initial deviations".
+    r"""Initial ``(q_initial, dq_initial)`` of Table 2 under a reading of its printed "initial deviations".
 
     The paper prints :math:`e(0) = (10, -10, -3)`, :math:`\dot e(0) = (5, -5, 3)`
     (:data:`omnitrack.paper.TABLE2_INITIAL_DATA`).
@@ -201,15 +201,15 @@ def table2_initial_state(reading: str = "absolute"):
 
     Examples
     --------
-    >>> q0, dq0 = table2_initial_state("absolute_position")
-    >>> q0.tolist(), dq0.tolist()
+    >>> q_initial, dq_initial = table2_initial_state("absolute_position")
+    >>> q_initial.tolist(), dq_initial.tolist()
     ([10.0, -10.0, -3.0], [5.0, 25.0, 13.0])
     """
     if reading not in _INITIAL_READINGS:
         raise ValueError(f"`reading` must be one of {', '.join(_INITIAL_READINGS)}, got {reading!r}.")
     if reading in ("absolute", "deviation"):
-        q0, dq0 = paper.table2_initial_state(reading)
-        return np.array(q0, dtype=float), np.array(dq0, dtype=float)
+        q_initial, dq_initial = paper.table2_initial_state(reading)
+        return np.array(q_initial, dtype=float), np.array(dq_initial, dtype=float)
     q_abs, dq_abs = paper.table2_initial_state("absolute")
     q_dev, dq_dev = paper.table2_initial_state("deviation")
     if reading == "absolute_position":
@@ -277,7 +277,7 @@ def convergence_study(tight: float = 1e-12) -> pd.DataFrame:
                                        "agreeing_digits", "change"])
 
 
-def isi_trapezoid(controller, q0, dq0, t_final: float, dt: float, **options) -> float:
+def isi_trapezoid(controller, q_initial, dq_initial, t_final: float, dt: float, **options) -> float:
     r"""ISI as a trapezoid rule over :math:`\|U\|^2` sampled every ``dt`` from a converged solution.
 
     The solution is omnitrack's (:func:`omnitrack.simulation.simulate`, dense output at the
@@ -286,7 +286,7 @@ def isi_trapezoid(controller, q0, dq0, t_final: float, dt: float, **options) -> 
     Parameters
     ----------
     controller : controller
-    q0, dq0 : array_like, shape (3,)
+    q_initial, dq_initial : array_like, shape (3,)
     t_final : float
     dt : float
         Sampling step; ``t_final / dt`` must be an integer (to 1e-9).
@@ -298,12 +298,12 @@ def isi_trapezoid(controller, q0, dq0, t_final: float, dt: float, **options) -> 
     >>> from omnitrack.paper import SETUPS
     >>> s = SETUPS["fig5-7"]
     >>> exact = s.simulate(n_points=2).isi
-    >>> coarse = isi_trapezoid(s.controller, s.q0, s.dq0, 120.0, 0.001)
+    >>> coarse = isi_trapezoid(s.controller, s.q_initial, s.dq_initial, 120.0, 0.001)
     >>> bool(abs(coarse - exact) < 1e-5 * exact)
     True
     """
     n = _grid_intervals(t_final, dt)
-    result = simulate(controller, q0, dq0, t_final, n_points=n + 1, **options)
+    result = simulate(controller, q_initial, dq_initial, t_final, n_points=n + 1, **options)
     return float(np.trapezoid(np.sum(result.U ** 2, axis=1), result.t))
 
 
@@ -317,16 +317,16 @@ def _grid_intervals(t_final, dt) -> int:
 
 
 def _isi_entries(third: str | None = None, initial: str | None = None, t_final: float | None = None):
-    """(table, controller key, controller, q0, dq0, T, published ISI) of the four ISI entries."""
+    """(table, controller key, controller, q_initial, dq_initial, T, published ISI) of the four ISI entries."""
     reading = _reading(initial, t_final, third, None)
     out = []
     for key, setup in _TABLE1_SETUPS.items():
         s = paper.SETUPS[setup]
-        out.append(("Table 1", key, s.controller, np.array(s.q0), np.array(s.dq0), s.t_final,
+        out.append(("Table 1", key, s.controller, np.array(s.q_initial), np.array(s.dq_initial), s.t_final,
                     paper.TABLE1_PUBLISHED[key]))
-    q0, dq0 = table2_initial_state(reading["initial"])
+    q_initial, dq_initial = table2_initial_state(reading["initial"])
     for key, controller in paper.table2_controllers(reading["third"]).items():
-        out.append(("Table 2", key, controller, q0, dq0, float(reading["t_final"]),
+        out.append(("Table 2", key, controller, q_initial, dq_initial, float(reading["t_final"]),
                     paper.TABLE2_PUBLISHED[key]["isi"]))
     return out
 
@@ -360,26 +360,26 @@ def coarse_study(dts: Sequence[float] = (0.01, 0.05, 0.1)) -> pd.DataFrame:
         (relative deviations of ``value`` from the converged value and from the paper's).
     """
     rows = []
-    for table, key, controller, q0, dq0, T, published in _isi_entries():
-        exact = simulate(controller, q0, dq0, T, n_points=2).isi
+    for table, key, controller, q_initial, dq_initial, T, published in _isi_entries():
+        exact = simulate(controller, q_initial, dq_initial, T, n_points=2).isi
 
         def add(method, value):
             rows.append((method, table, key, published, exact, value, (value - exact) / exact,
                          (value - published) / published))
 
         add("converged", exact)
-        add("DOP853 rtol=1e-3 atol=1e-6", simulate(controller, q0, dq0, T, n_points=2,
+        add("DOP853 rtol=1e-3 atol=1e-6", simulate(controller, q_initial, dq_initial, T, n_points=2,
                                                    rtol=1e-3, atol=1e-6).isi)
         add("ode45-like (RK45 rtol=1e-3 atol=1e-6, refine 4)",
-            ledger_simulate(controller, q0, dq0, T, method="RK45", rtol=1e-3, atol=1e-6,
+            ledger_simulate(controller, q_initial, dq_initial, T, method="RK45", rtol=1e-3, atol=1e-6,
                             refine=4).isi_trapezoid)
         for dt in dts:
-            add(f"trapezoid of sampled U, dt={dt:g}", isi_trapezoid(controller, q0, dq0, T, dt))
+            add(f"trapezoid of sampled U, dt={dt:g}", isi_trapezoid(controller, q_initial, dq_initial, T, dt))
         for dt in dts:
-            add(f"RK4 dt={dt:g}, trapezoid", fixed_step_simulate(controller, q0, dq0, T, dt).isi_trapezoid)
+            add(f"RK4 dt={dt:g}, trapezoid", fixed_step_simulate(controller, q_initial, dq_initial, T, dt).isi_trapezoid)
         for dt in dts:
             try:
-                value = fixed_step_simulate(controller, q0, dq0, T, dt, method="Euler").isi_trapezoid
+                value = fixed_step_simulate(controller, q_initial, dq_initial, T, dt, method="Euler").isi_trapezoid
             except FloatingPointError:
                 value = math.inf
             add(f"Euler dt={dt:g}, trapezoid", value)
@@ -406,12 +406,12 @@ def table2_runs(initial: Sequence[str] = ("absolute", "deviation"),
     t_eval = np.linspace(0.0, t_max, n + 1)
     runs = {}
     for reading in initial:
-        q0, dq0 = table2_initial_state(reading)
-        runs[(reading, "bounded", None)] = simulate(paper.table2_controllers("sin")["bounded"], q0, dq0,
+        q_initial, dq_initial = table2_initial_state(reading)
+        runs[(reading, "bounded", None)] = simulate(paper.table2_controllers("sin")["bounded"], q_initial, dq_initial,
                                                     t_max, t_eval=t_eval)
         for third in thirds:
             controller = paper.table2_controllers(third)["cylindrical"]
-            runs[(reading, "cylindrical", third)] = simulate(controller, q0, dq0, t_max, t_eval=t_eval)
+            runs[(reading, "cylindrical", third)] = simulate(controller, q_initial, dq_initial, t_max, t_eval=t_eval)
     return runs
 
 
@@ -702,16 +702,16 @@ def _ledger_rhs(controller, params: RobotParameters, reference: HarmonicReferenc
     return rhs, errors
 
 
-def _initial(q0, dq0):
+def _initial(q_initial, dq_initial):
     y0 = np.zeros(10)
-    y0[:3] = np.asarray(q0, dtype=float)
-    y0[3:6] = np.asarray(dq0, dtype=float)
+    y0[:3] = np.asarray(q_initial, dtype=float)
+    y0[3:6] = np.asarray(dq_initial, dtype=float)
     if y0[:6].shape != (6,) or not np.all(np.isfinite(y0)):
-        raise ValueError("`q0` and `dq0` must be three finite numbers each.")
+        raise ValueError("`q_initial` and `dq_initial` must be three finite numbers each.")
     return y0
 
 
-def ledger_simulate(controller, q0, dq0, t_final: float, *, feedforward: str = "actual",
+def ledger_simulate(controller, q_initial, dq_initial, t_final: float, *, feedforward: str = "actual",
                     third: str | None = None, Is: float | None = None, method: str = "DOP853",
                     rtol: float = 1e-10, atol: float = 1e-10, t_eval=None, refine: int | None = None,
                     params: RobotParameters | None = None,
@@ -737,7 +737,7 @@ def ledger_simulate(controller, q0, dq0, t_final: float, *, feedforward: str = "
     ----------
     controller : controller
         One of omnitrack's four controllers.
-    q0, dq0 : array_like, shape (3,)
+    q_initial, dq_initial : array_like, shape (3,)
     t_final : float
     feedforward : {"actual", "reference"}
     third : str, optional
@@ -763,15 +763,15 @@ def ledger_simulate(controller, q0, dq0, t_final: float, *, feedforward: str = "
     --------
     >>> from omnitrack.paper import SETUPS
     >>> s = SETUPS["fig5-7"]
-    >>> run = ledger_simulate(s.controller, s.q0, s.dq0, 10.0, rtol=1e-9, atol=1e-9)
-    >>> exact = simulate(s.controller, s.q0, s.dq0, 10.0, n_points=2).isi
+    >>> run = ledger_simulate(s.controller, s.q_initial, s.dq_initial, 10.0, rtol=1e-9, atol=1e-9)
+    >>> exact = simulate(s.controller, s.q_initial, s.dq_initial, 10.0, n_points=2).isi
     >>> bool(abs(run.isi - exact) < 1e-7 * exact)
     True
     """
     params = RobotParameters.paper() if params is None else params
     reference = HarmonicReference.paper() if reference is None else reference
     rhs, errors = _ledger_rhs(controller, params, reference, feedforward, third, Is)
-    y0 = _initial(q0, dq0)
+    y0 = _initial(q_initial, dq_initial)
     if t_eval is not None and refine is not None:
         raise ValueError("give either `t_eval` or `refine`, not both.")
     sol = solve_ivp(rhs, (0.0, float(t_final)), y0, method=method, rtol=rtol, atol=atol,
@@ -798,7 +798,7 @@ def _ledger_run(rhs, errors, t, y, method, nfev) -> LedgerRun:
                      method=method, nfev=int(nfev))
 
 
-def fixed_step_simulate(controller, q0, dq0, t_final: float, dt: float, *, method: str = "RK4",
+def fixed_step_simulate(controller, q_initial, dq_initial, t_final: float, dt: float, *, method: str = "RK4",
                         feedforward: str = "actual", third: str | None = None,
                         params: RobotParameters | None = None,
                         reference: HarmonicReference | None = None) -> LedgerRun:
@@ -810,7 +810,7 @@ def fixed_step_simulate(controller, q0, dq0, t_final: float, dt: float, *, metho
 
     Parameters
     ----------
-    controller, q0, dq0, t_final
+    controller, q_initial, dq_initial, t_final
         As for :func:`ledger_simulate`.
     dt : float
         Step, s; ``t_final / dt`` must be an integer.
@@ -827,7 +827,7 @@ def fixed_step_simulate(controller, q0, dq0, t_final: float, dt: float, *, metho
     --------
     >>> from omnitrack.paper import SETUPS
     >>> s = SETUPS["fig5-7"]
-    >>> run = fixed_step_simulate(s.controller, s.q0, s.dq0, 1.0, 0.01)
+    >>> run = fixed_step_simulate(s.controller, s.q_initial, s.dq_initial, 1.0, 0.01)
     >>> run.t.size
     101
     """
@@ -839,7 +839,7 @@ def fixed_step_simulate(controller, q0, dq0, t_final: float, dt: float, *, metho
     rhs, errors = _ledger_rhs(controller, params, reference, feedforward, third, None)
     t = np.linspace(0.0, float(t_final), n + 1)
     y = np.empty((n + 1, 10))
-    y[0] = _initial(q0, dq0)
+    y[0] = _initial(q_initial, dq_initial)
     h = float(t_final) / n
     half, sixth = 0.5 * h, h / 6.0
     yk = y[0].tolist()
@@ -884,7 +884,7 @@ def table1_variant(*, feedforward: str = "actual", Is: float | None = None,
     rows = []
     for key, setup in _TABLE1_SETUPS.items():
         s = paper.SETUPS[setup]
-        run = ledger_simulate(s.controller, s.q0, s.dq0, s.t_final, feedforward=feedforward, Is=Is,
+        run = ledger_simulate(s.controller, s.q_initial, s.dq_initial, s.t_final, feedforward=feedforward, Is=Is,
                               params=params, rtol=rtol, atol=atol, t_eval=[s.t_final])
         rows.append(("ISI", key, _TABLE1_LABELS[key], paper.TABLE1_PUBLISHED[key], run.isi))
     return _frame(rows)
@@ -904,13 +904,13 @@ def table2_variant(*, feedforward: str = "actual", third: str | None = None,
         Like :func:`table2`.
     """
     reading = _reading(initial, t_final, third, None)
-    q0, dq0 = table2_initial_state(reading["initial"])
+    q_initial, dq_initial = table2_initial_state(reading["initial"])
     T = float(reading["t_final"])
     rows = []
     controllers = {"bounded": paper.table2_controllers("sin")["bounded"],
                    "cylindrical": paper.table2_controllers("sin")["cylindrical"]}
     for key, controller in controllers.items():
-        run = ledger_simulate(controller, q0, dq0, T, feedforward=feedforward,
+        run = ledger_simulate(controller, q_initial, dq_initial, T, feedforward=feedforward,
                               third=reading["third"] if key == "cylindrical" else None,
                               rtol=rtol, atol=atol, t_eval=[T])
         values = {"isi": run.isi, "rmse_e": run.rmse_e, "rmse_de": run.rmse_de}
@@ -960,7 +960,7 @@ def damping_candidates(exponents: Sequence[int] = (-3, -2, -1)) -> pd.DataFrame:
         values = {}
         for key, setup in _TABLE1_SETUPS.items():
             s = paper.SETUPS[setup]
-            values[key] = simulate(s.controller, s.q0, s.dq0, s.t_final, params=params, n_points=2).isi
+            values[key] = simulate(s.controller, s.q_initial, s.dq_initial, s.t_final, params=params, n_points=2).isi
         rows.append((k, cv, params.h, values["bounded"], values["pdplus"],
                      values["bounded"] / paper.TABLE1_PUBLISHED["bounded"] - 1.0,
                      values["pdplus"] / paper.TABLE1_PUBLISHED["pdplus"] - 1.0))
@@ -1028,7 +1028,7 @@ def tracking_summary(setup: str, *, late: float = 20.0, settle_tol: float = 0.01
            "t_settle": result.t_settle, "decay_rate": figures.decay_rate(result, (s.t_final / 2, s.t_final)),
            "t_final": s.t_final}
     if t_long is not None:
-        longer = simulate(s.controller, s.q0, s.dq0, t_long, n_points=2, settle_tol=settle_tol)
+        longer = simulate(s.controller, s.q_initial, s.dq_initial, t_long, n_points=2, settle_tol=settle_tol)
         out["t_settle_long"] = longer.t_settle
     return out
 
@@ -1116,9 +1116,9 @@ def matching_horizon(result, value: float, column: int = 0) -> float:
 def _table2_grid_runs(reading: dict | None, dt: float):
     """Both Table 2 runs under ``reading`` (the book's by default) on a uniform grid of step ``dt``."""
     reading = dict(TABLE2_READING if reading is None else reading)
-    q0, dq0 = table2_initial_state(reading["initial"])
+    q_initial, dq_initial = table2_initial_state(reading["initial"])
     T = float(reading["t_final"])
-    runs = {key: simulate(controller, q0, dq0, T, n_points=_grid_intervals(T, dt) + 1)
+    runs = {key: simulate(controller, q_initial, dq_initial, T, n_points=_grid_intervals(T, dt) + 1)
             for key, controller in paper.table2_controllers(reading["third"]).items()}
     return T, runs
 
@@ -1178,16 +1178,16 @@ def pdplus_initial_candidates() -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        Columns ``initial_state, q0, dq0, paper, ours, relative_deviation``.
+        Columns ``initial_state, q_initial, dq_initial, paper, ours, relative_deviation``.
     """
     pd_setup = paper.SETUPS["fig11-12"]
     rows = []
     for name, key in (("(4.6)", "fig5-7"), ("(4.4)", "fig2-4")):
-        q0, dq0 = paper.SETUPS[key].q0, paper.SETUPS[key].dq0
-        isi = simulate(pd_setup.controller, q0, dq0, pd_setup.t_final, n_points=2).isi
+        q_initial, dq_initial = paper.SETUPS[key].q_initial, paper.SETUPS[key].dq_initial
+        isi = simulate(pd_setup.controller, q_initial, dq_initial, pd_setup.t_final, n_points=2).isi
         published = paper.TABLE1_PUBLISHED["pdplus"]
-        rows.append((name, str(tuple(q0)), str(tuple(dq0)), published, isi, (isi - published) / published))
-    return pd.DataFrame(rows, columns=["initial_state", "q0", "dq0", "paper", "ours", "relative_deviation"])
+        rows.append((name, str(tuple(q_initial)), str(tuple(dq_initial)), published, isi, (isi - published) / published))
+    return pd.DataFrame(rows, columns=["initial_state", "q_initial", "dq_initial", "paper", "ours", "relative_deviation"])
 
 
 def sign_convention_check(samples: int = 1000, seed: int = 0) -> pd.DataFrame:
@@ -1347,13 +1347,13 @@ def third_readings_table(feedforward: str = "actual", rtol: float = 1e-10, atol:
         deviations from the paper (``dev_`` + name), ``worst`` (largest absolute deviation of
         the three) and the final angle error in turns, ``e3_final_turns`` (:math:`e_3(T)/2\pi`).
     """
-    q0, dq0 = table2_initial_state(TABLE2_READING["initial"])
+    q_initial, dq_initial = table2_initial_state(TABLE2_READING["initial"])
     T = float(TABLE2_READING["t_final"])
     controller = paper.table2_controllers("sin")["cylindrical"]
     published = paper.TABLE2_PUBLISHED["cylindrical"]
     rows = []
     for third in LEDGER_THIRD_READINGS:
-        run = ledger_simulate(controller, q0, dq0, T, third=third, feedforward=feedforward,
+        run = ledger_simulate(controller, q_initial, dq_initial, T, third=third, feedforward=feedforward,
                               rtol=rtol, atol=atol, t_eval=[0.0, T])
         values = {"isi": run.isi, "rmse_e": run.rmse_e, "rmse_de": run.rmse_de}
         devs = {f"dev_{k}": (v - published[k]) / published[k] for k, v in values.items()}

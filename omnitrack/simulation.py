@@ -166,8 +166,8 @@ class BatchResult:
     ``t_final``. ``y`` holds the augmented states on the grid ``t`` when one was requested.
     """
 
-    q0: np.ndarray
-    dq0: np.ndarray
+    q_initial: np.ndarray
+    dq_initial: np.ndarray
     q_final: np.ndarray
     dq_final: np.ndarray
     e_final: np.ndarray
@@ -213,7 +213,7 @@ class BatchResult:
                 for s, te in zip(self.status, self.t_end)]
 
     def __len__(self) -> int:
-        return self.q0.shape[0]
+        return self.q_initial.shape[0]
 
 
 # --------------------------------------------------------------------------- input checking
@@ -264,7 +264,7 @@ def _check_limits(input_limit, n, batch):
     if values is None or values.ndim != 1 or values.size not in (1, n):
         raise ValueError(f"`input_limit` must be a positive number or a sequence of {n}, got {input_limit!r}.")
     if values.size > 1 and not batch:
-        raise ValueError("a sequence of `input_limit` needs q0 of shape (N, 3).")
+        raise ValueError("a sequence of `input_limit` needs q_initial of shape (N, 3).")
     if np.any(~(values > 0)) or np.any(np.isnan(values)):
         raise ValueError(f"`input_limit` must be positive (inf for none), got {values.tolist()}.")
     return np.broadcast_to(values, (n,)).astype(float)
@@ -330,27 +330,27 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
         raise ValueError("with a CallableReference, every controller of a batch must use the same "
                          "`third` reading.")
     n = y.shape[0]
-    run = dict(status=np.full(n, _OK), t_end=np.zeros(n), nfev=np.zeros(n), nsteps=np.zeros(n),
+    tally = dict(status=np.full(n, _OK), t_end=np.zeros(n), nfev=np.zeros(n), nsteps=np.zeros(n),
                t_settle=np.full(n, -1.0))
     if t_eval.size and t_eval[0] == 0.0:
         y_eval[:, 0, :] = y
-    run["status"][np.max(np.abs(y[:, :6]), axis=1) > blowup] = _BLOWUP  # past the bound at t = 0
-    going = np.flatnonzero(run["status"] == _OK)
+    tally["status"][np.max(np.abs(y[:, :6]), axis=1) > blowup] = _BLOWUP  # past the bound at t = 0
+    going = np.flatnonzero(tally["status"] == _OK)
     pending = [(going, 0.0)] if going.size and t_final > 0.0 else []
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # failures get a status
         _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                      settle_tol, max_steps, blowup, y_eval, run, pending)
-    stats[:, 0] = run["status"]
-    stats[:, 1] = run["t_end"]
-    stats[:, 2] = run["nfev"]
-    stats[:, 3] = run["nsteps"]
+                      settle_tol, max_steps, blowup, y_eval, tally, pending)
+    stats[:, 0] = tally["status"]
+    stats[:, 1] = tally["t_end"]
+    stats[:, 2] = tally["nfev"]
+    stats[:, 3] = tally["nsteps"]
     stats[:, 4] = 0
-    stats[:, 5] = run["t_settle"]
+    stats[:, 5] = tally["t_settle"]
     return y, y_eval, stats, "scipy DOP853"
 
 
 def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step, settle_tol,
-                  max_steps, blowup, y_eval, run, pending):
+                  max_steps, blowup, y_eval, tally, pending):
     """Integrate the groups of runs in ``pending`` (and the groups their failures leave) to the end."""
     from scipy.integrate import DOP853
 
@@ -360,13 +360,13 @@ def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, m
         if t0 is None:  # a run that starts over, alone, from t = 0
             t0 = 0.0
             y[group] = y_start[group]
-            run["nsteps"][group] = 0
-            run["t_settle"][group] = -1.0
+            tally["nsteps"][group] = 0
+            tally["t_settle"][group] = -1.0
             y_eval[group, t_eval > 0.0, :] = np.nan
         rhs = _scipy_rhs(par[group], gains[group], reference, kind)
         solver = DOP853(rhs, t0, y[group].ravel(), t_final, rtol=rtol, atol=atol, max_step=max_step)
         pending += _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max_steps,
-                                  blowup, y_eval, run)
+                                  blowup, y_eval, tally)
 
 
 def _scipy_rhs(par, gains, reference, kind):
@@ -385,28 +385,28 @@ def _scipy_rhs(par, gains, reference, kind):
 
 
 def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max_steps, blowup,
-                   y_eval, run):
+                   y_eval, tally):
     """Step ``solver`` (the runs ``group``) until it finishes or some run fails; record each step
-    in ``y``, ``y_eval`` and ``run``. Returns the groups still to integrate, with their start times."""
+    in ``y``, ``y_eval`` and ``tally``. Returns the groups still to integrate, with their start times."""
     width = _kernels.N_AUG
     while solver.status == "running":
-        if run["nsteps"][group[0]] >= max_steps:
-            run["nfev"][group] += solver.nfev
+        if tally["nsteps"][group[0]] >= max_steps:
+            tally["nfev"][group] += solver.nfev
             if group.size > 1:
                 # the limit is per run, and the runs of a group share the steps the most demanding
                 # of them needs: each starts over alone, so only a run that needs more fails
                 return [(np.array([k]), None) for k in group[::-1]]
-            run["status"][group] = _MAX_STEPS
+            tally["status"][group] = _MAX_STEPS
             return []
         t_old = solver.t
         solver.step()
         if solver.status == "failed":
-            run["nfev"][group] += solver.nfev
+            tally["nfev"][group] += solver.nfev
             if group.size > 1:  # find the run at fault: go on one by one from the last good step
                 return [(np.array([k]), t_old) for k in group[::-1]]
-            run["status"][group] = _NONFINITE if not np.all(np.isfinite(solver.y)) else _STEP_TOO_SMALL
+            tally["status"][group] = _NONFINITE if not np.all(np.isfinite(solver.y)) else _STEP_TOO_SMALL
             return []
-        run["nsteps"][group] += 1
+        tally["nsteps"][group] += 1
         state = solver.y.reshape(-1, width)
         non_finite = ~np.all(np.isfinite(state[:, :6]), axis=1)
         past_bound = ~non_finite & (np.max(np.abs(state[:, :6]), axis=1) > blowup)
@@ -418,18 +418,18 @@ def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max
             y_eval[np.ix_(group[good], inside)] = values[:, good, :].transpose(1, 0, 2)
         if settle_tol > 0.0:
             err = np.linalg.norm(state[:, :3] - reference.evaluate(solver.t)[0], axis=1)
-            run["t_settle"][group[good & (err >= settle_tol)]] = solver.t
+            tally["t_settle"][group[good & (err >= settle_tol)]] = solver.t
         y[group[good]] = state[good]
-        run["t_end"][group] = solver.t
+        tally["t_end"][group] = solver.t
         if not good.all():
-            run["status"][group[non_finite]] = _NONFINITE
-            run["status"][group[past_bound]] = _BLOWUP
+            tally["status"][group[non_finite]] = _NONFINITE
+            tally["status"][group[past_bound]] = _BLOWUP
             for k in np.flatnonzero(past_bound):
-                run["t_end"][group[k]] = _bound_crossing(dense, t_old, solver.t, k, width, blowup)
-            run["nfev"][group] += solver.nfev
+                tally["t_end"][group[k]] = _bound_crossing(dense, t_old, solver.t, k, width, blowup)
+            tally["nfev"][group] += solver.nfev
             rest = group[good]
             return [(rest, solver.t)] if rest.size and solver.t < t_final else []
-    run["nfev"][group] += solver.nfev
+    tally["nfev"][group] += solver.nfev
     return []
 
 
@@ -443,13 +443,13 @@ def _bound_crossing(dense, t_old, t_new, k, width, blowup):
     return float(brentq(excess, t_old, t_new, xtol=1e-12)) if excess(t_old) < 0 else float(t_old)
 
 
-def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | Sequence | None = None,
+def simulate(controller, q_initial, dq_initial, t_final: float, *, params: RobotParameters | Sequence | None = None,
              reference=None, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, t_eval=None,
              n_points: int | None = None, max_step: float = np.inf, settle_tol: float = 0.01,
              max_steps: int = 10_000_000, blowup: float = 1e12, on_failure: str = "raise",
              controller_params: RobotParameters | Sequence | None = None,
              input_limit: float | Sequence | None = None, progress: bool = False):
-    r"""Simulate the closed loop (2.6) from ``(q0, dq0)`` at ``t = 0`` until ``t_final``.
+    r"""Simulate the closed loop (2.6) from ``(q_initial, dq_initial)`` at ``t = 0`` until ``t_final``.
 
     Parameters
     ----------
@@ -457,7 +457,7 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
         One of :class:`~omnitrack.controllers.UnboundedController`, :class:`~omnitrack.controllers.BoundedController`,
         :class:`~omnitrack.controllers.PDPlusController`, :class:`~omnitrack.controllers.CylindricalController`; in the
         batch mode, a sequence of N controllers of one type (for gain sweeps).
-    q0, dq0 : array_like, shape (3,) or (N, 3)
+    q_initial, dq_initial : array_like, shape (3,) or (N, 3)
         Initial configuration ``(x, y, psi)`` and its rate (absolute, not errors). Shape (N, 3)
         selects the batch mode; a (3,) partner is broadcast.
     t_final : float
@@ -507,8 +507,8 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
     Examples
     --------
     >>> from omnitrack import BoundedController, simulate
-    >>> res = simulate(BoundedController(gamma=(32, 32, 1.5)), q0=(101, -98, -2.21),
-    ...                dq0=(25, -15, 20), t_final=120.0)
+    >>> res = simulate(BoundedController(gamma=(32, 32, 1.5)), q_initial=(101, -98, -2.21),
+    ...                dq_initial=(25, -15, 20), t_final=120.0)
     >>> f"{res.isi:.6e}"
     '2.076628e+07'
     >>> bool(abs(res.e_final).max() < 1e-3)
@@ -522,26 +522,26 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
     max_steps = integer(max_steps, "max_steps", 1)
     if on_failure not in ("raise", "record"):
         raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
-    q0 = states(q0, "q0")
-    dq0 = states(dq0, "dq0")
-    batch = q0.ndim == 2 or dq0.ndim == 2
+    q_initial = states(q_initial, "q_initial")
+    dq_initial = states(dq_initial, "dq_initial")
+    batch = q_initial.ndim == 2 or dq_initial.ndim == 2
     if batch:
         try:
-            q0, dq0 = (np.array(a) for a in np.broadcast_arrays(np.atleast_2d(q0), np.atleast_2d(dq0)))
+            q_initial, dq_initial = (np.array(a) for a in np.broadcast_arrays(np.atleast_2d(q_initial), np.atleast_2d(dq_initial)))
         except ValueError:
-            raise ValueError(f"`q0` and `dq0` have incompatible batch shapes {q0.shape} and {dq0.shape}.") from None
+            raise ValueError(f"`q_initial` and `dq_initial` have incompatible batch shapes {q_initial.shape} and {dq_initial.shape}.") from None
     else:
-        q0, dq0 = q0[None, :], dq0[None, :]
-    n = q0.shape[0]
+        q_initial, dq_initial = q_initial[None, :], dq_initial[None, :]
+    n = q_initial.shape[0]
 
     if params is None:
         params = RobotParameters.paper()
     param_list, many_params = _as_list(params, n, "params", (RobotParameters,))
     if not batch and many_params:
-        raise ValueError("a sequence of `params` needs q0 of shape (N, 3).")
+        raise ValueError("a sequence of `params` needs q_initial of shape (N, 3).")
     controllers, many_ctrl = _check_controllers(controller, n)
     if not batch and many_ctrl:
-        raise ValueError("a sequence of controllers needs q0 of shape (N, 3).")
+        raise ValueError("a sequence of controllers needs q_initial of shape (N, 3).")
     if reference is None:
         reference = HarmonicReference.paper()
     if not isinstance(reference, (HarmonicReference, CallableReference)):
@@ -553,15 +553,15 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
     else:
         model_list, many_model = _as_list(controller_params, n, "controller_params", (RobotParameters,))
         if not batch and many_model:
-            raise ValueError("a sequence of `controller_params` needs q0 of shape (N, 3).")
+            raise ValueError("a sequence of `controller_params` needs q_initial of shape (N, 3).")
     limits = _check_limits(input_limit, n, batch)
     par = np.concatenate([np.array([p.kernel_vector() for p in param_list]),
                           np.array([p.kernel_vector() for p in model_list]), limits[:, None]], axis=1)
     gains = np.array([c.gains_vector() for c in controllers])
     kind = controllers[0].kind
     y0 = np.zeros((n, _kernels.N_AUG))
-    y0[:, :3] = q0
-    y0[:, 3:6] = dq0
+    y0[:, :3] = q_initial
+    y0[:, 3:6] = dq_initial
     ref_vec = reference.kernel_vector() if isinstance(reference, HarmonicReference) else None
     y_final, y_eval, stats, backend = _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind,
                                                  gains, rtol, atol, max_step, settle_tol,
@@ -570,7 +570,7 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
     failed = np.flatnonzero(status != _OK)
     if failed.size and (not batch or on_failure == "raise"):
         k = failed[0]
-        where = "" if not batch else f"run {k} of {n} (q0={q0[k].tolist()}, dq0={dq0[k].tolist()}; {failed.size} runs failed): "
+        where = "" if not batch else f"run {k} of {n} (q_initial={q_initial[k].tolist()}, dq_initial={dq_initial[k].tolist()}; {failed.size} runs failed): "
         raise SimulationError(f"simulation failed: {where}{_STATUS_TEXT[status[k]]} at t = {stats[k, 1]:.6g} s.")
 
     q0_T, dq0_T, _ = reference.evaluate(t_final)
@@ -586,7 +586,7 @@ def simulate(controller, q0, dq0, t_final: float, *, params: RobotParameters | S
         if failed.size:
             for key, value in finals.items():
                 value[failed] = np.nan
-        return BatchResult(q0=q0, dq0=dq0, **finals, t_settle=t_settle, settle_tol=settle_tol,
+        return BatchResult(q_initial=q_initial, dq_initial=dq_initial, **finals, t_settle=t_settle, settle_tol=settle_tol,
                            status=status, t_end=stats[:, 1], nfev=stats[:, 2].astype(int),
                            nsteps=stats[:, 3].astype(int), nrejected=stats[:, 4].astype(int),
                            t=t_eval, y=y_eval if t_eval.size else None, t_final=t_final,

@@ -13,10 +13,10 @@ from omnitrack.cli import main
 from omnitrack.controllers import CylindricalController
 
 # A short run of the bounded controller (4.5) from (4.6); every test keeps T within 2-5 s.
-BASE = {"--controller": "bounded", "--gamma": "32,32,1.5", "--q0": "101,-98,-2.21",
-        "--dq0": "25,-15,20", "--t-final": "3"}
+BASE = {"--controller": "bounded", "--gamma": "32,32,1.5", "--q-initial": "101,-98,-2.21",
+        "--dq-initial": "25,-15,20", "--t-final": "3"}
 UNBOUNDED = {"--controller": "unbounded", "--gamma": "25,25,20", "--mu": "35,35,20",
-             "--q0": "51,-68,-2.21", "--dq0": "25,-15,20", "--t-final": "2"}
+             "--q-initial": "51,-68,-2.21", "--dq-initial": "25,-15,20", "--t-final": "2"}
 VECTOR_KEYS = ("q_final", "dq_final", "e_final", "de_final")
 SCALAR_KEYS = ("isi", "rmse_e", "rmse_de")
 
@@ -75,7 +75,7 @@ def test_json_keys_and_types(capsys):
     (UNBOUNDED, {}),
     (BASE, {"controller": "pdplus", "gamma": "1,1,0.4"}),
     (BASE, {"controller": "cylindrical", "third": "sin_half"}),
-    (BASE, {"dq0": "-25,15,-20", "h": "30", "rtol": "1e-9", "atol": "1e-9"}),
+    (BASE, {"dq_initial": "-25,15,-20", "h": "30", "rtol": "1e-9", "atol": "1e-9"}),
 ], ids=["bounded", "unbounded", "pdplus", "cylindrical", "options"])
 def test_json_equals_simulate(capsys, options, extra):
     args = argv(options, **extra)
@@ -88,7 +88,7 @@ def test_json_equals_simulate(capsys, options, extra):
     if "--h" in opts:
         params = params.with_damping(float(opts["--h"]))
     solver = {k: float(opts["--" + k]) for k in ("rtol", "atol") if "--" + k in opts}
-    result = omnitrack.simulate(controller, triple(opts["--q0"]), triple(opts["--dq0"]),
+    result = omnitrack.simulate(controller, triple(opts["--q-initial"]), triple(opts["--dq-initial"]),
                                 float(opts["--t-final"]), params=params,
                                 reference=omnitrack.HarmonicReference.paper(), **solver)
     for key in VECTOR_KEYS:
@@ -128,7 +128,7 @@ def test_help(capsys):
     assert code == 0 and "simulate" in out and "reproduce" in out
     code, out, _ = run(capsys, ["simulate", "--help"])
     assert code == 0
-    for option in ("--controller", "--gamma", "--mu", "--q0", "--dq0", "--t-final", "--h", "--json"):
+    for option in ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initial", "--t-final", "--h", "--json"):
         assert option in out
     # the help's default for --third is the one CylindricalController uses (it once said "sin")
     assert f"(default: {CylindricalController.third})" in " ".join(out.split())
@@ -162,7 +162,7 @@ def test_reproduce_calls_run(capsys, monkeypatch, tmp_path, quiet):
 
 
 def test_subprocess_json():
-    args = [sys.executable, "-m", "omnitrack"] + argv(dq0="-25,15,20") + ["--json"]
+    args = [sys.executable, "-m", "omnitrack"] + argv(dq_initial="-25,15,20") + ["--json"]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
@@ -193,11 +193,11 @@ BAD = [
     (argv(UNBOUNDED, drop=["--mu"]), "--mu"),
     (argv(mu="1,1,1"), "--mu"),
     (argv(controller="cylindrical", mu="1,1,1"), "--mu"),
-    (argv(q0="1,2"), "--q0"),
-    (argv(q0="x,y,z"), "--q0"),
-    (argv(q0="1,nan,3"), "--q0"),
-    (argv(dq0="1,2,3,4"), "--dq0"),
-    (argv(dq0="-inf,2,3"), "--dq0"),
+    (argv(q_initial="1,2"), "--q-initial"),
+    (argv(q_initial="x,y,z"), "--q-initial"),
+    (argv(q_initial="1,nan,3"), "--q-initial"),
+    (argv(dq_initial="1,2,3,4"), "--dq-initial"),
+    (argv(dq_initial="-inf,2,3"), "--dq-initial"),
     (argv(t_final="0"), "--t-final"),
     (argv(t_final="-1"), "--t-final"),
     (argv(t_final="abc"), "--t-final"),
@@ -218,8 +218,8 @@ BAD = [
     (argv(max_steps="1.5"), "--max-steps"),
     (argv(drop=["--controller"]), "--controller"),
     (argv(drop=["--gamma"]), "--gamma"),
-    (argv(drop=["--q0"]), "--q0"),
-    (argv(drop=["--dq0"]), "--dq0"),
+    (argv(drop=["--q-initial"]), "--q-initial"),
+    (argv(drop=["--dq-initial"]), "--dq-initial"),
     (argv(drop=["--t-final"]), "--t-final"),
     (argv()[:-1], "--t-final"),
     (argv(BASE, "--frobnicate"), "--frobnicate"),

@@ -30,9 +30,9 @@ def test_defaults_reproduce_the_paper_setup(key):
     res, fig = ex.update(**ex.defaults)
     setup = paper.SETUPS[key]
     assert ex.controller(**{k: v for k, v in ex.defaults.items() if k.startswith(("gamma", "mu"))}) == setup.controller
-    direct = simulate(setup.controller, setup.q0, setup.dq0, setup.t_final, n_points=2)
+    direct = simulate(setup.controller, setup.q_initial, setup.dq_initial, setup.t_final, n_points=2)
     assert res.isi == pytest.approx(direct.isi, rel=1e-9)
-    np.testing.assert_allclose(res.q[0], setup.q0)
+    np.testing.assert_allclose(res.q[0], setup.q_initial)
     assert len(fig.axes) == 2 and fig._repr_png_()[:4] == b"\x89PNG"
 
 
@@ -56,7 +56,7 @@ def test_changing_a_slider_redraws(monkeypatch):
 def test_error_scale_and_damping_are_applied():
     ex = Explorer("fig5-7")
     res, _ = ex.update(**{**ex.defaults, "error_scale": 0.5, "h": 70.0, "t_final": 5.0})
-    e0 = np.asarray(paper.SETUPS["fig5-7"].q0) - res.reference.evaluate(0.0)[0]
+    e0 = np.asarray(paper.SETUPS["fig5-7"].q_initial) - res.reference.evaluate(0.0)[0]
     np.testing.assert_allclose(res.e[0], 0.5 * e0)
     assert res.params.h == pytest.approx(70.0)
 

@@ -169,8 +169,8 @@ def test_initial_condition_candidates():
     assert np.allclose(np.array(q0) - ref_q, TABLE2_INITIAL_DATA["e0"])
     assert np.allclose(np.array(dq0) - ref_dq, TABLE2_INITIAL_DATA["de0"])
     assert cands["Table 2, absolute"] == (TABLE2_INITIAL_DATA["e0"], TABLE2_INITIAL_DATA["de0"])
-    assert cands["(4.6)"] == (SETUPS["fig5-7"].q0, SETUPS["fig5-7"].dq0)
-    assert cands["(4.4)"] == (SETUPS["fig2-4"].q0, SETUPS["fig2-4"].dq0)
+    assert cands["(4.6)"] == (SETUPS["fig5-7"].q_initial, SETUPS["fig5-7"].dq_initial)
+    assert cands["(4.4)"] == (SETUPS["fig2-4"].q_initial, SETUPS["fig2-4"].dq_initial)
 
 
 def test_initial_condition_evidence_rules_out_table2_readings():
@@ -202,8 +202,8 @@ def test_stabilizing_series_readings(runs, params):
 
 def test_stabilizing_terms_at_start_of_unbounded_run(runs):
     run = runs["fig2-4"]
-    e0 = np.array(SETUPS["fig2-4"].q0) - run.reference.evaluate(0.0)[0]
-    de0 = np.array(SETUPS["fig2-4"].dq0) - run.reference.evaluate(0.0)[1]
+    e0 = np.array(SETUPS["fig2-4"].q_initial) - run.reference.evaluate(0.0)[0]
+    de0 = np.array(SETUPS["fig2-4"].dq_initial) - run.reference.evaluate(0.0)[1]
     expected = -np.array([25, 25, 20]) * e0 - np.array([35, 35, 20]) * de0
     assert np.allclose(F.stabilizing_series(run, "force")[0], expected)
 

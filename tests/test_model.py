@@ -245,7 +245,7 @@ def test_power_balance_along_closed_loop(params, key, t_final):
     by Simpson's rule over 20001 points of the dense output; the force P U is the controller's
     U0 + U1 + U2 recomputed on the grid."""
     setup = paper.SETUPS[key]
-    res = simulate(setup.controller, setup.q0, setup.dq0, t_final, n_points=20001, rtol=1e-12, atol=1e-12)
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, t_final, n_points=20001, rtol=1e-12, atol=1e-12)
     energy = kinetic_energy(res.q[:, 2], res.dq, params)
     np.testing.assert_allclose(np.einsum("nij,nj->ni", input_matrix(res.q[:, 2], params), res.U),
                                res.controls.force, rtol=1e-10, atol=1e-8)

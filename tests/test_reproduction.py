@@ -89,8 +89,8 @@ def test_trapezoid_isi_converges_to_the_integrated_isi():
     """The trapezoid rule over sampled inputs converges to the solver-integrated ISI as dt -> 0
     (second order: the error drops by ~25x from dt = 0.05 to dt = 0.01)."""
     s = paper.SETUPS["fig5-7"]
-    exact = simulate(s.controller, s.q0, s.dq0, SHORT, n_points=2).isi
-    errors = [abs(R.isi_trapezoid(s.controller, s.q0, s.dq0, SHORT, dt) - exact) / exact
+    exact = simulate(s.controller, s.q_initial, s.dq_initial, SHORT, n_points=2).isi
+    errors = [abs(R.isi_trapezoid(s.controller, s.q_initial, s.dq_initial, SHORT, dt) - exact) / exact
               for dt in (0.1, 0.05, 0.01, 0.001)]
     assert errors == sorted(errors, reverse=True)
     assert errors[-1] < 1e-6
@@ -100,9 +100,9 @@ def test_trapezoid_isi_converges_to_the_integrated_isi():
 def test_trapezoid_rejects_a_grid_that_does_not_fit():
     s = paper.SETUPS["fig5-7"]
     with pytest.raises(ValueError, match="`t_final / dt`"):
-        R.isi_trapezoid(s.controller, s.q0, s.dq0, 1.0, 0.3)
+        R.isi_trapezoid(s.controller, s.q_initial, s.dq_initial, 1.0, 0.3)
     with pytest.raises(ValueError, match="`dt`"):
-        R.isi_trapezoid(s.controller, s.q0, s.dq0, 1.0, -0.1)
+        R.isi_trapezoid(s.controller, s.q_initial, s.dq_initial, 1.0, -0.1)
 
 
 # ----------------------------------------------------------------------------- candidate search
@@ -216,15 +216,15 @@ def test_reference_angle_feedforward_agrees_on_the_reference_angle(params, refer
 
 def test_fixed_step_rk4_converges_at_fourth_order():
     s = paper.SETUPS["fig5-7"]
-    exact = simulate(s.controller, s.q0, s.dq0, 2.0, n_points=2).q_final
-    err = [np.abs(R.fixed_step_simulate(s.controller, s.q0, s.dq0, 2.0, dt).y[-1, :3] - exact).max()
+    exact = simulate(s.controller, s.q_initial, s.dq_initial, 2.0, n_points=2).q_final
+    err = [np.abs(R.fixed_step_simulate(s.controller, s.q_initial, s.dq_initial, 2.0, dt).y[-1, :3] - exact).max()
            for dt in (0.02, 0.01)]
     assert 10 < err[0] / err[1] < 25
 
 
 def test_ode45_like_output_is_refined():
     s = paper.SETUPS["fig5-7"]
-    run = R.ledger_simulate(s.controller, s.q0, s.dq0, 5.0, method="RK45", rtol=1e-3, atol=1e-6, refine=4)
+    run = R.ledger_simulate(s.controller, s.q_initial, s.dq_initial, 5.0, method="RK45", rtol=1e-3, atol=1e-6, refine=4)
     steps = (run.t.size - 1) // 4
     assert run.t.size == 4 * steps + 1
     assert run.t[-1] == 5.0

@@ -18,7 +18,7 @@ INDICES = ("isi", "rmse_e", "rmse_de")
 
 def _table_runs():
     """The set-ups of Table 1 (T = 120 s) and Table 2 (absolute reading of the initial data, T = 50 s)."""
-    runs = {key: (paper.SETUPS[key].controller, paper.SETUPS[key].q0, paper.SETUPS[key].dq0,
+    runs = {key: (paper.SETUPS[key].controller, paper.SETUPS[key].q_initial, paper.SETUPS[key].dq_initial,
                   paper.SETUPS[key].t_final) for key in ("fig5-7", "fig11-12")}
     q0, dq0 = paper.table2_initial_state("absolute")
     for name, controller in paper.table2_controllers().items():
@@ -50,7 +50,7 @@ def test_indices_match_quadrature_of_dense_output(reference):
     (U recomputed on the grid by the controller) agree with the integrated indices; the running
     integrals end at the indices."""
     setup = paper.SETUPS["fig2-4"]
-    res = simulate(setup.controller, setup.q0, setup.dq0, 10.0, n_points=20001, rtol=1e-12, atol=1e-12)
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, 10.0, n_points=20001, rtol=1e-12, atol=1e-12)
     isi = simpson(np.sum(res.U**2, axis=1), x=res.t)
     rmse_e = math.sqrt(simpson(np.sum(res.e**2, axis=1), x=res.t) / 10.0)
     rmse_de = math.sqrt(simpson(np.sum(res.de**2, axis=1), x=res.t) / 10.0)
@@ -73,8 +73,8 @@ def test_compiled_path_agrees_with_scipy_path(reference, key, t_final):
     """Independent computation: scipy's DOP853 on the same equations, through a CallableReference
     wrapping HarmonicReference.paper().evaluate; ISI and final state agree to 1e-7 relative."""
     setup = paper.SETUPS[key]
-    compiled = simulate(setup.controller, setup.q0, setup.dq0, t_final, n_points=11)
-    scipy_run = simulate(setup.controller, setup.q0, setup.dq0, t_final, n_points=11,
+    compiled = simulate(setup.controller, setup.q_initial, setup.dq_initial, t_final, n_points=11)
+    scipy_run = simulate(setup.controller, setup.q_initial, setup.dq_initial, t_final, n_points=11,
                          reference=CallableReference(reference.evaluate))
     assert compiled.stats.backend == "compiled DOP853" and scipy_run.stats.backend == "scipy DOP853"
     assert compiled.isi == pytest.approx(scipy_run.isi, rel=1e-7)
@@ -106,8 +106,8 @@ def test_batch_equals_single_runs():
     """Independent computation: each run of a compiled batch equals the same run made alone
     (every trajectory has its own adaptive step), to rounding."""
     setup = paper.SETUPS["fig5-7"]
-    q0 = np.array([setup.q0, (51.0, -68.0, -2.21), (0.0, 0.0, 0.0)])
-    dq0 = np.array([setup.dq0, (25.0, -15.0, 20.0), (1.0, 2.0, 3.0)])
+    q0 = np.array([setup.q_initial, (51.0, -68.0, -2.21), (0.0, 0.0, 0.0)])
+    dq0 = np.array([setup.dq_initial, (25.0, -15.0, 20.0), (1.0, 2.0, 3.0)])
     batch = simulate(setup.controller, q0, dq0, 20.0)
     assert isinstance(batch, BatchResult) and len(batch) == 3 and batch.y is None
     assert batch.ok.all() and batch.backend == "compiled DOP853"
@@ -123,12 +123,12 @@ def test_batch_equals_single_runs():
 def test_batch_broadcasts_and_returns_grid():
     """q0 of shape (N, 3) with a (3,) dq0 is broadcast; a requested grid fills ``y`` per run."""
     setup = paper.SETUPS["fig2-4"]
-    q0 = np.array([setup.q0, (60.0, -60.0, 0.0)])
+    q0 = np.array([setup.q_initial, (60.0, -60.0, 0.0)])
     t_eval = np.linspace(0.0, 3.0, 7)
-    batch = simulate(setup.controller, q0, setup.dq0, 3.0, t_eval=t_eval)
+    batch = simulate(setup.controller, q0, setup.dq_initial, 3.0, t_eval=t_eval)
     assert batch.y.shape == (2, 7, 11)
-    np.testing.assert_array_equal(batch.dq0, [setup.dq0, setup.dq0])
-    single = simulate(setup.controller, q0[1], setup.dq0, 3.0, t_eval=t_eval)
+    np.testing.assert_array_equal(batch.dq_initial, [setup.dq_initial, setup.dq_initial])
+    single = simulate(setup.controller, q0[1], setup.dq_initial, 3.0, t_eval=t_eval)
     np.testing.assert_allclose(batch.y[1, :, :3], single.q, rtol=1e-13, atol=1e-12)
     np.testing.assert_allclose(batch.y[1, :, 6:], single.running, rtol=1e-13, atol=1e-12)
 
@@ -140,11 +140,11 @@ def test_batch_with_per_run_params_and_controllers(params):
     dampings = [params, params.with_damping(30.0), params.with_damping(70.0)]
     gains = [BoundedController((32.0, 32.0, 1.5)), BoundedController((10.0, 10.0, 1.0)),
              BoundedController((50.0, 40.0, 3.0))]
-    q0 = np.tile(setup.q0, (3, 1))
-    batch = simulate(gains, q0, setup.dq0, 10.0, params=dampings)
+    q0 = np.tile(setup.q_initial, (3, 1))
+    batch = simulate(gains, q0, setup.dq_initial, 10.0, params=dampings)
     assert batch.params == dampings and batch.controller == gains
     for k in range(3):
-        single = simulate(gains[k], setup.q0, setup.dq0, 10.0, params=dampings[k], n_points=0)
+        single = simulate(gains[k], setup.q_initial, setup.dq_initial, 10.0, params=dampings[k], n_points=0)
         assert batch.isi[k] == pytest.approx(single.isi, rel=1e-13)
         np.testing.assert_allclose(batch.q_final[k], single.q_final, rtol=1e-13)
     assert len(set(np.round(batch.isi, 3))) == 3  # the runs did differ
@@ -155,11 +155,11 @@ def test_scipy_batch_agrees_with_single_runs(reference):
     tolerance, not to rounding."""
     wrapped = CallableReference(reference.evaluate)
     setup = paper.SETUPS["fig2-4"]
-    q0 = np.array([setup.q0, (30.0, 0.0, 1.0)])
-    batch = simulate(setup.controller, q0, setup.dq0, 1.0, reference=wrapped)
+    q0 = np.array([setup.q_initial, (30.0, 0.0, 1.0)])
+    batch = simulate(setup.controller, q0, setup.dq_initial, 1.0, reference=wrapped)
     assert batch.backend == "scipy DOP853"
     for k in range(2):
-        single = simulate(setup.controller, q0[k], setup.dq0, 1.0, reference=wrapped, n_points=0)
+        single = simulate(setup.controller, q0[k], setup.dq_initial, 1.0, reference=wrapped, n_points=0)
         assert batch.isi[k] == pytest.approx(single.isi, rel=1e-8)
         np.testing.assert_allclose(batch.q_final[k], single.q_final, rtol=1e-8)
 
@@ -181,7 +181,7 @@ def test_lyapunov_37_non_increasing_for_unbounded_controller():
     of (3.7) is non-increasing along the trajectory (checked on 20001 points of the dense output)."""
     setup = paper.SETUPS["fig2-4"]
     assert theorem1_condition(setup.controller.mu).holds
-    res = simulate(setup.controller, setup.q0, setup.dq0, setup.t_final, n_points=20001)
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, setup.t_final, n_points=20001)
     V = _kinetic_part(res) + 0.5 * np.sum(np.array(setup.controller.gamma) * res.e**2, axis=1)
     _check_non_increasing(V)
     assert V[-1] < 1e-15 * V[0]
@@ -196,7 +196,7 @@ def test_lyapunov_320_non_increasing_for_bounded_controller_with_damping_70(para
     setup = paper.SETUPS["fig5-7"]
     damped = params.with_damping(70.0)
     assert theorem2_condition(params=damped).holds
-    res = simulate(setup.controller, setup.q0, setup.dq0, setup.t_final, params=damped, n_points=20001)
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, setup.t_final, params=damped, n_points=20001)
     e = res.e
     potential = np.sum(np.array(setup.controller.gamma) * (e * np.arctan(e) - 0.5 * np.log1p(e**2)), axis=1)
     V = _kinetic_part(res) + potential
@@ -225,14 +225,14 @@ def test_settling_time_is_last_step_time_above_tolerance():
     step). Checked on a dense grid; the compiled steps do not depend on the output grid.
     Measured: t_settle = 14.2567 s, last grid time above 0.01 at 14.300 s (Figs 2-4 set-up)."""
     setup = paper.SETUPS["fig2-4"]
-    res = simulate(setup.controller, setup.q0, setup.dq0, 30.0, n_points=6001)
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, 30.0, n_points=6001)
     t_s = res.t_settle
     norms = np.linalg.norm(res.e, axis=1)
     last_above = res.t[np.flatnonzero(norms >= res.settle_tol)[-1]]
     assert t_s <= last_above < t_s + 0.2  # within the following step (steps here are < 0.2 s)
-    at = simulate(setup.controller, setup.q0, setup.dq0, 30.0, t_eval=[t_s])
+    at = simulate(setup.controller, setup.q_initial, setup.dq_initial, 30.0, t_eval=[t_s])
     assert np.linalg.norm(at.e[0]) >= res.settle_tol * (1 - 1e-9)
-    never = simulate(setup.controller, setup.q0, setup.dq0, 1.0, n_points=0)
+    never = simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, n_points=0)
     assert never.t_settle == math.inf
     q0, dq0, _ = HarmonicReference.paper().evaluate(0.0)
     on_track = simulate(setup.controller, q0, dq0, 1.0, n_points=0)
@@ -244,7 +244,7 @@ def test_blowup_raises_with_what_and_when():
     """A state beyond ``blowup`` raises SimulationError naming the bound and the time."""
     setup = paper.SETUPS["fig2-4"]
     with pytest.raises(SimulationError, match=r"exceeded the blow-up bound `blowup` in magnitude at t = [0-9.e+-]+ s"):
-        simulate(setup.controller, setup.q0, setup.dq0, 5.0, blowup=10.0)
+        simulate(setup.controller, setup.q_initial, setup.dq_initial, 5.0, blowup=10.0)
 
 
 def test_step_limit_raises_with_what_and_when():
@@ -252,7 +252,7 @@ def test_step_limit_raises_with_what_and_when():
     huge = UnboundedController((1e9, 1e9, 1e9), (1e9, 1e9, 1e9))
     setup = paper.SETUPS["fig2-4"]
     with pytest.raises(SimulationError, match=r"the step limit `max_steps` was reached at t = [0-9.e+-]+ s"):
-        simulate(huge, setup.q0, setup.dq0, 5.0, max_steps=1000)
+        simulate(huge, setup.q_initial, setup.dq_initial, 5.0, max_steps=1000)
 
 
 @pytest.mark.parametrize("blowup, when", [(10.0, r"0"), (68.5, r"0\.0[0-9]+")])
@@ -261,11 +261,11 @@ def test_scipy_path_blowup_raises(reference, blowup, when):
     later when the state grows past it (|q2| starts at 68 and peaks at 68.73 near t = 0.1 s)."""
     setup = paper.SETUPS["fig2-4"]
     with pytest.raises(SimulationError, match=rf"blow-up bound `blowup` in magnitude at t = {when} s"):
-        simulate(setup.controller, setup.q0, setup.dq0, 1.0, blowup=blowup,
+        simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, blowup=blowup,
                  reference=CallableReference(reference.evaluate))
     # the compiled path checks after each step, so it reports the end of the first step past the bound
     with pytest.raises(SimulationError, match=r"blow-up bound `blowup` in magnitude at t = [0-9.e+-]+ s"):
-        simulate(setup.controller, setup.q0, setup.dq0, 1.0, blowup=blowup)
+        simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, blowup=blowup)
 
 
 def test_batch_records_failures():
@@ -274,8 +274,8 @@ def test_batch_records_failures():
     setup = paper.SETUPS["fig2-4"]
     huge = UnboundedController((1e9, 1e9, 1e9), (1e9, 1e9, 1e9))
     controllers = [setup.controller, huge, setup.controller]
-    q0 = np.tile(setup.q0, (3, 1))
-    batch = simulate(controllers, q0, setup.dq0, 2.0, max_steps=2000, on_failure="record", n_points=5)
+    q0 = np.tile(setup.q_initial, (3, 1))
+    batch = simulate(controllers, q0, setup.dq_initial, 2.0, max_steps=2000, on_failure="record", n_points=5)
     np.testing.assert_array_equal(batch.ok, [True, False, True])
     assert batch.status[1] == 4 and batch.t_end[1] < 2.0 and batch.t_end[0] == 2.0
     assert batch.messages[0] == "ok" and batch.messages[2] == "ok"
@@ -287,7 +287,7 @@ def test_batch_records_failures():
     assert batch.isi[0] == batch.isi[2]
     assert not batch.settled[1]
     with pytest.raises(SimulationError, match=r"run 1 of 3 .*1 runs failed.*`max_steps` was reached at t ="):
-        simulate(controllers, q0, setup.dq0, 2.0, max_steps=2000)
+        simulate(controllers, q0, setup.dq_initial, 2.0, max_steps=2000)
 
 
 def test_scipy_batch_records_failures_and_the_other_runs_go_on(reference):
@@ -298,8 +298,8 @@ def test_scipy_batch_records_failures_and_the_other_runs_go_on(reference):
     setup = paper.SETUPS["fig2-4"]
     huge = UnboundedController((1e9, 1e9, 1e9), (1e9, 1e9, 1e9))
     controllers = [setup.controller, huge, setup.controller, setup.controller]
-    q0 = np.array([setup.q0, setup.q0, (9990.0, 0.0, 0.0), (30.0, 0.0, 1.0)])
-    dq0 = np.array([setup.dq0, setup.dq0, (2000.0, 0.0, 0.0), setup.dq0])
+    q0 = np.array([setup.q_initial, setup.q_initial, (9990.0, 0.0, 0.0), (30.0, 0.0, 1.0)])
+    dq0 = np.array([setup.dq_initial, setup.dq_initial, (2000.0, 0.0, 0.0), setup.dq_initial])
     batch = simulate(controllers, q0, dq0, 2.0, reference=wrapped, max_steps=400,
                      blowup=1.01e4, on_failure="record", n_points=5)
     assert batch.backend == "scipy DOP853"
@@ -318,7 +318,7 @@ def test_scipy_batch_records_failures_and_the_other_runs_go_on(reference):
         np.testing.assert_allclose(batch.y[k, :, :6], np.hstack([single.q, single.dq]), rtol=1e-7, atol=1e-9)
         assert batch.nsteps[k] < 400
     with pytest.raises(SimulationError, match=r"`max_steps` was reached at t = "):
-        simulate(huge, setup.q0, setup.dq0, 2.0, reference=wrapped, max_steps=400)
+        simulate(huge, setup.q_initial, setup.dq_initial, 2.0, reference=wrapped, max_steps=400)
 
 
 @pytest.mark.parametrize("path", ["compiled", "scipy"])
@@ -328,22 +328,22 @@ def test_overflowing_run_fails_alone_with_a_status(reference, path):
     its parallel loop, as a SystemError) and the other runs equal single runs."""
     setup = paper.SETUPS["fig2-4"]
     extra = {} if path == "compiled" else dict(reference=CallableReference(reference.evaluate))
-    q0 = np.array([setup.q0, (1e160, 0.0, 0.0), (30.0, 0.0, 1.0)])
-    batch = simulate(setup.controller, q0, setup.dq0, 1.0, blowup=1e300, on_failure="record", **extra)
+    q0 = np.array([setup.q_initial, (1e160, 0.0, 0.0), (30.0, 0.0, 1.0)])
+    batch = simulate(setup.controller, q0, setup.dq_initial, 1.0, blowup=1e300, on_failure="record", **extra)
     np.testing.assert_array_equal(batch.ok, [True, False, True])
     assert batch.messages[1].startswith("the step size fell below 10 ulp of t")
     for k in (0, 2):
-        single = simulate(setup.controller, q0[k], setup.dq0, 1.0, n_points=0, **extra)
+        single = simulate(setup.controller, q0[k], setup.dq_initial, 1.0, n_points=0, **extra)
         assert batch.isi[k] == pytest.approx(single.isi, rel=1e-8)
     with pytest.raises(SimulationError, match="the step size fell below 10 ulp of t"):
-        simulate(setup.controller, q0[1], setup.dq0, 1.0, blowup=1e300, **extra)
+        simulate(setup.controller, q0[1], setup.dq_initial, 1.0, blowup=1e300, **extra)
 
 
 def test_single_run_always_raises():
     """A single run raises even with on_failure='record'."""
     setup = paper.SETUPS["fig2-4"]
     with pytest.raises(SimulationError):
-        simulate(setup.controller, setup.q0, setup.dq0, 1.0, blowup=10.0, on_failure="record")
+        simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, blowup=10.0, on_failure="record")
 
 
 # ----------------------------------------------------------------------------- (g) bad inputs
@@ -354,13 +354,13 @@ BAD_INPUTS = [
     (dict(t_final=-1.0), ValueError, r"`t_final` must be positive"),
     (dict(t_final=math.nan), ValueError, r"`t_final` must be finite"),
     (dict(t_final=None), TypeError, r"`t_final` must be a real number"),
-    (dict(q0=(1.0, math.nan, 0.0)), ValueError, r"`q0` must be finite"),
-    (dict(dq0=(1.0, 0.0, math.inf)), ValueError, r"`dq0` must be finite"),
-    (dict(q0=(1.0, 2.0)), ValueError, r"`q0` must have shape \(3,\) or \(N, 3\)"),
-    (dict(dq0=np.zeros((2, 2))), ValueError, r"`dq0` must have shape"),
-    (dict(q0=np.zeros((0, 3))), ValueError, r"`q0` must have shape"),
-    (dict(q0=np.zeros((2, 3, 3))), ValueError, r"`q0` must have shape"),
-    (dict(q0=np.zeros((2, 3)), dq0=np.zeros((3, 3))), ValueError, r"`q0` and `dq0` have incompatible batch shapes"),
+    (dict(q_initial=(1.0, math.nan, 0.0)), ValueError, r"`q_initial` must be finite"),
+    (dict(dq_initial=(1.0, 0.0, math.inf)), ValueError, r"`dq_initial` must be finite"),
+    (dict(q_initial=(1.0, 2.0)), ValueError, r"`q_initial` must have shape \(3,\) or \(N, 3\)"),
+    (dict(dq_initial=np.zeros((2, 2))), ValueError, r"`dq_initial` must have shape"),
+    (dict(q_initial=np.zeros((0, 3))), ValueError, r"`q_initial` must have shape"),
+    (dict(q_initial=np.zeros((2, 3, 3))), ValueError, r"`q_initial` must have shape"),
+    (dict(q_initial=np.zeros((2, 3)), dq_initial=np.zeros((3, 3))), ValueError, r"`q_initial` and `dq_initial` have incompatible batch shapes"),
     (dict(t_eval=[0.0, 5.0, 11.0]), ValueError, r"Values in `t_eval` are not within \[0, `t_final`\]"),
     (dict(t_eval=[-1.0, 5.0]), ValueError, r"Values in `t_eval` are not within"),
     (dict(t_eval=[0.0, 5.0, 2.0]), ValueError, r"Values in `t_eval` must be sorted"),
@@ -384,8 +384,8 @@ BAD_INPUTS = [
     (dict(max_steps=True), ValueError, r"`max_steps`"),
     (dict(on_failure="ignore"), ValueError, r"`on_failure` must be 'raise' or 'record'"),
     (dict(params="paper"), TypeError, r"`params` must be a RobotParameters or a sequence"),
-    (dict(params=[RobotParameters.paper()]), ValueError, r"a sequence of `params` needs q0 of shape \(N, 3\)"),
-    (dict(controller=[CTRL]), ValueError, r"a sequence of controllers needs q0 of shape \(N, 3\)"),
+    (dict(params=[RobotParameters.paper()]), ValueError, r"a sequence of `params` needs q_initial of shape \(N, 3\)"),
+    (dict(controller=[CTRL]), ValueError, r"a sequence of controllers needs q_initial of shape \(N, 3\)"),
     (dict(controller="bounded"), TypeError, r"`controller` must be a BuiltinController or a sequence"),
     (dict(reference=lambda t: t), TypeError, r"`reference` must be a HarmonicReference or a CallableReference"),
 ]
@@ -395,10 +395,10 @@ BAD_INPUTS = [
                          ids=[f"{next(iter(c))}-{i}" for i, (c, _, _) in enumerate(BAD_INPUTS)])
 def test_bad_inputs_name_the_argument(change, error, match):
     """Each bad argument raises ValueError/TypeError whose message names it in backticks."""
-    kwargs = dict(controller=CTRL, q0=Q0, dq0=DQ0, t_final=10.0)
+    kwargs = dict(controller=CTRL, q_initial=Q0, dq_initial=DQ0, t_final=10.0)
     kwargs.update(change)
     with pytest.raises(error, match=match):
-        simulate(kwargs.pop("controller"), kwargs.pop("q0"), kwargs.pop("dq0"), kwargs.pop("t_final"), **kwargs)
+        simulate(kwargs.pop("controller"), kwargs.pop("q_initial"), kwargs.pop("dq_initial"), kwargs.pop("t_final"), **kwargs)
 
 
 @pytest.mark.parametrize("change, match", [

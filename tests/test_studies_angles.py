@@ -144,7 +144,7 @@ def test_angle_figures_return_figures():
     fig = plots.plot_angle_outcomes({("rest", "sin"): df, ("other", "sin"): df})
     assert isinstance(fig, Figure) and len(fig.axes) == 6
     init = REST.initial([1.0])
-    res = simulate(ctrl, init.q0[0], init.dq0[0], 5.0, n_points=51)
+    res = simulate(ctrl, init.q_initial[0], init.dq_initial[0], 5.0, n_points=51)
     fig = plots.plot_angle_histories({"sin": res})
     assert isinstance(fig, Figure) and len(fig.axes) == 2
     with pytest.raises(TypeError, match="mapping"):

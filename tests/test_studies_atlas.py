@@ -25,9 +25,9 @@ def test_sample_is_seeded_and_within_its_ranges():
     b = atlas.sample_initial_errors(500, seed=7, position_range=(0.01, 1000.0), velocity_max=50.0,
                                     angle_turns=10.0, rate_max=20.0)
     c = atlas.sample_initial_errors(500, seed=8)
-    assert np.array_equal(a.q0, b.q0) and np.array_equal(a.dq0, b.dq0)
-    assert not np.array_equal(a.q0, c.q0)
-    assert len(a) == 500 and a.q0.shape == a.dq0.shape == (500, 3)
+    assert np.array_equal(a.q_initial, b.q_initial) and np.array_equal(a.dq_initial, b.dq_initial)
+    assert not np.array_equal(a.q_initial, c.q_initial)
+    assert len(a) == 500 and a.q_initial.shape == a.dq_initial.shape == (500, 3)
     assert 0.01 <= a.position_error.min() and a.position_error.max() <= 1000.0
     assert 0.0 <= a.velocity_error.min() and a.velocity_error.max() <= 50.0
     assert np.abs(a.angle_error).max() <= 20 * math.pi and np.abs(a.rate_error).max() <= 20.0
@@ -40,8 +40,8 @@ def test_sample_is_seeded_and_within_its_ranges():
 def test_sample_magnitudes_match_the_errors_and_the_reference():
     init = atlas.sample_initial_errors(50, seed=3)
     ref_q, ref_dq, _ = HarmonicReference.paper().evaluate(0.0)
-    np.testing.assert_allclose(init.q0, ref_q + init.e0, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(init.dq0, ref_dq + init.de0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(init.q_initial, ref_q + init.e0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(init.dq_initial, ref_dq + init.de0, rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.hypot(init.e0[:, 0], init.e0[:, 1]), init.position_error, rtol=1e-12)
     np.testing.assert_allclose(np.hypot(init.de0[:, 0], init.de0[:, 1]), init.velocity_error, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(init.e0[:, 2], init.angle_error)
@@ -78,8 +78,8 @@ def test_grid_family_subset_and_shift():
     assert sub.angle_error.tolist() == [7.0]
     shifted = sub.shift_angle(1)
     assert shifted.angle_error[0] == pytest.approx(7.0 - 2 * math.pi)
-    assert shifted.q0[0, 2] == pytest.approx(sub.q0[0, 2] - 2 * math.pi)
-    np.testing.assert_array_equal(shifted.q0[:, :2], sub.q0[:, :2])
+    assert shifted.q_initial[0, 2] == pytest.approx(sub.q_initial[0, 2] - 2 * math.pi)
+    np.testing.assert_array_equal(shifted.q_initial[:, :2], sub.q_initial[:, :2])
     with pytest.raises(ValueError, match="`angle_errors`"):
         atlas.grid_initial_errors([])
     with pytest.raises(ValueError, match="`de0`"):
@@ -178,7 +178,7 @@ def test_run_batch_settling_time_is_the_simulators():
     init = atlas.grid_initial_errors([0.3], e_xy=(2.0, -1.0))
     ctrl = BoundedController(GAMMA)
     df = atlas.run_batch(ctrl, init, 60.0, rtol=1e-8, atol=1e-8)
-    res = simulate(ctrl, init.q0, init.dq0, 60.0, rtol=1e-8, atol=1e-8)
+    res = simulate(ctrl, init.q_initial, init.dq_initial, 60.0, rtol=1e-8, atol=1e-8)
     assert df["t_settle"].iloc[0] == res.t_settle[0]
     assert df["isi"].iloc[0] == res.isi[0] and df["isi_feedforward"].iloc[0] == res.isi_feedforward[0]
 
@@ -225,7 +225,7 @@ def test_run_batch_bands():
     with pytest.raises(ValueError, match="increasing"):
         atlas.run_batch(BoundedController(GAMMA), init, [10.0], band_edges=[1.0, 0.01])
     with pytest.raises(TypeError, match="`init`"):
-        atlas.run_batch(BoundedController(GAMMA), init.q0, 10.0)
+        atlas.run_batch(BoundedController(GAMMA), init.q_initial, 10.0)
 
 
 # --------------------------------------------------------------------------- summaries
@@ -310,7 +310,7 @@ def test_atlas_figures_return_figures():
     assert isinstance(fig, Figure) and len(fig.axes) == 3
     assert fig._repr_png_()[:4] == b"\x89PNG"
     init = atlas.grid_initial_errors([0.5])
-    res = simulate(BoundedController(GAMMA), init.q0[0], init.dq0[0], 5.0, n_points=51)
+    res = simulate(BoundedController(GAMMA), init.q_initial[0], init.dq_initial[0], 5.0, n_points=51)
     fig = plots.plot_error_histories({"bounded": res}, equilibria={"bounded": 0})
     assert isinstance(fig, Figure) and len(fig.axes) == 2
     with pytest.raises(TypeError, match="BinnedGrid"):

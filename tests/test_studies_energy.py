@@ -22,15 +22,15 @@ def table1():
 
 def test_isi_parts_single_and_batch():
     setup = paper.SETUPS["fig5-7"]
-    one = simulate(setup.controller, setup.q0, setup.dq0, 20.0, n_points=2)
+    one = simulate(setup.controller, setup.q_initial, setup.dq_initial, 20.0, n_points=2)
     parts = energy.isi_parts(one)
     assert parts["isi"] == one.isi and parts["feedforward"] == one.isi_feedforward
     # the cross part against 2 int U_ff . U_stab from a dense output (not the remainder it is built as)
-    dense = simulate(setup.controller, setup.q0, setup.dq0, 20.0, n_points=20001, rtol=1e-12, atol=1e-12)
+    dense = simulate(setup.controller, setup.q_initial, setup.dq_initial, 20.0, n_points=20001, rtol=1e-12, atol=1e-12)
     cross = 2.0 * simpson(np.sum(dense.controls.U_feedforward * dense.controls.U_stabilizing, axis=1), x=dense.t)
     assert parts["cross"] == pytest.approx(cross, abs=1e-8 * one.isi)
     assert parts["stabilizing_share"] == pytest.approx(one.isi_stabilizing / one.isi)
-    batch = simulate(setup.controller, np.array([setup.q0, setup.q0]), setup.dq0, 20.0)
+    batch = simulate(setup.controller, np.array([setup.q_initial, setup.q_initial]), setup.dq_initial, 20.0)
     parts_b = energy.isi_parts(batch)
     assert parts_b["isi"].shape == (2,)
     np.testing.assert_allclose(parts_b["cross"], batch.isi - batch.isi_feedforward - batch.isi_stabilizing)
@@ -90,7 +90,7 @@ def test_run_metrics_matches_simulate():
     df = energy.run_metrics("pdplus", [1.0, 2.0], t_final=15.0, peak=True)
     assert list(df.columns) == ["scale", "ISI", "feedforward", "stabilizing", "cross", "stabilizing share (%)",
                                 "t_settle", "|e(T)|", "peak |U|"]
-    direct = simulate(paper.SETUPS["fig11-12"].controller, paper.Q0_FIG5, paper.DQ0_FIG5, 15.0, n_points=3001)
+    direct = simulate(paper.SETUPS["fig11-12"].controller, paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5, 15.0, n_points=3001)
     assert df.ISI.iloc[0] == pytest.approx(direct.isi, rel=1e-12)
     assert df["peak |U|"].iloc[0] == pytest.approx(energy.peak_input(direct.t, direct.U), rel=1e-6)
     assert df["peak |U|"].iloc[1] > df["peak |U|"].iloc[0]

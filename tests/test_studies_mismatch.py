@@ -257,12 +257,12 @@ def test_residual_errors_broadcasts_and_checks_lengths(params):
         mismatch.residual_errors(ctrl, params, chunk=0)
     # initial states of shape (N, 3) set the batch size too (they used to fail in np.broadcast_to)
     q0 = [[21.0, 2.0, 0.78], [21.5, 2.0, 0.78]]
-    starts = mismatch.residual_errors(ctrl, params, q0=q0, t_final=4 * np.pi, window=np.pi, n_window=16)
+    starts = mismatch.residual_errors(ctrl, params, q_initial=q0, t_final=4 * np.pi, window=np.pi, n_window=16)
     assert len(starts) == 2 and starts["max_e"].iloc[0] != starts["max_e"].iloc[1]
-    with pytest.raises(ValueError, match=r"`params` \(3\), `q0` \(2\) must have one length"):
-        mismatch.residual_errors(ctrl, [params] * 3, q0=q0)
-    with pytest.raises(ValueError, match="`dq0` must have shape"):
-        mismatch.residual_errors(ctrl, params, dq0=[1.0, 2.0])
+    with pytest.raises(ValueError, match=r"`params` \(3\), `q_initial` \(2\) must have one length"):
+        mismatch.residual_errors(ctrl, [params] * 3, q_initial=q0)
+    with pytest.raises(ValueError, match="`dq_initial` must have shape"):
+        mismatch.residual_errors(ctrl, params, dq_initial=[1.0, 2.0])
 
 
 def test_residual_errors_in_chunks_equal_one_batch(params):

@@ -116,18 +116,18 @@ def test_offset_starts(reference):
 
 def test_saturated_runs_without_a_bound_match_simulate(params):
     ctrls = {"bounded": BoundedController(paper.GAMMA_BOUNDED)}
-    runs = saturation.saturated_runs(ctrls, [math.inf, 300.0], paper.Q0_FIG5, paper.DQ0_FIG5, 20.0, params=params)
-    free = simulate(ctrls["bounded"], paper.Q0_FIG5, paper.DQ0_FIG5, 20.0, rtol=1e-8, atol=1e-8, n_points=2)
+    runs = saturation.saturated_runs(ctrls, [math.inf, 300.0], paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5, 20.0, params=params)
+    free = simulate(ctrls["bounded"], paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5, 20.0, rtol=1e-8, atol=1e-8, n_points=2)
     assert list(runs.columns) == ["controller", "limit", "settled", "t_settle", "e_final", "isi",
                                   "isi_feedforward", "ok"]
     assert runs.loc[0, "isi"] == pytest.approx(free.isi, rel=1e-12)
     assert runs.loc[1, "isi"] < runs.loc[0, "isi"]  # the clipped inputs are smaller
     with pytest.raises(TypeError, match="`controllers`"):
-        saturation.saturated_runs({}, [1.0], paper.Q0_FIG5, paper.DQ0_FIG5, 1.0)
+        saturation.saturated_runs({}, [1.0], paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5, 1.0)
     with pytest.raises(ValueError, match="`limits`"):
-        saturation.saturated_runs(ctrls, [0.0], paper.Q0_FIG5, paper.DQ0_FIG5, 1.0)
-    with pytest.raises(ValueError, match="`q0`"):
-        saturation.saturated_runs(ctrls, [1.0], [0.0, 0.0], paper.DQ0_FIG5, 1.0)
+        saturation.saturated_runs(ctrls, [0.0], paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5, 1.0)
+    with pytest.raises(ValueError, match="`q_initial`"):
+        saturation.saturated_runs(ctrls, [1.0], [0.0, 0.0], paper.DQ_INITIAL_FIG5, 1.0)
 
 
 def test_compare_isi():

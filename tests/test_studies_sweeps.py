@@ -20,9 +20,9 @@ def test_demanding_initial_conditions_start_with_the_papers():
     ics = sweeps.demanding_initial_conditions(3, seed=7)
     assert len(ics) == 5
     assert ics.labels == ("(4.4)", "(4.6)", "seeded 1", "seeded 2", "seeded 3")
-    np.testing.assert_array_equal(ics.q0[0], paper.Q0_FIG2)
-    np.testing.assert_array_equal(ics.q0[1], paper.Q0_FIG5)
-    np.testing.assert_array_equal(ics.dq0[1], paper.DQ0_FIG5)
+    np.testing.assert_array_equal(ics.q_initial[0], paper.Q_INITIAL_FIG2)
+    np.testing.assert_array_equal(ics.q_initial[1], paper.Q_INITIAL_FIG5)
+    np.testing.assert_array_equal(ics.dq_initial[1], paper.DQ_INITIAL_FIG5)
 
 
 def test_demanding_initial_conditions_are_seeded_and_bounded():
@@ -30,14 +30,14 @@ def test_demanding_initial_conditions_are_seeded_and_bounded():
                                             velocity_error=2.0, rate_error=3.0)
     b = sweeps.demanding_initial_conditions(50, seed=3, position_error=10.0, angle_error=1.0,
                                             velocity_error=2.0, rate_error=3.0)
-    np.testing.assert_array_equal(a.q0, b.q0)
+    np.testing.assert_array_equal(a.q_initial, b.q_initial)
     e0, de0 = a.e0[2:], a.de0[2:]
     assert np.all(np.abs(e0[:, :2]) <= 10.0) and np.all(np.abs(e0[:, 2]) <= 1.0)
     assert np.all(np.abs(de0[:, :2]) <= 2.0) and np.all(np.abs(de0[:, 2]) <= 3.0)
     # the draws fill the boxes (not all tiny)
     assert np.abs(e0[:, 0]).max() > 5.0
     c = sweeps.demanding_initial_conditions(50, seed=4, position_error=10.0)
-    assert not np.array_equal(a.q0[2:], c.q0[2:])
+    assert not np.array_equal(a.q_initial[2:], c.q_initial[2:])
 
 
 def test_initial_conditions_table_has_one_row_per_run():
@@ -175,7 +175,7 @@ def test_simulate_grid_matches_single_runs():
     sim = sweeps.simulate_grid("bounded", grid, ics, 30.0)
     assert sim.t_settle.shape == (4, 3) and sim.status.shape == (4, 3)
     for i, (h, s) in enumerate(zip(grid.h, grid.scale)):
-        direct = simulate(BoundedController(tuple(s * np.array(paper.GAMMA_BOUNDED))), ics.q0, ics.dq0, 30.0,
+        direct = simulate(BoundedController(tuple(s * np.array(paper.GAMMA_BOUNDED))), ics.q_initial, ics.dq_initial, 30.0,
                           params=RobotParameters.paper().with_damping(h), rtol=1e-7, atol=1e-7)
         np.testing.assert_allclose(sim.e_final[i], np.linalg.norm(direct.e_final, axis=1), rtol=1e-12)
         np.testing.assert_array_equal(sim.t_settle[i], direct.t_settle)
@@ -200,7 +200,7 @@ def test_simulate_grid_rejects_bad_input():
     ics = sweeps.demanding_initial_conditions(0)
     grid = sweeps.gain_grid([9.0], [1.0])
     with pytest.raises(TypeError, match="`initial`"):
-        sweeps.simulate_grid("bounded", grid, (paper.Q0_FIG5, paper.DQ0_FIG5), 10.0)
+        sweeps.simulate_grid("bounded", grid, (paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5), 10.0)
     with pytest.raises(ValueError, match="`t_final`"):
         sweeps.simulate_grid("bounded", grid, ics, -1.0)
     with pytest.raises(ValueError, match="`kind`"):
@@ -261,8 +261,8 @@ def test_grid_bracket():
 def test_recheck_failures_over_a_longer_horizon():
     """(4.6) under the bounded controller settles at 93.69 s: a failure at T = 50 s, not at 120 s."""
     ics = sweeps.initial_conditions_from_errors(
-        np.array(paper.Q0_FIG5) - HarmonicReference.paper().evaluate(0.0)[0],
-        np.array(paper.DQ0_FIG5) - HarmonicReference.paper().evaluate(0.0)[1], ["(4.6)"])
+        np.array(paper.Q_INITIAL_FIG5) - HarmonicReference.paper().evaluate(0.0)[0],
+        np.array(paper.DQ_INITIAL_FIG5) - HarmonicReference.paper().evaluate(0.0)[1], ["(4.6)"])
     short = sweeps.simulate_grid("bounded", sweeps.gain_grid([9.0], [1.0]), ics, 50.0)
     assert not short.tracks[0]
     table = sweeps.recheck_failures([short], 120.0)
@@ -308,7 +308,7 @@ def test_conservativeness_table_rounds_to_four_digits():
 def test_trajectory_is_the_grid_run():
     ics = sweeps.demanding_initial_conditions(0)
     sim = sweeps.simulate_grid("bounded", sweeps.gain_grid([9.0], [1.0]), ics, 60.0)
-    run = sweeps.trajectory("bounded", 9.0, 1.0, ics.q0[1], ics.dq0[1], 60.0, n_points=11)
+    run = sweeps.trajectory("bounded", 9.0, 1.0, ics.q_initial[1], ics.dq_initial[1], 60.0, n_points=11)
     assert run.t.size == 11
     assert np.linalg.norm(run.e_final) == pytest.approx(sim.e_final[0, 1], rel=1e-12)
 
@@ -330,7 +330,7 @@ def test_condition_regions_and_error_figures():
     assert repr(fig).startswith("<Figure size") and fig._repr_png_()[:4] == b"\x89PNG"
     with pytest.raises(ValueError, match="equal length"):
         plots.condition_regions_figure([unb], [], ["a"])
-    run = sweeps.trajectory("bounded", 9.0, 1.0, paper.Q0_FIG5, paper.DQ0_FIG5, 10.0, n_points=50)
+    run = sweeps.trajectory("bounded", 9.0, 1.0, paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5, 10.0, n_points=50)
     fig = plots.error_norm_figure([run], ["(4.6)"])
     assert isinstance(fig, Figure) and fig.axes[0].get_yscale() == "log"
     with pytest.raises(ValueError, match="equal length"):

@@ -74,9 +74,9 @@ def test_wheel_model_under_controller_voltages_reproduces_simulate(params, refer
         U = setup.controller(t, state[:3], world_rates(state), params, reference)
         return wheels.derivative(t, state, params.r * U / params.cu)
 
-    y0 = np.r_[setup.q0, wheels.body_velocity(setup.q0[2], setup.dq0)]
+    y0 = np.r_[setup.q_initial, wheels.body_velocity(setup.q_initial[2], setup.dq_initial)]
     sol = solve_ivp(closed_loop, (0.0, t_final), y0, method="DOP853", rtol=1e-12, atol=1e-12, t_eval=t_eval)
-    res = simulate(setup.controller, setup.q0, setup.dq0, t_final, t_eval=t_eval, rtol=1e-12, atol=1e-12)
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, t_final, t_eval=t_eval, rtol=1e-12, atol=1e-12)
     assert sol.success
     np.testing.assert_allclose(sol.y[:3].T, res.q, rtol=0, atol=1e-8)
     rates = np.array([world_rates(sol.y[:, k]) for k in range(t_eval.size)])

@@ -113,7 +113,7 @@ def baseline_isi(controller, t_final: float, *, rtol: float = 1e-12, atol: float
 
     init = atlas.grid_initial_errors([0.0], reference=reference)
     kwargs = {} if params is None else {"params": params}
-    res = simulate(controller, init.q0[0], init.dq0[0], positive_float(t_final, "t_final"),
+    res = simulate(controller, init.q_initial[0], init.dq_initial[0], positive_float(t_final, "t_final"),
                    rtol=rtol, atol=atol, n_points=2, reference=reference, **kwargs)
     return float(res.isi)
 

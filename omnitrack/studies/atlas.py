@@ -63,7 +63,7 @@ class InitialErrors:
 
     Attributes
     ----------
-    q0, dq0 : ndarray, shape (n, 3)
+    q_initial, dq_initial : ndarray, shape (n, 3)
         Absolute initial configuration and rate, :math:`q(0) = q^{(0)}(0) + e(0)` and
         :math:`\\dot q(0) = \\dot q^{(0)}(0) + \\dot e(0)`, ready for
         :func:`omnitrack.simulation.simulate`.
@@ -79,8 +79,8 @@ class InitialErrors:
         :math:`\\dot e_3(0)`, rad/s.
     """
 
-    q0: np.ndarray
-    dq0: np.ndarray
+    q_initial: np.ndarray
+    dq_initial: np.ndarray
     e0: np.ndarray
     de0: np.ndarray
     position_error: np.ndarray
@@ -89,7 +89,7 @@ class InitialErrors:
     rate_error: np.ndarray
 
     def __len__(self) -> int:
-        return self.q0.shape[0]
+        return self.q_initial.shape[0]
 
     def subset(self, index) -> "InitialErrors":
         """The runs selected by ``index`` (a boolean mask or integer indices)."""
@@ -98,10 +98,10 @@ class InitialErrors:
     def shift_angle(self, turns) -> "InitialErrors":
         """The same runs with :math:`q_3(0)` and :math:`e_3(0)` lowered by ``2 pi turns`` (per run)."""
         shift = _TWO_PI * np.broadcast_to(np.asarray(turns, dtype=float), (len(self),))
-        q0, e0 = self.q0.copy(), self.e0.copy()
-        q0[:, 2] -= shift
+        q_initial, e0 = self.q_initial.copy(), self.e0.copy()
+        q_initial[:, 2] -= shift
         e0[:, 2] -= shift
-        return dataclasses.replace(self, q0=q0, e0=e0, angle_error=e0[:, 2].copy())
+        return dataclasses.replace(self, q_initial=q_initial, e0=e0, angle_error=e0[:, 2].copy())
 
 
 def initial_states(e0, de0, reference=None) -> InitialErrors:
@@ -125,7 +125,7 @@ def initial_states(e0, de0, reference=None) -> InitialErrors:
     Examples
     --------
     >>> init = initial_states([[10.0, -10.0, -3.0]], [5.0, -5.0, 3.0])
-    >>> init.q0.round(4).tolist(), init.dq0.tolist()
+    >>> init.q_initial.round(4).tolist(), init.dq_initial.tolist()
     ([[31.0, -8.0, -2.2146]], [[5.0, 25.0, 13.0]])
     """
     e0 = np.asarray(e0, dtype=float)
@@ -137,7 +137,7 @@ def initial_states(e0, de0, reference=None) -> InitialErrors:
         raise ValueError("`e0` and `de0` must be finite.")
     reference = HarmonicReference.paper() if reference is None else reference
     ref_q, ref_dq, _ = reference.evaluate(0.0)
-    return InitialErrors(q0=ref_q + e0, dq0=ref_dq + de0, e0=e0, de0=de0,
+    return InitialErrors(q_initial=ref_q + e0, dq_initial=ref_dq + de0, e0=e0, de0=de0,
                          position_error=np.hypot(e0[:, 0], e0[:, 1]),
                          velocity_error=np.hypot(de0[:, 0], de0[:, 1]),
                          angle_error=e0[:, 2].copy(), rate_error=de0[:, 2].copy())
@@ -191,14 +191,14 @@ def sample_initial_errors(n: int, seed: int, *, position_range: tuple = (0.01, 1
     Returns
     -------
     InitialErrors
-        With ``q0``, ``dq0`` for the simulator and the sampled magnitudes.
+        With ``q_initial``, ``dq_initial`` for the simulator and the sampled magnitudes.
 
     Examples
     --------
     >>> init = sample_initial_errors(4, seed=1)
-    >>> init.q0.shape, bool(init.position_error.min() >= 0.01)
+    >>> init.q_initial.shape, bool(init.position_error.min() >= 0.01)
     ((4, 3), True)
-    >>> bool(np.all(sample_initial_errors(4, seed=1).q0 == init.q0))
+    >>> bool(np.all(sample_initial_errors(4, seed=1).q_initial == init.q_initial))
     True
     """
     n = integer(n, "n", 1)
@@ -546,7 +546,7 @@ def _simulate_groups(controller, init, horizon, options):
     out["de_final"] = np.full((n, 3), np.nan)
     for T in np.unique(horizon):
         idx = np.flatnonzero(horizon == T)
-        res = simulate(controller, init.q0[idx], init.dq0[idx], float(T), on_failure="record", **options)
+        res = simulate(controller, init.q_initial[idx], init.dq_initial[idx], float(T), on_failure="record", **options)
         out["t_settle"][idx] = np.where(res.ok, res.t_settle, np.nan)
         for key in ("isi", "isi_feedforward", "isi_stabilizing", "status", "nsteps"):
             out[key][idx] = getattr(res, key)

@@ -98,7 +98,7 @@ def table1_decomposition(*, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_AT
     rows = {}
     for kind, (key, published) in _TABLE1.items():
         setup = paper.SETUPS[key]
-        res = simulate(setup.controller, np.array([setup.q0]), setup.dq0, setup.t_final, rtol=rtol,
+        res = simulate(setup.controller, np.array([setup.q_initial]), setup.dq_initial, setup.t_final, rtol=rtol,
                        atol=atol)
         parts = {k: float(v[0]) for k, v in isi_parts(res).items()}
         paper_isi = paper.TABLE1_PUBLISHED[published]
@@ -167,7 +167,7 @@ def peak_input(t, U) -> float:
     return peak
 
 
-def run_metrics(kind: str, scales, *, q0=paper.Q0_FIG5, dq0=paper.DQ0_FIG5, t_final: float = 120.0,
+def run_metrics(kind: str, scales, *, q_initial=paper.Q_INITIAL_FIG5, dq_initial=paper.DQ_INITIAL_FIG5, t_final: float = 120.0,
                 peak: bool = False, dt_peak: float = 0.005, params: RobotParameters | None = None,
                 rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> pd.DataFrame:
     """Simulate ``kind`` at each gain scale (one batch call) and tabulate what each run did.
@@ -195,7 +195,7 @@ def run_metrics(kind: str, scales, *, q0=paper.Q0_FIG5, dq0=paper.DQ0_FIG5, t_fi
         dt_peak = positive_float(dt_peak, "dt_peak")
         t_eval = np.linspace(0.0, t_final, int(round(t_final / dt_peak)) + 1)
     n = scales.size
-    res = simulate(ctrls, np.tile(np.asarray(q0, dtype=float), (n, 1)), dq0, t_final, params=params,
+    res = simulate(ctrls, np.tile(np.asarray(q_initial, dtype=float), (n, 1)), dq_initial, t_final, params=params,
                    rtol=rtol, atol=atol, t_eval=t_eval)
     parts = isi_parts(res)
     out = pd.DataFrame({"scale": scales, "ISI": parts["isi"], "feedforward": parts["feedforward"],

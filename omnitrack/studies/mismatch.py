@@ -474,14 +474,14 @@ def _batch(value, name):
 
 
 def residual_errors(controller, params, *, controller_params=None, input_limit=None, reference=None,
-                    q0=None, dq0=None, t_final: float = DEFAULT_T_FINAL,
+                    q_initial=None, dq_initial=None, t_final: float = DEFAULT_T_FINAL,
                     window: float = DEFAULT_WINDOW, n_window: int = 512,
                     rtol: float = DEFAULT_TOLERANCES, atol: float = DEFAULT_TOLERANCES,
                     growth_limit: float = 1.5, noise_floor: float = 1e-3,
                     chunk: int = 256) -> pd.DataFrame:
     r"""Residual tracking errors of a batch of runs, one row per run (:func:`residual_measures`).
 
-    Every run starts on the reference (``e(0) = e'(0) = 0``) unless ``q0``/``dq0`` are given, so
+    Every run starts on the reference (``e(0) = e'(0) = 0``) unless ``q_initial``/``dq_initial`` are given, so
     what remains at late times is what the model error (or the input bound) leaves, not a
     transient.
 
@@ -497,7 +497,7 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
         Bound on every wheel input :math:`|U_j|` (none by default).
     reference : HarmonicReference, optional
         The ellipse (4.2) by default.
-    q0, dq0 : array_like, shape (3,) or (N, 3), optional
+    q_initial, dq_initial : array_like, shape (3,) or (N, 3), optional
         Initial state (the reference's at t = 0 by default).
     t_final, window, n_window : float, float, int
         Horizon, late window and its number of intervals (:func:`residual_grid`).
@@ -514,7 +514,7 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
         Columns ``rms_e, max_e, max_e_xy, max_abs_e3, mean_e3, omega_e1, omega_e3, growth,
         bounded, ok`` (``ok``: the run reached ``t_final``; a failed run has NaN measures and
         ``bounded = False``). The batch size N is the length of the sequences among
-        ``controller``, ``params``, ``controller_params``, ``input_limit``, and of ``q0``/``dq0``
+        ``controller``, ``params``, ``controller_params``, ``input_limit``, and of ``q_initial``/``dq_initial``
         when they have shape (N, 3) (all must agree); single values are repeated.
 
     Examples
@@ -530,7 +530,7 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
               "input_limit": input_limit}
     lengths = {name: len(v) for name, v in ((k, _batch(x, k)) for k, x in inputs.items()) if v is not None}
     ref_q, ref_dq, _ = reference.evaluate(0.0)
-    starts = {"q0": states(ref_q if q0 is None else q0, "q0"), "dq0": states(ref_dq if dq0 is None else dq0, "dq0")}
+    starts = {"q_initial": states(ref_q if q_initial is None else q_initial, "q_initial"), "dq_initial": states(ref_dq if dq_initial is None else dq_initial, "dq_initial")}
     lengths.update({name: len(v) for name, v in starts.items() if v.ndim == 2})
     if len(set(lengths.values())) > 1:
         raise ValueError("the sequences " + ", ".join(f"`{k}` ({n})" for k, n in lengths.items())
@@ -543,8 +543,8 @@ def residual_errors(controller, params, *, controller_params=None, input_limit=N
     plants = lists["params"]
     models = [p if m is None else m for p, m in zip(plants, lists["controller_params"])]
     limits = [math.inf if u is None else u for u in lists["input_limit"]]
-    q_start = np.broadcast_to(starts["q0"], (n, 3))
-    dq_start = np.broadcast_to(starts["dq0"], (n, 3))
+    q_start = np.broadcast_to(starts["q_initial"], (n, 3))
+    dq_start = np.broadcast_to(starts["dq_initial"], (n, 3))
     chunk = integer(chunk, "chunk", 1)
     grid = residual_grid(t_final, window, n_window)
     q_ref = reference.evaluate(grid)[0]

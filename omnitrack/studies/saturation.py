@@ -282,12 +282,12 @@ def offset_starts(distances, directions=DEFAULT_DIRECTIONS, reference=None):
 
     Returns
     -------
-    q0, dq0 : ndarray, shape (len(distances) * len(directions), 3)
+    q_initial, dq_initial : ndarray, shape (len(distances) * len(directions), 3)
 
     Examples
     --------
-    >>> q0, dq0 = offset_starts([10.0], [0.0, np.pi / 2])
-    >>> (q0[:, :2] - q0[0, :2]).round(9).tolist()
+    >>> q_initial, dq_initial = offset_starts([10.0], [0.0, np.pi / 2])
+    >>> (q_initial[:, :2] - q_initial[0, :2]).round(9).tolist()
     [[0.0, 0.0], [-10.0, 10.0]]
     """
     distances = np.atleast_1d(np.asarray(distances, dtype=float))
@@ -299,10 +299,10 @@ def offset_starts(distances, directions=DEFAULT_DIRECTIONS, reference=None):
     reference = HarmonicReference.paper() if reference is None else reference
     ref_q, ref_dq, _ = reference.evaluate(0.0)
     r, a = (g.ravel() for g in np.meshgrid(distances, directions, indexing="ij"))
-    q0 = np.tile(ref_q, (r.size, 1))
-    q0[:, 0] += r * np.cos(a)
-    q0[:, 1] += r * np.sin(a)
-    return q0, np.tile(ref_dq, (r.size, 1))
+    q_initial = np.tile(ref_q, (r.size, 1))
+    q_initial[:, 0] += r * np.cos(a)
+    q_initial[:, 1] += r * np.sin(a)
+    return q_initial, np.tile(ref_dq, (r.size, 1))
 
 
 def _limits(limits, name="limits"):
@@ -312,7 +312,7 @@ def _limits(limits, name="limits"):
     return values
 
 
-def saturated_runs(controllers: dict, limits, q0, dq0, t_final: float, *,
+def saturated_runs(controllers: dict, limits, q_initial, dq_initial, t_final: float, *,
                    params: RobotParameters | None = None, rtol: float = DEFAULT_TOLERANCES,
                    atol: float = DEFAULT_TOLERANCES, settle_tol: float = 0.01) -> pd.DataFrame:
     """One run per controller and input bound from the same initial state.
@@ -323,7 +323,7 @@ def saturated_runs(controllers: dict, limits, q0, dq0, t_final: float, *,
         Name -> controller (e.g. :func:`omnitrack.studies.mismatch.section4_controllers`).
     limits : sequence of float
         Bounds on every :math:`|U_j|` (``inf``: none).
-    q0, dq0 : array_like, shape (3,)
+    q_initial, dq_initial : array_like, shape (3,)
         Initial state.
     t_final : float
         Horizon, s.
@@ -342,16 +342,16 @@ def saturated_runs(controllers: dict, limits, q0, dq0, t_final: float, *,
     if not isinstance(controllers, dict) or not controllers:
         raise TypeError("`controllers` must be a non-empty dict of name -> controller.")
     limits = _limits(limits)
-    q0 = np.asarray(q0, dtype=float)
-    dq0 = np.asarray(dq0, dtype=float)
-    if q0.shape != (3,) or dq0.shape != (3,):
-        raise ValueError(f"`q0` and `dq0` must have shape (3,), got {q0.shape} and {dq0.shape}.")
+    q_initial = np.asarray(q_initial, dtype=float)
+    dq_initial = np.asarray(dq_initial, dtype=float)
+    if q_initial.shape != (3,) or dq_initial.shape != (3,):
+        raise ValueError(f"`q_initial` and `dq_initial` must have shape (3,), got {q_initial.shape} and {dq_initial.shape}.")
     params = _params(params, "params")
     frames = []
     for name, controller in controllers.items():
         if not isinstance(controller, BuiltinController):
             raise TypeError(f"`controllers[{name!r}]` must be a controller, got {controller!r}.")
-        res = simulate(controller, np.tile(q0, (limits.size, 1)), dq0, t_final, params=params,
+        res = simulate(controller, np.tile(q_initial, (limits.size, 1)), dq_initial, t_final, params=params,
                        input_limit=list(limits), rtol=rtol, atol=atol, settle_tol=settle_tol,
                        on_failure="record")
         frames.append(pd.DataFrame({"controller": name, "limit": limits, "settled": res.settled,
@@ -492,12 +492,12 @@ def reach(controller, limits, directions=DEFAULT_DIRECTIONS, *, t_final: float =
     runs = np.zeros(m, dtype=int)
 
     def settles(idx, dist):
-        q0 = np.empty((len(idx), 3))
-        dq0 = np.empty((len(idx), 3))
+        q_initial = np.empty((len(idx), 3))
+        dq_initial = np.empty((len(idx), 3))
         for row, (k, r) in enumerate(zip(idx, dist)):
             q, dq = offset_starts([r], [ang[k]], reference)
-            q0[row], dq0[row] = q[0], dq[0]
-        res = simulate(controller, q0, dq0, t_final, params=params, reference=reference,
+            q_initial[row], dq_initial[row] = q[0], dq[0]
+        res = simulate(controller, q_initial, dq_initial, t_final, params=params, reference=reference,
                        input_limit=list(lim[idx]), rtol=rtol, atol=atol, settle_tol=settle_tol,
                        on_failure="record")
         runs[idx] += 1

@@ -87,29 +87,29 @@ class InitialConditions:
 
     Attributes
     ----------
-    q0, dq0 : ndarray, shape (N, 3)
+    q_initial, dq_initial : ndarray, shape (N, 3)
     labels : tuple of str
     reference : HarmonicReference
         The reference the errors ``e0``, ``de0`` are taken against.
     """
 
-    q0: np.ndarray
-    dq0: np.ndarray
+    q_initial: np.ndarray
+    dq_initial: np.ndarray
     labels: tuple
     reference: HarmonicReference
 
     def __len__(self) -> int:
-        return self.q0.shape[0]
+        return self.q_initial.shape[0]
 
     @property
     def e0(self) -> np.ndarray:
         """Initial errors :math:`e(0) = q(0) - q^{(0)}(0)`, shape (N, 3)."""
-        return self.q0 - self.reference.evaluate(0.0)[0]
+        return self.q_initial - self.reference.evaluate(0.0)[0]
 
     @property
     def de0(self) -> np.ndarray:
         """Initial rate errors :math:`\\dot e(0)`, shape (N, 3)."""
-        return self.dq0 - self.reference.evaluate(0.0)[1]
+        return self.dq_initial - self.reference.evaluate(0.0)[1]
 
     def table(self) -> pd.DataFrame:
         """The initial errors, one row per run, rounded to 3 decimals."""
@@ -155,10 +155,10 @@ def demanding_initial_conditions(n_seeded: int = 6, *, seed: int = 2020,
     scale = np.array([spans[0], spans[0], spans[1], spans[2], spans[2], spans[3]])
     errors = unit * scale
     q_ref, dq_ref, _ = reference.evaluate(0.0)
-    q0 = np.vstack([paper.Q0_FIG2, paper.Q0_FIG5, q_ref + errors[:, :3]])
-    dq0 = np.vstack([paper.DQ0_FIG2, paper.DQ0_FIG5, dq_ref + errors[:, 3:]])
+    q_initial = np.vstack([paper.Q_INITIAL_FIG2, paper.Q_INITIAL_FIG5, q_ref + errors[:, :3]])
+    dq_initial = np.vstack([paper.DQ_INITIAL_FIG2, paper.DQ_INITIAL_FIG5, dq_ref + errors[:, 3:]])
     labels = ("(4.4)", "(4.6)") + tuple(f"seeded {k + 1}" for k in range(int(n_seeded)))
-    return InitialConditions(q0=q0, dq0=dq0, labels=labels, reference=reference)
+    return InitialConditions(q_initial=q_initial, dq_initial=dq_initial, labels=labels, reference=reference)
 
 
 def initial_conditions_from_errors(e0, de0, labels: Sequence[str] | None = None, *,
@@ -187,7 +187,7 @@ def initial_conditions_from_errors(e0, de0, labels: Sequence[str] | None = None,
     if len(labels) != e0.shape[0]:
         raise ValueError(f"`labels` has {len(labels)} entries for {e0.shape[0]} runs.")
     q_ref, dq_ref, _ = reference.evaluate(0.0)
-    return InitialConditions(q0=q_ref + e0, dq0=dq_ref + de0, labels=labels, reference=reference)
+    return InitialConditions(q_initial=q_ref + e0, dq_initial=dq_ref + de0, labels=labels, reference=reference)
 
 
 # --------------------------------------------------------------------------- grids and gains
@@ -459,7 +459,7 @@ def simulate_grid(kind: str, grid: pd.DataFrame, initial: InitialConditions, t_f
     point = np.repeat(np.arange(n_pts), n_ic)
     run = np.tile(np.arange(n_ic), n_pts)
     order = np.random.default_rng(0).permutation(point.size)
-    res = simulate([ctrls[i] for i in point[order]], initial.q0[run[order]], initial.dq0[run[order]],
+    res = simulate([ctrls[i] for i in point[order]], initial.q_initial[run[order]], initial.dq_initial[run[order]],
                    t_final, params=[plants[i] for i in point[order]], reference=initial.reference,
                    rtol=rtol, atol=atol, settle_tol=settle_tol, on_failure="record",
                    progress=progress)
@@ -660,14 +660,14 @@ def recheck_failures(sims: Sequence[GridSimulation], t_final: float, *, h_range:
         return pd.DataFrame(columns=columns)
     first = rows[0][0]
     kind = first.kind
-    ics = InitialConditions(q0=np.array([r[0].initial.q0[r[2]] for r in rows]),
-                            dq0=np.array([r[0].initial.dq0[r[2]] for r in rows]),
+    ics = InitialConditions(q_initial=np.array([r[0].initial.q_initial[r[2]] for r in rows]),
+                            dq_initial=np.array([r[0].initial.dq_initial[r[2]] for r in rows]),
                             labels=tuple(r[0].initial.labels[r[2]] for r in rows),
                             reference=first.initial.reference)
     base = RobotParameters.paper() if options.get("params") is None else options["params"]
     plants = [base.with_damping(r[3]) for r in rows]
     ctrls = [scaled_controller(kind, r[4], gamma=options.get("gamma"), mu=options.get("mu")) for r in rows]
-    res = simulate(ctrls, ics.q0, ics.dq0, t_final, params=plants, reference=ics.reference,
+    res = simulate(ctrls, ics.q_initial, ics.dq_initial, t_final, params=plants, reference=ics.reference,
                    rtol=first.rtol, atol=first.atol, settle_tol=first.settle_tol, on_failure="record")
     return pd.DataFrame({"h": [r[3] for r in rows], "scale": [r[4] for r in rows],
                          "run": list(ics.labels),
@@ -750,7 +750,7 @@ def _sig(x: float, digits: int = 4) -> float:
     return round(x, digits - 1 - int(math.floor(math.log10(abs(x)))))
 
 
-def trajectory(kind: str, h: float, scale: float, q0, dq0, t_final: float, *, n_points: int = 2001,
+def trajectory(kind: str, h: float, scale: float, q_initial, dq_initial, t_final: float, *, n_points: int = 2001,
                gamma=None, mu=None, params: RobotParameters | None = None, rtol: float = 1e-7,
                atol: float = 1e-7, **options):
     """Re-simulate one run of a sweep on an output grid (a :class:`omnitrack.simulation.SimulationResult`).
@@ -758,6 +758,6 @@ def trajectory(kind: str, h: float, scale: float, q0, dq0, t_final: float, *, n_
     The same controller, plant and tolerances as :func:`simulate_grid` at the point ``(h, scale)``.
     """
     base = RobotParameters.paper() if params is None else params
-    return simulate(scaled_controller(kind, scale, gamma=gamma, mu=mu), q0, dq0, t_final,
+    return simulate(scaled_controller(kind, scale, gamma=gamma, mu=mu), q_initial, dq_initial, t_final,
                     params=base.with_damping(nonnegative_float(h, "h")), rtol=rtol, atol=atol,
                     n_points=n_points, **options)
