@@ -20,7 +20,7 @@ Commands
 
 ``reproduce``
     Regenerate the paper's figures and tables into a directory (``--out DIR``, ``--quiet``);
-    provided by :mod:`omnitrack.reproduce` where that module is installed.
+    provided by :mod:`omnitrack.book.export`, which needs the ``book`` extra.
 
 Errors
 ------
@@ -344,9 +344,9 @@ def _run_reproduce(args) -> int:
     import importlib
 
     try:
-        reproduce = importlib.import_module(f"{__package__}.reproduce")
+        reproduce = importlib.import_module(f"{__package__}.book.export")
     except ModuleNotFoundError as exc:
-        if exc.name in (f"{__package__}.reproduce", None):
+        if exc.name in (f"{__package__}.book.export", f"{__package__}.book", None):
             print(f"{PROG}: error: reproduce is not available in this installation", file=sys.stderr)
         else:
             print(f"{PROG}: error: reproduce needs the missing module {exc.name!r} "

@@ -1,0 +1,237 @@
+"""The paper's claims with the book's verdicts, computed, for the introduction's claim table.
+
+Each entry re-runs the decisive computation (a symbolic identity, a condition, a simulation, a
+table) and states the verdict — *holds*, *holds with a caveat* or *does not hold* — with its
+numbers, and where in the book the claim is examined in full. Nothing in the table is typed in.
+Imports sympy and pandas when called.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+__all__ = ["Claim", "paper_claims", "ClaimTable", "claim_table"]
+
+HOLDS = "holds"
+CAVEAT = "holds with a caveat"
+FAILS = "does not hold"
+
+
+@dataclasses.dataclass(frozen=True)
+class Claim:
+    """One claim of the paper, where the book checks it, the verdict and its evidence."""
+
+    claim: str
+    where: str
+    verdict: str
+    evidence: str
+
+    def __post_init__(self) -> None:
+        if self.verdict not in (HOLDS, CAVEAT, FAILS):
+            raise ValueError(f"`verdict` must be one of {HOLDS!r}, {CAVEAT!r}, {FAILS!r}, got {self.verdict!r}.")
+
+
+def _identity(lhs, rhs) -> bool:
+    """Whether ``lhs - rhs`` simplifies to exactly zero (as :func:`omnitrack.book.checks.check_identity`)."""
+    from .checks import CheckFailed, check_identity
+
+    try:
+        check_identity("claim", lhs, rhs)
+    except CheckFailed:
+        return False
+    return True
+
+
+def _model_claim() -> Claim:
+    from . import symbolic
+    from ..parameters import RobotParameters
+
+    derived = symbolic.derive_world_frame()
+    implemented = symbolic.world_frame_matrices()
+    same = all(_identity(getattr(derived, k), implemented[k]) for k in ("A", "B", "P"))
+    p = RobotParameters.paper()
+    return Claim("The world-frame equations (2.6) follow from the kinematics (2.1)-(2.3) and the motor law (2.5).",
+                 "{doc}`02_model`", HOLDS if same else FAILS,
+                 ("A, B and P derived by Lagrange-d'Alembert equal omnitrack's exactly"
+                  if same else "the derived A, B, P differ from omnitrack's")
+                 + f"; m = {p.m:.6g} kg, Is = {p.Is:.6g} kg·m², h = {p.h:.6g} N·s/m. The displaced C0 is "
+                   "the platform's mass center (m0 d enters c, s and Is), not the whole robot's.")
+
+
+def _proof_claim(kind: str) -> Claim:
+    from . import lyapunov
+
+    import sympy as sp
+
+    steps = lyapunov.lyapunov_derivative_steps(kind)
+    # V' along solutions (the derivative with e'' eliminated by the error dynamics) equals (3.12).
+    along = steps["3.8 with (3.5)" if kind == "unbounded" else "3.21 with (3.18)"]
+    closed = _identity(along, steps["3.12"])
+    if kind == "unbounded":
+        return Claim("Theorem 1: under (3.3) the controller (3.1)-(3.2) makes the reference globally "
+                     "uniformly asymptotically stable.", "{prf:ref}`thm-1`", CAVEAT if closed else FAILS,
+                     ("every step (3.5)-(3.12) is an exact identity" if closed else "(3.12) does not follow")
+                     + "; (3.3) must read h + μj > ε (strict) and (3.14) ≤ 0, not < 0.")
+    # the dampings that make (3.24) negative semidefinite, against those that satisfy (3.19)
+    nsd = lyapunov.theorem2_damping_set()
+    condition = sp.solveset(lyapunov.condition_expression(2) >= 0, lyapunov._h, domain=sp.S.Reals)
+    exact = nsd == condition
+    where = (f"h ≥ {sp.sstr(nsd.inf)}".replace("*", "").replace("epsilon", "ε")
+             if isinstance(nsd, sp.Interval) and nsd.sup == sp.oo else sp.sstr(nsd))
+    return Claim("Theorem 2: if (3.19) holds, the bounded controller (3.16)-(3.17) makes the reference "
+                 "globally uniformly asymptotically stable.", "{prf:ref}`thm-2`",
+                 CAVEAT if closed and exact else FAILS,
+                 ("(3.21) reduces exactly to (3.12) with μ = 0" if closed else "(3.21) does not reduce to (3.12)")
+                 + (f", and (3.24) is negative semidefinite exactly for {where}, which is (3.19) read with ≥"
+                    if exact else f", but (3.24) is negative semidefinite for {where}, not where (3.19) holds")
+                 + "; (3.23) holds as ≤ 0, not < 0, and the proof's 'rewrite (3.13)' means (3.22).")
+
+
+def _condition_claims() -> list:
+    from ..conditions import theorem1_condition, theorem2_condition
+    from .paper import MU_UNBOUNDED
+
+    t1 = theorem1_condition(MU_UNBOUNDED)
+    t2 = theorem2_condition()
+    return [
+        Claim("The section-4 gains of the unbounded controller satisfy (3.3).", "{doc}`03_theorem1`",
+              HOLDS if t1.holds else FAILS,
+              f"{t1.lhs:.4g} ≥ {t1.rhs:.4g} (ratio {t1.ratio:.3g}); it holds up to ε = {t1.eps_max:.4g}."),
+        Claim("Theorem 2 covers the paper's bounded-controller simulations (Figs 5-7, Tables 1-2, h = 9 N·s/m).",
+              "{doc}`04_theorem2`", HOLDS if t2.holds else FAILS,
+              f"(3.19) needs h > {t2.h_min:.4g} N·s/m; the paper uses h = {t2.lhs:.3g} (ratio {t2.ratio:.2f}). "
+              "The runs converge anyway, which the theorem does not explain."),
+    ]
+
+
+def _tracking_claims() -> list:
+    from .paper import SETUPS, PDPlusController, GAMMA_PDPLUS, GAMMA_PDPLUS_LOW, Q_INITIAL_FIG5, DQ_INITIAL_FIG5
+    from ..simulation import simulate
+
+    fig24 = SETUPS["fig2-4"].simulate(n_points=2)
+    fig57 = SETUPS["fig5-7"].simulate(n_points=2)
+    low = simulate(PDPlusController(GAMMA_PDPLUS_LOW), Q_INITIAL_FIG5, DQ_INITIAL_FIG5, 400.0, t_eval=[120.0, 400.0])
+    pd48 = simulate(PDPlusController(GAMMA_PDPLUS), Q_INITIAL_FIG5, DQ_INITIAL_FIG5, 300.0, t_eval=[120.0, 300.0])
+    settled = np.isfinite(fig24.t_settle) and np.isfinite(fig57.t_settle)
+    e_low = float(np.linalg.norm(low.e[0]))
+    e_48 = float(np.linalg.norm(pd48.e[0]))
+    horizon = 120.0  # the paper's horizon for Figs 8-12
+    if e_low <= 0.01:
+        low_verdict, low_text = FAILS, f"‖e(120 s)‖ = {e_low:.3g}: it does track within 120 s."
+    elif np.isfinite(low.t_settle):
+        low_verdict, low_text = CAVEAT, (f"‖e(120 s)‖ = {e_low:.3g}, but it keeps decaying: below 1 cm "
+                                         f"from {low.t_settle:.4g} s.")
+    else:
+        low_verdict, low_text = HOLDS, f"‖e(120 s)‖ = {e_low:.3g}, and not below 1 cm by {low.t_final:.4g} s."
+    if pd48.t_settle <= horizon:
+        pd48_verdict, pd48_text = HOLDS, f"below 1 cm from {pd48.t_settle:.4g} s."
+    elif np.isfinite(pd48.t_settle):
+        pd48_verdict, pd48_text = CAVEAT, (f"‖e(120 s)‖ = {e_48:.3g}; below 1 cm only from {pd48.t_settle:.4g} s, "
+                                           "after the paper's horizon.")
+    else:
+        pd48_verdict, pd48_text = FAILS, f"‖e(120 s)‖ = {e_48:.3g}, and not below 1 cm by {pd48.t_final:.4g} s."
+    return [
+        Claim("Figs 2-7: both controllers track the ellipse (4.2) from far away.",
+              "{doc}`05_unbounded`, {doc}`06_bounded`", HOLDS if settled else FAILS,
+              f"‖e‖ stays below 1 cm from {fig24.t_settle:.4g} s (unbounded, T = 50 s) and from "
+              f"{fig57.t_settle:.4g} s (bounded, T = 120 s)."),
+        Claim("PD+ (4.7) with γ = (0.5, 0.5, 0.4) does not track within 120 s (Figs 8-10).",
+              "{ref}`claim-pdplus-low-gains`", low_verdict, low_text),
+        Claim("PD+ (4.7) with the gains (4.8) tracks (Figs 11-12).", "{ref}`claim-pdplus-48`",
+              pd48_verdict, pd48_text),
+    ]
+
+
+def _global_claim(n: int = 200, seed: int = 2020) -> Claim:
+    """A seeded sample of the atlas's initial errors (cm to km, tens of m/s, ±10 turns)."""
+    from .paper import GAMMA_BOUNDED, GAMMA_UNBOUNDED, MU_UNBOUNDED
+    from ..controllers import BoundedController, UnboundedController
+    from ..simulation import simulate
+    from .studies.atlas import force_bound_horizon, sample_initial_errors
+
+    init = sample_initial_errors(n, seed)
+    horizon = float(np.max(force_bound_horizon(init.position_error, init.velocity_error, GAMMA_BOUNDED[0])))
+    runs = {"unbounded": simulate(UnboundedController(GAMMA_UNBOUNDED, MU_UNBOUNDED), init.q_initial, init.dq_initial, 60.0,
+                                  rtol=1e-7, atol=1e-7, on_failure="record"),
+            "bounded": simulate(BoundedController(GAMMA_BOUNDED), init.q_initial, init.dq_initial, horizon,
+                                rtol=1e-7, atol=1e-7, on_failure="record")}
+    shares = {k: float(r.settled.mean()) for k, r in runs.items()}
+    return Claim("Global tracking: the two proposed controllers bring the robot onto the reference from very "
+                 "large initial errors.", "{doc}`11_atlas`", CAVEAT if min(shares.values()) == 1.0 else FAILS,
+                 f"from {n} sampled errors of 1 cm to 1 km, up to 50 m/s and ±10 turns, "
+                 + " and ".join(f"{100 * v:.0f} % ({k})" for k, v in shares.items())
+                 + " settle below 1 cm; only the unbounded controller is covered by a theorem at h = 9.")
+
+
+def _table_claims() -> list:
+    from . import reproduction
+
+    t1 = reproduction.table1()
+    b = t1.loc[t1.controller == "bounded"].iloc[0]
+    p = t1.loc[t1.controller == "pdplus"].iloc[0]
+    ours = (p.ours - b.ours) / p.ours
+    theirs = (p.paper - b.paper) / p.paper
+    t2 = reproduction.table2()
+    worst = float(np.abs(t2.relative_deviation).max())
+    deviation1 = float(np.abs(t1.relative_deviation).max())
+    convergence = reproduction.convergence_study()
+    digits = int(convergence.loc[convergence.table == "Table 1", "agreeing_digits"].min())
+    split = reproduction.energy_split()
+    ff_share = float((split.feedforward / split.isi).min())
+
+    def entry(controller, quantity):
+        return float(t2.loc[(t2.controller == controller) & (t2.quantity == quantity), "ours"].iloc[0])
+
+    wins = {q: entry("bounded", q) < entry("cylindrical", q) for q in ("ISI", "RMSE(e)", "RMSE(e')")}
+    return [
+        # agreement to 0.1 % holds, to 5 % holds with a caveat
+        Claim("Table 1: ISI = 20682479 (bounded) and 20744258 (PD+ (4.8)).", "{ref}`tables-table1`",
+              HOLDS if deviation1 < 1e-3 else CAVEAT if deviation1 < 0.05 else FAILS,
+              f"ours {b.ours:.10g} and {p.ours:.10g} ({100 * b.relative_deviation:+.2f} %, "
+              f"{100 * p.relative_deviation:+.2f} %), converged to {digits} digits."),
+        Claim("The bounded controller needs significantly less control energy than PD+ (4.8).",
+              "{ref}`claim-energy`", CAVEAT if ours > 0 else FAILS,
+              f"less by {100 * ours:.3f} % (the paper: {100 * theirs:.2f} %); the feedforward is "
+              f"{100 * ff_share:.1f} % or more of both."),
+        Claim("Table 2: the values of ISI, RMSE(e) and RMSE(e′) for the bounded and cylindrical controllers.",
+              "{ref}`ledger-table2`", FAILS if worst > 0.05 else CAVEAT,
+              f"under the best-supported reading the worst entry is off by {100 * worst:.1f} % "
+              "(the ledger compares the other readings)."),
+        Claim("The bounded controller beats (4.9)-(4.10) on ISI, RMSE(e) and RMSE(e′).", "{ref}`claim-cylindrical`",
+              HOLDS if all(wins.values()) else FAILS,
+              "lower " + ", ".join(k for k, v in wins.items() if v) + "; higher "
+              + (", ".join(k for k, v in wins.items() if not v) or "none") + " (under the book's reading of Table 2)."),
+    ]
+
+
+def paper_claims() -> list:
+    """Every claim in the introduction's table, each re-checked now."""
+    theorem1_gains, theorem2_coverage = _condition_claims()
+    return [_model_claim(), _proof_claim("unbounded"), theorem1_gains, _proof_claim("bounded"),
+            theorem2_coverage, *_tracking_claims(), _global_claim(), *_table_claims()]
+
+
+@dataclasses.dataclass(frozen=True)
+class ClaimTable:
+    """The claims as a MyST table (rendered by the book) and as plain text."""
+
+    claims: tuple
+
+    def _repr_markdown_(self) -> str:
+        rows = ["| # | the paper's claim | checked in | verdict | evidence |", "|---|---|---|---|---|"]
+        for i, c in enumerate(self.claims, 1):
+            rows.append(f"| {i} | {c.claim} | {c.where} | **{c.verdict}** | {c.evidence} |")
+        return "\n".join(rows)
+
+    def __repr__(self) -> str:
+        return "\n".join(f"{i}. {c.verdict}: {c.claim}" for i, c in enumerate(self.claims, 1))
+
+    def counts(self) -> dict:
+        """How many claims got each verdict."""
+        return {v: sum(c.verdict == v for c in self.claims) for v in (HOLDS, CAVEAT, FAILS)}
+
+
+def claim_table() -> ClaimTable:
+    """The introduction's claim table, computed now."""
+    return ClaimTable(tuple(paper_claims()))

@@ -1,0 +1,121 @@
+"""``python -m omnitrack reproduce --out DIR``: the paper's figures 2-12 and Tables 1-2 as files.
+
+:func:`run` simulates each set-up of ``omnitrack.book.paper.SETUPS`` behind the figures once,
+writes every figure as PNG and SVG (``fig02.png``, ``fig02.svg``, ..., ``fig12.svg``) and both
+tables as CSV with the paper's values beside ours (``table1.csv``, ``table2.csv``, from
+:func:`omnitrack.book.reproduction.table1` and :func:`omnitrack.book.reproduction.table2`).
+
+The figures are :class:`matplotlib.figure.Figure` objects saved with ``savefig``: no pyplot
+state and no backend switch, so calling :func:`run` from a notebook leaves its inline backend
+alone.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+__all__ = ["run", "FIGURE_NUMBERS", "figure_filenames", "TABLE_FILES"]
+
+#: The paper's figures written by :func:`run`.
+FIGURE_NUMBERS = tuple(range(2, 13))
+
+#: The tables written by :func:`run`: file name -> function of :mod:`omnitrack.book.reproduction`.
+TABLE_FILES = {"table1.csv": "table1", "table2.csv": "table2"}
+
+_PNG_DPI = 150
+
+
+def figure_filenames(number: int) -> tuple:
+    """The PNG and SVG file names of figure ``number``.
+
+    Examples
+    --------
+    >>> figure_filenames(2)
+    ('fig02.png', 'fig02.svg')
+    """
+    return f"fig{number:02d}.png", f"fig{number:02d}.svg"
+
+
+def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
+    """Write the paper's figures 2-12 (PNG and SVG) and Tables 1-2 (CSV) into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : str
+        Output directory; created if missing, existing files of the same names are replaced.
+    progress : bool
+        Print one line per item written to stderr.
+    tables : bool
+        Also write the tables (needs :mod:`omnitrack.book.reproduction`).
+
+    Returns
+    -------
+    list of str
+        The paths written, in order.
+
+    Raises
+    ------
+    OSError
+        When the directory cannot be created or a file cannot be written.
+    omnitrack.simulation.SimulationError
+        When a simulation fails.
+
+    Notes
+    -----
+    Each set-up is simulated once (:func:`omnitrack.book.figure_runs.figure_simulations`); the SVG files
+    carry no date and fixed element ids, so a rerun writes the same files.
+    """
+    if not isinstance(out_dir, (str, os.PathLike)):
+        raise TypeError(f"`out_dir` must be a path, got {out_dir!r}.")
+    start = time.perf_counter()
+
+    def say(text):
+        if progress:
+            print(f"omnitrack reproduce: {text}", file=sys.stderr, flush=True)
+
+    import matplotlib
+
+    reproduction = None
+    if tables:
+        # Imported first so a missing module fails before any work is done.
+        from . import reproduction
+    from . import figure_runs
+    from .plotting import results as plots
+
+    os.makedirs(out_dir, exist_ok=True)
+    keys = sorted({figure_runs.FIGURES[n].setup for n in FIGURE_NUMBERS})
+    runs = {}
+    for key in keys:
+        runs.update(figure_runs.figure_simulations([key]))
+        say(f"simulated {key} ({figure_runs.SETUPS[key].used_for}, T = {figure_runs.SETUPS[key].t_final:g} s)")
+
+    written = []
+    for number in FIGURE_NUMBERS:
+        fig = plots.paper_figure(number, runs, title=True)
+        names = figure_filenames(number)
+        for name in names:
+            path = os.path.join(out_dir, name)
+            # A fixed salt makes the SVG element ids reproducible (rcParams restored afterwards).
+            with matplotlib.rc_context({"svg.hashsalt": "omnitrack"}):
+                fig.savefig(path, dpi=_PNG_DPI, metadata=_metadata(name))
+            written.append(path)
+        say(f"wrote {', '.join(names)} (Fig. {number}: {figure_runs.FIGURES[number].kind}, "
+            f"{figure_runs.FIGURES[number].controller})")
+
+    if reproduction is not None:
+        for name, function in TABLE_FILES.items():
+            table = getattr(reproduction, function)()
+            path = os.path.join(out_dir, name)
+            table.to_csv(path, index=False)
+            written.append(path)
+            say(f"wrote {name} ({len(table)} rows)")
+    say(f"done: {len(written)} files in {time.perf_counter() - start:.1f} s")
+    return written
+
+
+def _metadata(name: str) -> dict:
+    """Fixed file metadata, so that reruns write identical SVGs (no dates)."""
+    if name.endswith(".svg"):
+        return {"Date": None, "Creator": "omnitrack"}
+    return {"Software": "omnitrack"}

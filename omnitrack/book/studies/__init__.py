@@ -1,0 +1,7 @@
+"""Studies beyond the paper, one module per chapter of the book's last part.
+
+``atlas`` (global convergence), ``angles`` (angle errors beyond ±pi), ``sweeps`` (the theorems'
+conditions against simulation), ``energy`` (what the ISI comparison shows), ``mismatch`` (the
+displaced center of mass and unknown loads), ``saturation`` (bounded wheel inputs). They are
+imported explicitly (``from omnitrack.book.studies import atlas``), never by ``import omnitrack``.
+"""

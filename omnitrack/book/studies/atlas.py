@@ -1,0 +1,916 @@
+r"""Global convergence atlas: many initial errors, one batch per controller, and what became of each.
+
+The paper proves global tracking under sufficient conditions and simulates a handful of initial
+states. This module samples thousands of initial errors
+
+.. math::
+
+    e(0) = q(0) - q^{(0)}(0), \qquad \dot e(0) = \dot q(0) - \dot q^{(0)}(0),
+
+relative to the reference (4.2) at :math:`t = 0`, simulates them in the batch mode of
+:func:`omnitrack.simulation.simulate`, and classifies every run:
+
+``converged``
+    no solver failure and :math:`\|e(t)\| < \text{settle\_tol}` for all :math:`t \ge t_s` with
+    :math:`t_s < T` (the simulator's ``t_settle``); the angle error is :math:`e_3 = q_3 - q^{(0)}_3`
+    itself, not reduced modulo :math:`2\pi`;
+``other_equilibrium``
+    the run settles in the same sense onto :math:`e = (0, 0, 2\pi k)` with :math:`k \ne 0`. This
+    is an equilibrium only for a controller whose angle term is periodic (the cylindrical
+    controller (4.10)); the robot then tracks the reference pose but not the reference angle;
+``not_settled``
+    the solver reached :math:`T` but the error had not settled by then;
+``failed``
+    the solver stopped (blow-up, non-finite state, step size underflow, step limit).
+
+The model (2.6) depends on :math:`q_3` only through :math:`\sin q_3, \cos q_3`; so does the
+feedforward :math:`U^{(0)}` of every controller. If the controller's angle term is periodic with
+period :math:`P` (:func:`omnitrack.book.studies.atlas.angle_period`), shifting :math:`q_3(0)` by a multiple of :math:`P`
+shifts :math:`e_3(t)` by the same multiple and changes nothing else. :func:`omnitrack.book.studies.atlas.run_batch` uses this
+twice: to simulate such runs from :math:`e_3(0)` reduced to :math:`[-P/2, P/2)` (``wrap=True``),
+and to measure the settling time onto the equilibrium :math:`2\pi k` a run went to (it re-runs
+those few runs shifted by :math:`2\pi k`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..._validation import integer, positive_float
+from ...controllers import (BoundedController, CylindricalController, PDPlusController,
+                           UnboundedController)
+from ...parameters import RobotParameters
+from ...reference import HarmonicReference
+
+__all__ = ["InitialErrors", "initial_states", "sample_initial_errors", "grid_initial_errors",
+           "ForceScales", "force_scales", "force_bound_horizon", "translational_decay_rate",
+           "linear_horizon", "fitted_decay_rate", "approach_speed", "angle_period", "run_batch", "CATEGORIES", "summarize", "share_by",
+           "slip_turns", "compare_frames", "BinnedGrid", "bin_statistic"]
+
+#: The outcome classes of :func:`omnitrack.book.studies.atlas.run_batch`, in the order the summaries list them.
+CATEGORIES = ("converged", "other_equilibrium", "not_settled", "failed")
+
+_TWO_PI = 2.0 * math.pi
+
+
+# --------------------------------------------------------------------------- initial conditions
+@dataclasses.dataclass(frozen=True)
+class InitialErrors:
+    """Initial errors of a batch and the absolute initial states they give.
+
+    Attributes
+    ----------
+    q_initial, dq_initial : ndarray, shape (n, 3)
+        Absolute initial configuration and rate, :math:`q(0) = q^{(0)}(0) + e(0)` and
+        :math:`\\dot q(0) = \\dot q^{(0)}(0) + \\dot e(0)`, ready for
+        :func:`omnitrack.simulation.simulate`.
+    e0, de0 : ndarray, shape (n, 3)
+        The errors :math:`e(0)` and :math:`\\dot e(0)`.
+    position_error : ndarray, shape (n,)
+        :math:`\\|(e_1(0), e_2(0))\\|`, m.
+    velocity_error : ndarray, shape (n,)
+        :math:`\\|(\\dot e_1(0), \\dot e_2(0))\\|`, m/s.
+    angle_error : ndarray, shape (n,)
+        :math:`e_3(0)`, rad (signed, not reduced).
+    rate_error : ndarray, shape (n,)
+        :math:`\\dot e_3(0)`, rad/s.
+    """
+
+    q_initial: np.ndarray
+    dq_initial: np.ndarray
+    e0: np.ndarray
+    de0: np.ndarray
+    position_error: np.ndarray
+    velocity_error: np.ndarray
+    angle_error: np.ndarray
+    rate_error: np.ndarray
+
+    def __len__(self) -> int:
+        return self.q_initial.shape[0]
+
+    def subset(self, index) -> "InitialErrors":
+        """The runs selected by ``index`` (a boolean mask or integer indices)."""
+        return InitialErrors(**{f.name: getattr(self, f.name)[index] for f in dataclasses.fields(self)})
+
+    def shift_angle(self, turns) -> "InitialErrors":
+        """The same runs with :math:`q_3(0)` and :math:`e_3(0)` lowered by ``2 pi turns`` (per run)."""
+        shift = _TWO_PI * np.broadcast_to(np.asarray(turns, dtype=float), (len(self),))
+        q_initial, e0 = self.q_initial.copy(), self.e0.copy()
+        q_initial[:, 2] -= shift
+        e0[:, 2] -= shift
+        return dataclasses.replace(self, q_initial=q_initial, e0=e0, angle_error=e0[:, 2].copy())
+
+
+def initial_states(e0, de0, reference=None) -> InitialErrors:
+    r"""Absolute initial states from initial errors relative to the reference at :math:`t = 0`.
+
+    .. math::
+
+        q(0) = q^{(0)}(0) + e(0), \qquad \dot q(0) = \dot q^{(0)}(0) + \dot e(0).
+
+    Parameters
+    ----------
+    e0, de0 : array_like, shape (n, 3) or (3,)
+        Initial errors; a (3,) array is broadcast against the other.
+    reference : HarmonicReference or CallableReference, optional
+        The ellipse (4.2) by default.
+
+    Returns
+    -------
+    InitialErrors
+
+    Examples
+    --------
+    >>> init = initial_states([[10.0, -10.0, -3.0]], [5.0, -5.0, 3.0])
+    >>> init.q_initial.round(4).tolist(), init.dq_initial.tolist()
+    ([[31.0, -8.0, -2.2146]], [[5.0, 25.0, 13.0]])
+    """
+    e0 = np.asarray(e0, dtype=float)
+    de0 = np.asarray(de0, dtype=float)
+    if e0.shape[-1:] != (3,) or de0.shape[-1:] != (3,) or e0.ndim > 2 or de0.ndim > 2:
+        raise ValueError(f"`e0` and `de0` must have shape (n, 3) or (3,), got {e0.shape} and {de0.shape}.")
+    e0, de0 = (np.array(a) for a in np.broadcast_arrays(np.atleast_2d(e0), np.atleast_2d(de0)))
+    if not (np.all(np.isfinite(e0)) and np.all(np.isfinite(de0))):
+        raise ValueError("`e0` and `de0` must be finite.")
+    reference = HarmonicReference.paper() if reference is None else reference
+    ref_q, ref_dq, _ = reference.evaluate(0.0)
+    return InitialErrors(q_initial=ref_q + e0, dq_initial=ref_dq + de0, e0=e0, de0=de0,
+                         position_error=np.hypot(e0[:, 0], e0[:, 1]),
+                         velocity_error=np.hypot(de0[:, 0], de0[:, 1]),
+                         angle_error=e0[:, 2].copy(), rate_error=de0[:, 2].copy())
+
+
+def _range(value, name):
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be a pair (low, high), got {value!r}.") from None
+    if not (0 < lo < hi < math.inf):
+        raise ValueError(f"`{name}` must satisfy 0 < low < high < inf, got {value!r}.")
+    return lo, hi
+
+
+def sample_initial_errors(n: int, seed: int, *, position_range: tuple = (0.01, 1000.0),
+                          velocity_max: float = 50.0, angle_turns: float = 10.0,
+                          rate_max: float = 20.0, reference=None) -> InitialErrors:
+    r"""Seeded random initial errors spanning centimetres to kilometres.
+
+    With :math:`U[a, b]` the uniform distribution, independently for each run:
+
+    .. math::
+
+        \log_{10} \rho \sim U[\log_{10}\rho_{\min}, \log_{10}\rho_{\max}], \quad
+        \theta \sim U[0, 2\pi), \quad (e_1, e_2)(0) = \rho(\cos\theta, \sin\theta),
+
+        v \sim U[0, v_{\max}], \quad \phi \sim U[0, 2\pi), \quad
+        (\dot e_1, \dot e_2)(0) = v(\cos\phi, \sin\phi),
+
+        e_3(0) \sim U[-2\pi n_{\mathrm{turns}}, 2\pi n_{\mathrm{turns}}], \quad
+        \dot e_3(0) \sim U[-\omega_{\max}, \omega_{\max}].
+
+    Parameters
+    ----------
+    n : int
+        Number of initial conditions (>= 1).
+    seed : int
+        Seed of ``numpy.random.default_rng``; the same seed gives the same sample.
+    position_range : (float, float)
+        :math:`(\rho_{\min}, \rho_{\max})`, m.
+    velocity_max : float
+        :math:`v_{\max}`, m/s.
+    angle_turns : float
+        :math:`n_{\mathrm{turns}}`: the angle error spans that many turns either way.
+    rate_max : float
+        :math:`\omega_{\max}`, rad/s.
+    reference : HarmonicReference or CallableReference, optional
+        The ellipse (4.2) by default.
+
+    Returns
+    -------
+    InitialErrors
+        With ``q_initial``, ``dq_initial`` for the simulator and the sampled magnitudes.
+
+    Examples
+    --------
+    >>> init = sample_initial_errors(4, seed=1)
+    >>> init.q_initial.shape, bool(init.position_error.min() >= 0.01)
+    ((4, 3), True)
+    >>> bool(np.all(sample_initial_errors(4, seed=1).q_initial == init.q_initial))
+    True
+    """
+    n = integer(n, "n", 1)
+    seed = integer(seed, "seed", 0)
+    lo, hi = _range(position_range, "position_range")
+    velocity_max = positive_float(velocity_max, "velocity_max")
+    angle_turns = positive_float(angle_turns, "angle_turns")
+    rate_max = positive_float(rate_max, "rate_max")
+    rng = np.random.default_rng(int(seed))
+    n = int(n)
+    rho = 10.0 ** rng.uniform(math.log10(lo), math.log10(hi), n)
+    theta = rng.uniform(0.0, _TWO_PI, n)
+    v = rng.uniform(0.0, velocity_max, n)
+    phi = rng.uniform(0.0, _TWO_PI, n)
+    e3 = rng.uniform(-_TWO_PI * angle_turns, _TWO_PI * angle_turns, n)
+    de3 = rng.uniform(-rate_max, rate_max, n)
+    e0 = np.stack([rho * np.cos(theta), rho * np.sin(theta), e3], axis=1)
+    de0 = np.stack([v * np.cos(phi), v * np.sin(phi), de3], axis=1)
+    init = initial_states(e0, de0, reference)
+    # Keep the sampled magnitudes exactly (hypot of cos/sin is rho to rounding only).
+    return dataclasses.replace(init, position_error=rho, velocity_error=v)
+
+
+def grid_initial_errors(angle_errors, *, e_xy=(0.0, 0.0), de0=(0.0, 0.0, 0.0),
+                        reference=None) -> InitialErrors:
+    r"""A family of initial errors that differ only in the angle error :math:`e_3(0)`.
+
+    .. math::
+
+        e(0) = (e_1, e_2, e_3^{(i)}), \qquad \dot e(0) = (\dot e_1, \dot e_2, \dot e_3),
+        \qquad i = 1, \ldots, n.
+
+    Parameters
+    ----------
+    angle_errors : array_like, shape (n,)
+        The values :math:`e_3^{(i)}`, rad.
+    e_xy : (float, float)
+        The common position error, m.
+    de0 : (float, float, float)
+        The common velocity error, m/s and rad/s.
+    reference : optional
+        The ellipse (4.2) by default.
+
+    Examples
+    --------
+    >>> fam = grid_initial_errors([-1.0, 0.0, 1.0], e_xy=(10.0, -10.0))
+    >>> fam.angle_error.tolist(), fam.position_error.round(4).tolist()
+    ([-1.0, 0.0, 1.0], [14.1421, 14.1421, 14.1421])
+    """
+    angles = np.asarray(angle_errors, dtype=float)
+    if angles.ndim != 1 or angles.size == 0:
+        raise ValueError(f"`angle_errors` must be a non-empty one-dimensional array, got shape {angles.shape}.")
+    try:
+        ex, ey = (float(v) for v in e_xy)
+    except (TypeError, ValueError):
+        raise TypeError(f"`e_xy` must be two numbers, got {e_xy!r}.") from None
+    de0 = np.asarray(de0, dtype=float)
+    if de0.shape != (3,):
+        raise ValueError(f"`de0` must have three components, got shape {de0.shape}.")
+    e0 = np.stack([np.full(angles.size, ex), np.full(angles.size, ey), angles], axis=1)
+    return initial_states(e0, np.broadcast_to(de0, e0.shape), reference)
+
+
+# --------------------------------------------------------------------------- horizons
+@dataclasses.dataclass(frozen=True)
+class ForceScales:
+    """Scales of a bounded position feedback along one axis (see :func:`omnitrack.book.studies.atlas.force_scales`)."""
+
+    force: float
+    acceleration: float
+    terminal_speed: float
+    coasting_per_speed: float
+
+
+def force_scales(gamma: float, params: RobotParameters | None = None) -> ForceScales:
+    r"""Force, acceleration and speed scales of the bounded term :math:`-\gamma \arctan e`, Eq. (3.17).
+
+    .. math::
+
+        |U^{(2)}_j| < F = \gamma_j \frac{\pi}{2}, \qquad a_{\max} = \frac{F}{m}, \qquad
+        v_\infty = \frac{F}{h}, \qquad \frac{m}{h}.
+
+    :math:`a_{\max}` bounds the acceleration the stabilizing force can give the robot of mass
+    :math:`m`; :math:`v_\infty` is the speed at which the damping :math:`h \dot e_j` of (2.6)
+    balances it (the fastest steady approach along an axis), and :math:`m/h` times a velocity
+    error is the distance the robot coasts before the damping absorbs it.
+
+    Parameters
+    ----------
+    gamma : float
+        The gain :math:`\gamma_j` (N for the position axes).
+    params : RobotParameters, optional
+        The paper's (4.1) by default.
+
+    Examples
+    --------
+    >>> s = force_scales(32.0)
+    >>> round(s.force, 3), round(s.acceleration, 3), round(s.terminal_speed, 3)
+    (50.265, 2.118, 5.585)
+    """
+    gamma = positive_float(gamma, "gamma")
+    params = RobotParameters.paper() if params is None else params
+    if not isinstance(params, RobotParameters):
+        raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+    if params.h <= 0:
+        raise ValueError("`params` must have positive damping h (cv > 0) for a terminal speed.")
+    force = gamma * math.pi / 2.0
+    return ForceScales(force=force, acceleration=force / params.m, terminal_speed=force / params.h,
+                       coasting_per_speed=params.m / params.h)
+
+
+def force_bound_horizon(distance, velocity, gamma: float, params: RobotParameters | None = None,
+                        allowance: float = 100.0):
+    r"""A horizon long enough for the bounded controller to close a distance, Eq. (3.17).
+
+    .. math::
+
+        T = T_{\mathrm{a}} + \frac{\rho + (m/h)\, v}{v_\infty}, \qquad v_\infty = \frac{\gamma\pi}{2h},
+
+    the time to travel the initial distance :math:`\rho` plus the coasting distance of the
+    velocity error :math:`v` at the terminal speed of :func:`omnitrack.book.studies.atlas.force_scales`, plus an allowance
+    :math:`T_{\mathrm{a}}` for the final, linear approach and the angle. It is a time scale,
+    not a proof; the atlas reports how many runs had not settled by it.
+
+    Parameters
+    ----------
+    distance, velocity : float or array_like
+        Initial position error (m) and velocity error (m/s).
+    gamma : float
+        Position gain of the bounded term.
+    params : RobotParameters, optional
+        The paper's (4.1) by default.
+    allowance : float
+        :math:`T_{\mathrm{a}}`, s.
+
+    Examples
+    --------
+    >>> round(float(force_bound_horizon(1000.0, 50.0, 32.0)), 1)
+    302.7
+    """
+    scales = force_scales(gamma, params)
+    allowance = positive_float(allowance, "allowance")
+    distance = np.asarray(distance, dtype=float)
+    velocity = np.asarray(velocity, dtype=float)
+    if np.any(~np.isfinite(distance)) or np.any(distance < 0) or np.any(~np.isfinite(velocity)) or np.any(velocity < 0):
+        raise ValueError("`distance` and `velocity` must be finite and non-negative.")
+    return allowance + (distance + scales.coasting_per_speed * velocity) / scales.terminal_speed
+
+
+def translational_decay_rate(gamma: float, mu: float = 0.0, params: RobotParameters | None = None,
+                             angular_rate: float | None = None) -> float:
+    r"""Decay rate of the slowest translational error mode near :math:`e = 0`.
+
+    With the angle on the reference (:math:`e_3 \equiv 0`) and the reference turning at the
+    constant rate :math:`\omega = \dot q^{(0)}_3`, the first two rows of the error dynamics
+    (3.5), linearized (:math:`\arctan e \approx e` for (3.17)), read
+
+    .. math::
+
+        m \ddot e_{12} + (h + \mu)\, \dot e_{12} + m_2 \omega\, J \dot e_{12} + \gamma e_{12} = 0,
+        \qquad J = \begin{pmatrix} 0 & 1 \\ -1 & 0 \end{pmatrix},
+
+    the gyroscopic term :math:`m_2\omega J` coming from the wheels' spin in :math:`B` of (2.6).
+    With :math:`z = e_1 + i e_2` this is :math:`m \ddot z + (h + \mu - i m_2\omega)\dot z + \gamma z = 0`;
+    the rate returned is :math:`-\max \operatorname{Re} \lambda` over its two roots. The coupling to
+    the angle through the displaced mass (:math:`c, s` of (2.6)) is neglected, so it is an estimate;
+    :func:`omnitrack.book.studies.atlas.fitted_decay_rate` measures the rate of a simulated run.
+
+    Parameters
+    ----------
+    gamma : float
+        Position gain :math:`\gamma_1 = \gamma_2`.
+    mu : float
+        Velocity gain :math:`\mu_1 = \mu_2` (0 for (3.17), (4.7), (4.10)).
+    params : RobotParameters, optional
+        The paper's (4.1) by default.
+    angular_rate : float, optional
+        :math:`\omega`; the bound :math:`\eta_2` of the ellipse (4.2) (10 rad/s) by default.
+
+    Examples
+    --------
+    >>> round(translational_decay_rate(1.0), 4), round(translational_decay_rate(25.0, 35.0), 4)
+    (0.0557, 0.6601)
+    """
+    gamma = positive_float(gamma, "gamma")
+    mu = float(mu)
+    if not (math.isfinite(mu) and mu >= 0):
+        raise ValueError(f"`mu` must be finite and non-negative, got {mu!r}.")
+    params = RobotParameters.paper() if params is None else params
+    if not isinstance(params, RobotParameters):
+        raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+    omega = HarmonicReference.paper().bounds().eta2 if angular_rate is None else float(angular_rate)
+    roots = np.roots([params.m, params.h + mu - 1j * params.m2 * omega, gamma])
+    return float(-roots.real.max())
+
+
+def linear_horizon(distance, velocity, gamma: float, mu: float = 0.0,
+                   params: RobotParameters | None = None, settle_tol: float = 0.01,
+                   factor: float = 1.1):
+    r"""A horizon long enough for a linear position feedback to shrink an error to ``settle_tol``.
+
+    .. math::
+
+        T = f\, \frac{1}{\lambda} \ln \frac{\rho + m v/(h + \mu)}{\text{settle\_tol}},
+
+    with :math:`\lambda` the slow-mode rate of :func:`omnitrack.book.studies.atlas.translational_decay_rate`: the time the
+    slowest translational mode needs to shrink the initial distance :math:`\rho`, plus the
+    distance :math:`m v/(h+\mu)` the robot coasts on its velocity error :math:`v`, to the
+    settling tolerance, times a safety factor :math:`f`. For (3.1)-(3.2) and (4.7), whose
+    stabilizing force grows with the error. An estimate, not a bound.
+
+    Parameters
+    ----------
+    distance, velocity : float or array_like
+        Initial position error (m) and velocity error (m/s).
+    gamma, mu : float
+        Gains :math:`\gamma_1 = \gamma_2` and :math:`\mu_1 = \mu_2`.
+    params : RobotParameters, optional
+        The paper's (4.1) by default.
+    settle_tol : float
+        Target error, m.
+    factor : float
+        Safety factor :math:`f`.
+
+    Examples
+    --------
+    >>> round(float(linear_horizon(1000.0, 50.0, 1.0)), 1)
+    229.7
+    """
+    params = RobotParameters.paper() if params is None else params
+    rate = translational_decay_rate(gamma, mu, params)
+    settle_tol = positive_float(settle_tol, "settle_tol")
+    factor = positive_float(factor, "factor")
+    distance = np.asarray(distance, dtype=float)
+    velocity = np.asarray(velocity, dtype=float)
+    if np.any(~np.isfinite(distance)) or np.any(distance < 0) or np.any(~np.isfinite(velocity)) or np.any(velocity < 0):
+        raise ValueError("`distance` and `velocity` must be finite and non-negative.")
+    reach = distance + params.m * velocity / (params.h + float(mu))
+    return factor * np.log(np.maximum(reach, settle_tol) / settle_tol) / rate
+
+
+def fitted_decay_rate(t, values, lower: float, upper: float) -> float:
+    r"""Exponential decay rate of ``values`` fitted where :math:`\text{lower} \le v \le \text{upper}`.
+
+    The least-squares slope of :math:`\log v` against :math:`t`, sign-reversed:
+    :math:`v(t) \approx C e^{-\lambda t}` gives :math:`\lambda`. Oscillation about the trend
+    averages out when the window holds several periods.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 50, 501)
+    >>> round(fitted_decay_rate(t, 3 * np.exp(-0.2 * t), 1e-4, 1.0), 6)
+    0.2
+    """
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(values, dtype=float)
+    if t.shape != v.shape or t.ndim != 1:
+        raise ValueError("`t` and `values` must be one-dimensional of one length.")
+    sel = np.isfinite(v) & (v >= float(lower)) & (v <= float(upper)) & (v > 0)
+    if sel.sum() < 3:
+        raise ValueError("fewer than three points lie within [`lower`, `upper`].")
+    return float(-np.polyfit(t[sel], np.log(v[sel]), 1)[0])
+
+
+def approach_speed(t, distance, *, start: float = 0.9, end: float = 0.1) -> float:
+    r"""Mean speed at which a run closes its distance between two fractions of the initial one.
+
+    .. math::
+
+        \bar v = \frac{(s - e)\, \rho(0)}{t_e - t_s}, \qquad
+        t_s = \min\{t : \rho(t) \le s\,\rho(0)\},\quad t_e = \min\{t : \rho(t) \le e\,\rho(0)\},
+
+    with :math:`\rho(t) = \|(e_1, e_2)(t)\|` on an output grid.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 300, 3001)
+    >>> round(approach_speed(t, np.maximum(1000 - 4 * t, 0)), 6)
+    4.0
+    """
+    t = np.asarray(t, dtype=float)
+    rho = np.asarray(distance, dtype=float)
+    if t.shape != rho.shape or t.ndim != 1 or t.size < 2:
+        raise ValueError("`t` and `distance` must be one-dimensional of one length (>= 2).")
+    if not (0 < end < start <= 1):
+        raise ValueError(f"need 0 < `end` < `start` <= 1, got {start!r}, {end!r}.")
+    below_s = np.flatnonzero(rho <= start * rho[0])
+    below_e = np.flatnonzero(rho <= end * rho[0])
+    if below_e.size == 0:
+        raise ValueError("the distance never falls to `end` times its initial value.")
+    ts, te = t[below_s[0]], t[below_e[0]]
+    return float((start - end) * rho[0] / (te - ts))
+
+
+# --------------------------------------------------------------------------- simulation
+def angle_period(controller) -> float | None:
+    r"""Period in :math:`e_3` of a controller's angle term, or ``None`` if it is not periodic.
+
+    ``None`` for (3.1)-(3.2), (3.16)-(3.17) and (4.7), which act on :math:`e_3` itself;
+    :math:`2\pi` for (4.10) read as :math:`\sin e_3`; :math:`4\pi` for the readings
+    :math:`\sin(e_3/2)` and :math:`2\sin(e_3/2)`.
+
+    Examples
+    --------
+    >>> from omnitrack import CylindricalController
+    >>> angle_period(CylindricalController((32, 32, 1.5), third="sin")) == 2 * np.pi
+    True
+    >>> angle_period(CylindricalController((32, 32, 1.5), third="sin_half")) == 4 * np.pi
+    True
+    """
+    if isinstance(controller, CylindricalController):
+        return _TWO_PI if controller.third == "sin" else 2.0 * _TWO_PI
+    if isinstance(controller, (UnboundedController, BoundedController, PDPlusController)):
+        return None
+    raise TypeError(f"`controller` must be one of the four controllers, got {controller!r}.")
+
+
+def _horizons(t_final, band_edges, distance):
+    """Per-run horizon and band index from one horizon or one per band of ``distance``."""
+    if band_edges is None:
+        return np.full(distance.size, positive_float(t_final, "t_final")), np.zeros(distance.size, int)
+    edges = np.asarray(band_edges, dtype=float)
+    horizons = np.atleast_1d(np.asarray(t_final, dtype=float))
+    if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
+        raise ValueError(f"`band_edges` must be increasing with at least two entries, got {band_edges!r}.")
+    if horizons.shape != (edges.size - 1,):
+        raise ValueError(f"`t_final` must give one horizon per band ({edges.size - 1}), got {t_final!r}.")
+    if np.any(~(horizons > 0)) or np.any(~np.isfinite(horizons)):
+        raise ValueError(f"`t_final` must be positive and finite, got {t_final!r}.")
+    band = _bin_index(distance, edges)
+    if np.any(band < 0):
+        raise ValueError("every position error must lie within [`band_edges`[0], `band_edges`[-1]].")
+    return horizons[band], band
+
+
+def _simulate_groups(controller, init, horizon, options):
+    """Simulate ``init`` in one batch per distinct horizon; per-run arrays in the original order."""
+    from ...simulation import simulate
+
+    n = len(init)
+    out = {k: np.full(n, np.nan) for k in ("t_settle", "isi", "isi_feedforward", "isi_stabilizing")}
+    out["status"] = np.zeros(n, int)
+    out["nsteps"] = np.zeros(n, int)
+    out["e_final"] = np.full((n, 3), np.nan)
+    out["de_final"] = np.full((n, 3), np.nan)
+    for T in np.unique(horizon):
+        idx = np.flatnonzero(horizon == T)
+        res = simulate(controller, init.q_initial[idx], init.dq_initial[idx], float(T), on_failure="record", **options)
+        out["t_settle"][idx] = np.where(res.ok, res.t_settle, np.nan)
+        for key in ("isi", "isi_feedforward", "isi_stabilizing", "status", "nsteps"):
+            out[key][idx] = getattr(res, key)
+        out["e_final"][idx] = res.e_final
+        out["de_final"][idx] = res.de_final
+    return out
+
+
+def run_batch(controller, init: InitialErrors, t_final, *, band_edges=None, wrap: bool = True,
+              rtol: float = 1e-6, atol: float = 1e-6, settle_tol: float = 0.01,
+              equilibrium_tol: float | None = None, params: RobotParameters | None = None,
+              max_steps: int | None = None, progress: bool = False):
+    r"""Simulate a batch of initial errors and classify every run (see the module docstring).
+
+    For a controller whose angle term has period :math:`P` (:func:`omnitrack.book.studies.atlas.angle_period`) the error
+    dynamics are unchanged by :math:`e_3 \mapsto e_3 + P`. With ``wrap=True`` such runs are
+    simulated from :math:`e_3(0) - 2\pi k_0`, :math:`2\pi k_0 = P\,\mathrm{round}(e_3(0)/P)`,
+    and the result is shifted back. A run that has not settled onto :math:`e = 0` but ends
+    within ``equilibrium_tol`` of :math:`e = (0, 0, 2\pi k_1)` (:math:`2\pi k_1` a multiple of
+    :math:`P`, :math:`\|\dot e(T)\|` below the same tolerance) is run once more shifted by
+    :math:`2\pi k_1`, which gives its settling time onto that equilibrium. The equilibrium
+    index of the run is :math:`k = k_0 + k_1`.
+
+    Parameters
+    ----------
+    controller : controller
+        One controller for the whole batch.
+    init : InitialErrors
+        From :func:`omnitrack.book.studies.atlas.sample_initial_errors`, :func:`omnitrack.book.studies.atlas.grid_initial_errors` or :func:`omnitrack.book.studies.atlas.initial_states`.
+    t_final : float or sequence of floats
+        The horizon T, or one horizon per band of the initial position error (with ``band_edges``).
+    band_edges : sequence of floats, optional
+        Edges of the bands of ``init.position_error`` (m) that get their own horizon.
+    wrap : bool
+        Reduce :math:`e_3(0)` modulo the period before simulating (periodic controllers only).
+    rtol, atol : float
+        Tolerances of the integrator (1e-6 by default: enough to classify, see the atlas).
+    settle_tol : float
+        The threshold of :math:`\|e\|` for settling, m (mixed with rad for the angle).
+    equilibrium_tol : float, optional
+        Distance from an equilibrium at T that triggers the shifted re-run (``settle_tol`` by default).
+    params : RobotParameters, optional
+        Plant parameters (the paper's (4.1) by default).
+    max_steps : int, optional
+        Step limit per run (the simulator's default if not given); a run that reaches it is
+        ``failed``.
+    progress : bool
+        Passed on to :func:`omnitrack.simulation.simulate`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run: the initial errors (``position_error``, ``velocity_error``,
+        ``angle_error``, ``rate_error``), ``t_final``, ``status`` (0: ok), ``category`` (one of
+        :data:`omnitrack.book.studies.atlas.CATEGORIES`), ``k`` (equilibrium index; the nearest integer to
+        :math:`e_3(T)/2\pi` for runs that did not settle), ``t_settle`` (time after which
+        :math:`\|e\| <` ``settle_tol``, ``inf`` if never), ``t_settle_equilibrium`` (the same
+        measured from the equilibrium the run settled onto), ``e_xy_final``, ``e3_final``,
+        ``de_final`` (norms and the unreduced final angle error), ``isi``, ``isi_feedforward``,
+        ``isi_stabilizing`` (the indices of :func:`omnitrack.simulation.simulate`), ``nsteps``.
+
+    Examples
+    --------
+    >>> from omnitrack import CylindricalController
+    >>> init = grid_initial_errors([0.5, 2 * np.pi + 0.5])
+    >>> df = run_batch(CylindricalController((32, 32, 1.5), third="sin"), init, 40.0)
+    >>> df["category"].tolist(), df["k"].tolist()
+    (['converged', 'other_equilibrium'], [0, 1])
+    """
+    import pandas as pd
+
+    if not isinstance(init, InitialErrors):
+        raise TypeError(f"`init` must be an InitialErrors, got {type(init).__name__}.")
+    period = angle_period(controller)
+    settle_tol = positive_float(settle_tol, "settle_tol")
+    eq_tol = settle_tol if equilibrium_tol is None else positive_float(equilibrium_tol, "equilibrium_tol")
+    horizon, _ = _horizons(t_final, band_edges, init.position_error)
+    options = dict(rtol=rtol, atol=atol, settle_tol=settle_tol, progress=progress)
+    if params is not None:
+        options["params"] = params
+    if max_steps is not None:
+        options["max_steps"] = max_steps
+    n = len(init)
+    k0 = np.zeros(n, int)
+    steps = None if period is None else int(round(period / _TWO_PI))
+    if period is not None and wrap:
+        k0 = steps * np.floor(init.angle_error / period + 0.5).astype(int)
+    run = init.shift_angle(k0) if np.any(k0) else init
+    out = _simulate_groups(controller, run, horizon, options)
+    k1 = np.zeros(n, int)
+    t_eq = out["t_settle"].copy()
+    if period is not None:
+        e_fin, de_fin = out["e_final"], out["de_final"]
+        kk = steps * np.round(np.nan_to_num(e_fin[:, 2]) / period).astype(np.int64)
+        off = np.sqrt(e_fin[:, 0] ** 2 + e_fin[:, 1] ** 2 + (e_fin[:, 2] - _TWO_PI * kk) ** 2)
+        again = (out["status"] == 0) & ~np.isfinite(t_eq) & (kk != 0) & (off < eq_tol) \
+            & (np.linalg.norm(de_fin, axis=1) < eq_tol)
+        if np.any(again):
+            idx = np.flatnonzero(again)
+            second = _simulate_groups(controller, run.subset(idx).shift_angle(kk[idx]), horizon[idx],
+                                      dict(options, progress=False))
+            settled = np.isfinite(second["t_settle"])
+            k1[idx[settled]] = kk[idx[settled]]
+            t_eq[idx[settled]] = second["t_settle"][settled]
+    ok = out["status"] == 0
+    settled = ok & np.isfinite(t_eq)
+    e3_final = out["e_final"][:, 2] + _TWO_PI * k0
+    k = np.where(settled, k0 + k1, np.where(np.isfinite(e3_final), np.round(np.nan_to_num(e3_final) / _TWO_PI), 0)).astype(int)
+    category = np.where(~ok, "failed", np.where(~settled, "not_settled",
+                                                  np.where(k == 0, "converged", "other_equilibrium")))
+    t_eq = np.where(settled, t_eq, np.inf)
+    return pd.DataFrame({
+        "position_error": init.position_error, "velocity_error": init.velocity_error,
+        "angle_error": init.angle_error, "rate_error": init.rate_error,
+        "t_final": horizon, "status": out["status"], "category": category, "k": k,
+        "t_settle": np.where(category == "converged", t_eq, np.inf),
+        "t_settle_equilibrium": t_eq,
+        "e_xy_final": np.hypot(out["e_final"][:, 0], out["e_final"][:, 1]),
+        "e3_final": e3_final, "de_final": np.linalg.norm(out["de_final"], axis=1),
+        "isi": out["isi"], "isi_feedforward": out["isi_feedforward"],
+        "isi_stabilizing": out["isi_stabilizing"], "nsteps": out["nsteps"],
+    })
+
+
+# --------------------------------------------------------------------------- summaries
+def _require_frame(frame, name="frame"):
+    import pandas as pd
+
+    if not isinstance(frame, pd.DataFrame):
+        raise TypeError(f"`{name}` must be a pandas DataFrame from run_batch, got {type(frame).__name__}.")
+    missing = {"category", "t_settle", "t_settle_equilibrium", "k"} - set(frame.columns)
+    if missing:
+        raise ValueError(f"`{name}` lacks the columns {sorted(missing)} of run_batch's output.")
+    return frame
+
+
+def summarize(frames: Mapping[str, object], *, time: str = "t_settle", digits: int = 4):
+    r"""One row per controller: how many runs fell in each category and how long settling took.
+
+    The share converging is :math:`n_{\mathrm{converged}} / n`; the settling-time statistics
+    (median, 90th percentile, maximum) are over the runs whose ``time`` column is finite.
+
+    Parameters
+    ----------
+    frames : mapping of str to DataFrame
+        Controller name to the output of :func:`omnitrack.book.studies.atlas.run_batch`.
+    time : {"t_settle", "t_settle_equilibrium"}
+        Settling onto :math:`e = 0` (the definition of convergence) or onto the equilibrium
+        reached (differs only for periodic controllers).
+    digits : int
+        Significant digits of the displayed times (the counts are exact).
+
+    Returns
+    -------
+    pandas.DataFrame
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> df = pd.DataFrame({"category": ["converged", "not_settled"], "k": [0, 0],
+    ...                    "t_settle": [3.0, np.inf], "t_settle_equilibrium": [3.0, np.inf]})
+    >>> row = summarize({"x": df}).loc["x"]
+    >>> int(row["runs"]), int(row["converged"]), float(row["share converged %"])
+    (2, 1, 50.0)
+    """
+    import pandas as pd
+
+    if time not in ("t_settle", "t_settle_equilibrium"):
+        raise ValueError(f"`time` must be 't_settle' or 't_settle_equilibrium', got {time!r}.")
+    rows = {}
+    for name, frame in frames.items():
+        frame = _require_frame(frame, f"frames[{name!r}]")
+        counts = frame["category"].value_counts()
+        t = frame[time].to_numpy(dtype=float)
+        t = t[np.isfinite(t)]
+        row = {"runs": int(len(frame))}
+        row.update({c: int(counts.get(c, 0)) for c in CATEGORIES})
+        row["share converged %"] = float(f"{100.0 * row['converged'] / max(1, len(frame)):.{digits}g}")
+        for label, value in (("median s", np.median(t) if t.size else np.nan),
+                             ("p90 s", np.percentile(t, 90) if t.size else np.nan),
+                             ("max s", t.max() if t.size else np.nan)):
+            row[label] = float(f"{value:.{digits}g}") if np.isfinite(value) else np.nan
+        rows[name] = row
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
+def share_by(frame, column: str, edges, *, category: str = "converged", digits: int = 4):
+    r"""Share of runs in ``category`` within bins of one initial-error column.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Output of :func:`omnitrack.book.studies.atlas.run_batch`.
+    column : str
+        E.g. ``"position_error"``, ``"velocity_error"``, ``"angle_error"``, ``"rate_error"``.
+    edges : sequence of floats
+        Bin edges (increasing); bins are :math:`[b_i, b_{i+1})`, the last one closed.
+    category : str
+        One of :data:`omnitrack.book.studies.atlas.CATEGORIES`.
+    digits : int
+        Significant digits of the shares (in %).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``from``, ``to``, ``runs``, ``share %``.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> df = pd.DataFrame({"category": ["converged", "failed", "converged"], "k": [0, 0, 0],
+    ...                    "t_settle": [1.0, np.inf, 2.0], "t_settle_equilibrium": [1.0, np.inf, 2.0],
+    ...                    "angle_error": [0.1, 5.0, 6.0]})
+    >>> share_by(df, "angle_error", [0, 1, 10])["share %"].tolist()
+    [100.0, 50.0]
+    """
+    import pandas as pd
+
+    frame = _require_frame(frame)
+    if column not in frame.columns:
+        raise ValueError(f"`column` must be a column of `frame`, got {column!r}.")
+    if category not in CATEGORIES:
+        raise ValueError(f"`category` must be one of {CATEGORIES}, got {category!r}.")
+    edges = np.asarray(edges, dtype=float)
+    if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
+        raise ValueError("`edges` must be increasing with at least two entries.")
+    x = frame[column].to_numpy(dtype=float)
+    hit = frame["category"].to_numpy() == category
+    idx = _bin_index(x, edges)
+    rows = []
+    for i in range(edges.size - 1):
+        sel = idx == i
+        m = int(sel.sum())
+        share = 100.0 * hit[sel].mean() if m else np.nan
+        rows.append({"from": edges[i], "to": edges[i + 1], "runs": m,
+                     "share %": float(f"{share:.{digits}g}") if m else np.nan})
+    return pd.DataFrame(rows)
+
+
+def slip_turns(frame):
+    r"""Turns a run slipped past the nearest equilibrium: :math:`k - \mathrm{round}(e_3(0)/2\pi)`.
+
+    Zero when the run settled onto the multiple of :math:`2\pi` nearest its initial angle error.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> df = pd.DataFrame({"category": ["other_equilibrium"], "k": [3], "t_settle": [np.inf],
+    ...                    "t_settle_equilibrium": [5.0], "angle_error": [7.0]})
+    >>> slip_turns(df).tolist()
+    [2]
+    """
+    frame = _require_frame(frame)
+    nearest = np.round(frame["angle_error"].to_numpy(dtype=float) / _TWO_PI).astype(int)
+    return frame["k"].to_numpy().astype(int) - nearest
+
+
+def compare_frames(a, b) -> dict:
+    """How two classifications of the same runs agree (e.g. at two tolerances).
+
+    Returns
+    -------
+    dict
+        ``runs``, ``same category`` and ``same k`` (counts), and ``max dt`` and ``median dt``:
+        the largest and the median difference of ``t_settle_equilibrium`` over the runs settled
+        in both (s).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> a = pd.DataFrame({"category": ["converged"], "k": [0], "t_settle": [2.0], "t_settle_equilibrium": [2.0]})
+    >>> compare_frames(a, a.assign(t_settle_equilibrium=[2.5]))
+    {'runs': 1, 'same category': 1, 'same k': 1, 'max dt': 0.5, 'median dt': 0.5}
+    """
+    a, b = _require_frame(a, "a"), _require_frame(b, "b")
+    if len(a) != len(b):
+        raise ValueError(f"`a` and `b` must describe the same runs, got {len(a)} and {len(b)} rows.")
+    ta = a["t_settle_equilibrium"].to_numpy(dtype=float)
+    tb = b["t_settle_equilibrium"].to_numpy(dtype=float)
+    both = np.isfinite(ta) & np.isfinite(tb)
+    dt = np.abs(ta[both] - tb[both])
+    return {"runs": int(len(a)),
+            "same category": int((a["category"].to_numpy() == b["category"].to_numpy()).sum()),
+            "same k": int((a["k"].to_numpy() == b["k"].to_numpy()).sum()),
+            "max dt": float(dt.max()) if dt.size else 0.0,
+            "median dt": float(np.median(dt)) if dt.size else 0.0}
+
+
+# --------------------------------------------------------------------------- heat-map binning
+@dataclasses.dataclass(frozen=True)
+class BinnedGrid:
+    """A statistic of scattered values on a rectangular grid of bins.
+
+    ``values[i, j]`` and ``counts[i, j]`` belong to the bin
+    ``[y_edges[i], y_edges[i+1]) x [x_edges[j], x_edges[j+1])`` (NaN where the bin is empty).
+    """
+
+    x_edges: np.ndarray
+    y_edges: np.ndarray
+    values: np.ndarray
+    counts: np.ndarray
+    statistic: str
+
+
+def _bin_index(x, edges):
+    idx = np.searchsorted(edges, x, side="right") - 1
+    idx = np.where(x == edges[-1], edges.size - 2, idx)
+    return np.where((x >= edges[0]) & (x <= edges[-1]), idx, -1)
+
+
+def bin_statistic(x, y, values, x_edges, y_edges, statistic: str = "mean") -> BinnedGrid:
+    r"""Bin scattered values on a grid and reduce each bin (for the atlas heat maps).
+
+    For bin :math:`B_{ij}` and the values :math:`v_k` of the points :math:`(x_k, y_k) \in B_{ij}`:
+    ``"mean"`` gives :math:`\frac{1}{|B_{ij}|}\sum v_k` (with boolean values, the share),
+    ``"median"`` the median over the finite :math:`v_k`, ``"count"`` :math:`|B_{ij}|`. Bins are
+    half-open, the last one in each direction closed; points outside the edges are ignored.
+
+    Parameters
+    ----------
+    x, y, values : array_like, shape (n,)
+    x_edges, y_edges : array_like
+        Increasing bin edges (e.g. ``np.logspace`` for a distance).
+    statistic : {"mean", "median", "count"}
+
+    Returns
+    -------
+    BinnedGrid
+
+    Examples
+    --------
+    >>> g = bin_statistic([1, 2, 3, 30], [0, 0, 1, 1], [1.0, 0.0, 1.0, 1.0], [1, 10, 100], [0, 0.5, 1])
+    >>> g.values.tolist(), g.counts.tolist()
+    ([[0.5, nan], [1.0, 1.0]], [[2, 0], [1, 1]])
+    """
+    if statistic not in ("mean", "median", "count"):
+        raise ValueError(f"`statistic` must be 'mean', 'median' or 'count', got {statistic!r}.")
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    v = np.asarray(values, dtype=float)
+    if not (x.ndim == y.ndim == v.ndim == 1 and x.size == y.size == v.size):
+        raise ValueError("`x`, `y` and `values` must be one-dimensional of one length.")
+    xe = np.asarray(x_edges, dtype=float)
+    ye = np.asarray(y_edges, dtype=float)
+    for name, e in (("x_edges", xe), ("y_edges", ye)):
+        if e.ndim != 1 or e.size < 2 or np.any(np.diff(e) <= 0):
+            raise ValueError(f"`{name}` must be increasing with at least two entries.")
+    ix, iy = _bin_index(x, xe), _bin_index(y, ye)
+    inside = (ix >= 0) & (iy >= 0)
+    shape = (ye.size - 1, xe.size - 1)
+    counts = np.zeros(shape, int)
+    np.add.at(counts, (iy[inside], ix[inside]), 1)
+    out = np.full(shape, np.nan)
+    if statistic == "count":
+        out = counts.astype(float)
+    elif statistic == "mean":
+        sums = np.zeros(shape)
+        np.add.at(sums, (iy[inside], ix[inside]), v[inside])
+        np.divide(sums, counts, out=out, where=counts > 0)
+    else:
+        flat = iy * shape[1] + ix
+        for cell in np.unique(flat[inside]):
+            vals = v[inside & (flat == cell)]
+            vals = vals[np.isfinite(vals)]
+            if vals.size:
+                out[cell // shape[1], cell % shape[1]] = np.median(vals)
+    return BinnedGrid(x_edges=xe, y_edges=ye, values=out, counts=counts, statistic=statistic)

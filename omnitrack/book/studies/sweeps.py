@@ -1,0 +1,763 @@
+r"""The theorems' sufficient conditions against simulation, over grids of damping and gains.
+
+Theorem 1 guarantees global tracking by the unbounded controller (3.1)-(3.2) when condition (3.3)
+holds,
+
+.. math::
+
+    4\big(2a^2(h-\varepsilon) + \mu_3\big) \ge
+    (m_0 d\,\eta_2 + m_2\eta_1)^2 \Big(\frac{1}{h-\varepsilon+\mu_1} + \frac{1}{h-\varepsilon+\mu_2}\Big),
+
+and Theorem 2 guarantees it for the bounded controller (3.16)-(3.17) when (3.19),
+:math:`h > \varepsilon + (m_0 d\,\eta_2 + m_2\eta_1)/(2a)`, holds. Both are sufficient only.
+This module evaluates them over a grid of the damping :math:`h` and a gain scale, simulates the
+closed loop at every grid point from a fixed set of demanding initial conditions, and locates
+the damping below which the simulations stop tracking.
+
+The *gain scale* multiplies the gains the study varies: the velocity gains :math:`\mu` of the
+unbounded controller (its :math:`\gamma` stays the paper's), the position gains :math:`\gamma`
+of the bounded controller (4.5) and of the "PD+" controller (4.7), (4.8).
+
+A run *tracks* when it reaches ``t_final`` without a solver failure and its error
+:math:`\|e\| = \|q - q^{(0)}\|` stays below ``settle_tol`` (1 cm) from some time before
+``t_final`` on (``BatchResult.t_settle`` of :func:`omnitrack.simulation.simulate` finite). A grid point tracks
+when every run from the set of initial conditions tracks. Finitely many runs can disprove global
+tracking at a grid point, never prove it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from .. import paper
+from ..._validation import integer, nonnegative_float, positive_float
+from ...conditions import ConditionReport, theorem1_condition, theorem2_condition
+from ...controllers import BoundedController, PDPlusController, UnboundedController
+from ...parameters import RobotParameters
+from ...reference import HarmonicReference, ReferenceBounds
+from ...simulation import simulate
+
+__all__ = ["KINDS", "InitialConditions", "demanding_initial_conditions",
+           "initial_conditions_from_errors", "gain_grid",
+           "scaled_controller", "condition_report", "conditions_over_grid", "condition_boundary",
+           "least_condition_scale", "classify_tracking", "GridSimulation", "simulate_grid",
+           "grid_bracket", "Threshold", "bisect_threshold", "damping_threshold",
+           "recheck_failures", "tolerance_check",
+           "conservativeness", "conservativeness_table", "trajectory"]
+
+#: The controllers the sweeps know, and the gains their scale multiplies.
+KINDS = {"unbounded": "mu", "bounded": "gamma", "pdplus": "gamma"}
+
+_BASE_GAINS = {"unbounded": (paper.GAMMA_UNBOUNDED, paper.MU_UNBOUNDED),
+               "bounded": (paper.GAMMA_BOUNDED, None),
+               "pdplus": (paper.GAMMA_PDPLUS, None)}
+
+
+def _check_kind(kind) -> str:
+    if kind not in KINDS:
+        raise ValueError(f"`kind` must be one of {', '.join(repr(k) for k in KINDS)}, got {kind!r}.")
+    return kind
+
+
+def _values(values, name: str, *, positive: bool = False) -> np.ndarray:
+    """A non-empty 1-D array of finite non-negative (or positive) floats."""
+    try:
+        array = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be a sequence of real numbers, got {values!r}.") from None
+    if array.ndim != 1 or array.size == 0:
+        raise ValueError(f"`{name}` must be a non-empty one-dimensional sequence, got shape {array.shape}.")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"`{name}` must be finite, got {array.tolist()}.")
+    if positive and np.any(array <= 0):
+        raise ValueError(f"`{name}` must be positive, got {array.tolist()}.")
+    if np.any(array < 0):
+        raise ValueError(f"`{name}` must be non-negative, got {array.tolist()}.")
+    return array
+
+
+# --------------------------------------------------------------------------- initial conditions
+@dataclasses.dataclass(frozen=True)
+class InitialConditions:
+    """A fixed set of initial states ``q(0), q'(0)`` (absolute, not errors), with labels.
+
+    Attributes
+    ----------
+    q_initial, dq_initial : ndarray, shape (N, 3)
+    labels : tuple of str
+    reference : HarmonicReference
+        The reference the errors ``e0``, ``de0`` are taken against.
+    """
+
+    q_initial: np.ndarray
+    dq_initial: np.ndarray
+    labels: tuple
+    reference: HarmonicReference
+
+    def __len__(self) -> int:
+        return self.q_initial.shape[0]
+
+    @property
+    def e0(self) -> np.ndarray:
+        """Initial errors :math:`e(0) = q(0) - q^{(0)}(0)`, shape (N, 3)."""
+        return self.q_initial - self.reference.evaluate(0.0)[0]
+
+    @property
+    def de0(self) -> np.ndarray:
+        """Initial rate errors :math:`\\dot e(0)`, shape (N, 3)."""
+        return self.dq_initial - self.reference.evaluate(0.0)[1]
+
+    def table(self) -> pd.DataFrame:
+        """The initial errors, one row per run, rounded to 3 decimals."""
+        e0, de0 = self.e0, self.de0
+        frame = pd.DataFrame({"e1(0)": e0[:, 0], "e2(0)": e0[:, 1], "e3(0)": e0[:, 2],
+                              "e1'(0)": de0[:, 0], "e2'(0)": de0[:, 1], "e3'(0)": de0[:, 2],
+                              "|e(0)|": np.linalg.norm(e0, axis=1)},
+                             index=pd.Index(self.labels, name="run"))
+        return frame.round(3)
+
+
+def demanding_initial_conditions(n_seeded: int = 6, *, seed: int = 2020,
+                                 position_error: float = 150.0, angle_error: float = 6.0,
+                                 velocity_error: float = 30.0, rate_error: float = 20.0,
+                                 reference: HarmonicReference | None = None) -> InitialConditions:
+    r"""The paper's initial states (4.4) and (4.6) plus ``n_seeded`` random ones with large errors.
+
+    The seeded runs draw their errors uniformly, :math:`e_{1,2}(0) \in [-p, p]`,
+    :math:`e_3(0) \in [-\alpha, \alpha]`, :math:`\dot e_{1,2}(0) \in [-v, v]`,
+    :math:`\dot e_3(0) \in [-w, w]` (``p = position_error``, m; ``alpha = angle_error``, rad;
+    ``v = velocity_error``, m/s; ``w = rate_error``, rad/s), from
+    ``numpy.random.default_rng(seed)``, and add them to the reference's state at t = 0.
+
+    Examples
+    --------
+    >>> ics = demanding_initial_conditions(2)
+    >>> ics.labels
+    ('(4.4)', '(4.6)', 'seeded 1', 'seeded 2')
+    >>> ics.e0[1].round(4).tolist()
+    [80.0, -100.0, -2.9954]
+    """
+    n_seeded = integer(n_seeded, "n_seeded", 0)
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool):
+        raise TypeError(f"`seed` must be an integer, got {seed!r}.")
+    spans = [nonnegative_float(v, name) for v, name in
+             ((position_error, "position_error"), (angle_error, "angle_error"),
+              (velocity_error, "velocity_error"), (rate_error, "rate_error"))]
+    reference = HarmonicReference.paper() if reference is None else reference
+    if not isinstance(reference, HarmonicReference):
+        raise TypeError(f"`reference` must be a HarmonicReference, got {reference!r}.")
+    rng = np.random.default_rng(seed)
+    unit = rng.uniform(-1.0, 1.0, size=(int(n_seeded), 6))
+    scale = np.array([spans[0], spans[0], spans[1], spans[2], spans[2], spans[3]])
+    errors = unit * scale
+    q_ref, dq_ref, _ = reference.evaluate(0.0)
+    q_initial = np.vstack([paper.Q_INITIAL_FIG2, paper.Q_INITIAL_FIG5, q_ref + errors[:, :3]])
+    dq_initial = np.vstack([paper.DQ_INITIAL_FIG2, paper.DQ_INITIAL_FIG5, dq_ref + errors[:, 3:]])
+    labels = ("(4.4)", "(4.6)") + tuple(f"seeded {k + 1}" for k in range(int(n_seeded)))
+    return InitialConditions(q_initial=q_initial, dq_initial=dq_initial, labels=labels, reference=reference)
+
+
+def initial_conditions_from_errors(e0, de0, labels: Sequence[str] | None = None, *,
+                                   reference: HarmonicReference | None = None) -> InitialConditions:
+    """Initial states ``q(0) = q0(0) + e(0)``, ``q'(0) = q0'(0) + e'(0)`` for given errors.
+
+    ``e0`` and ``de0`` have shape (N, 3) (or (3,) for one run); ``labels`` default to
+    ``"run 1"``, ``"run 2"``, ...
+
+    Examples
+    --------
+    >>> ics = initial_conditions_from_errors([0.05, -0.05, 0.02], [0.0, 0.0, 0.0])
+    >>> ics.e0.round(6).tolist(), ics.labels
+    ([[0.05, -0.05, 0.02]], ('run 1',))
+    """
+    reference = HarmonicReference.paper() if reference is None else reference
+    if not isinstance(reference, HarmonicReference):
+        raise TypeError(f"`reference` must be a HarmonicReference, got {reference!r}.")
+    e0 = np.atleast_2d(np.asarray(e0, dtype=float))
+    de0 = np.atleast_2d(np.asarray(de0, dtype=float))
+    if e0.ndim != 2 or e0.shape[1] != 3 or de0.shape != e0.shape:
+        raise ValueError(f"`e0` and `de0` must both have shape (N, 3), got {e0.shape} and {de0.shape}.")
+    if not (np.all(np.isfinite(e0)) and np.all(np.isfinite(de0))):
+        raise ValueError("`e0` and `de0` must be finite.")
+    labels = tuple(f"run {k + 1}" for k in range(e0.shape[0])) if labels is None else tuple(labels)
+    if len(labels) != e0.shape[0]:
+        raise ValueError(f"`labels` has {len(labels)} entries for {e0.shape[0]} runs.")
+    q_ref, dq_ref, _ = reference.evaluate(0.0)
+    return InitialConditions(q_initial=q_ref + e0, dq_initial=dq_ref + de0, labels=labels, reference=reference)
+
+
+# --------------------------------------------------------------------------- grids and gains
+def gain_grid(h_values, scales) -> pd.DataFrame:
+    """All pairs (damping h, gain scale), h-major: one row per grid point.
+
+    Examples
+    --------
+    >>> gain_grid([0.0, 9.0], [0.5, 1.0])
+         h  scale
+    0  0.0    0.5
+    1  0.0    1.0
+    2  9.0    0.5
+    3  9.0    1.0
+    """
+    h = _values(h_values, "h_values")
+    s = _values(scales, "scales")
+    hh, ss = np.meshgrid(h, s, indexing="ij")
+    return pd.DataFrame({"h": hh.ravel(), "scale": ss.ravel()})
+
+
+def scaled_controller(kind: str, scale: float, *, gamma=None, mu=None):
+    r"""The controller ``kind`` with the gains the study scales multiplied by ``scale``.
+
+    ``"unbounded"``: :math:`\gamma` (default the paper's (25, 25, 20)) and ``scale`` times
+    :math:`\mu` (default (35, 35, 20)); ``"bounded"``: ``scale`` times :math:`\gamma` (default
+    (4.5)); ``"pdplus"``: ``scale`` times :math:`\gamma` (default (4.8)).
+
+    Examples
+    --------
+    >>> scaled_controller("unbounded", 0.5).mu
+    (17.5, 17.5, 10.0)
+    >>> scaled_controller("bounded", 2.0).gamma
+    (64.0, 64.0, 3.0)
+    """
+    kind = _check_kind(kind)
+    base_gamma, base_mu = _BASE_GAINS[kind]
+    gamma = base_gamma if gamma is None else gamma
+    if kind == "unbounded":
+        scale = nonnegative_float(scale, "scale")
+        mu = base_mu if mu is None else mu
+        return UnboundedController(gamma, tuple(scale * np.asarray(mu, dtype=float)))
+    if mu is not None:
+        raise ValueError(f"the `{kind}` controller has no velocity gains; `mu` must not be given.")
+    scale = positive_float(scale, "scale")
+    cls = BoundedController if kind == "bounded" else PDPlusController
+    return cls(tuple(scale * np.asarray(gamma, dtype=float)))
+
+
+# --------------------------------------------------------------------------- conditions
+def condition_report(kind: str, h: float, scale: float = 1.0, *, gamma=None, mu=None,
+                     params: RobotParameters | None = None, bounds: ReferenceBounds | None = None,
+                     eps: float = 1e-3) -> ConditionReport:
+    r"""The condition of the theorem covering ``kind`` at damping ``h`` and gain scale ``scale``.
+
+    ``"unbounded"``: (3.3) of Theorem 1 with :math:`\mu` scaled
+    (:func:`omnitrack.conditions.theorem1_condition`); ``"bounded"``: (3.19) of Theorem 2
+    (:func:`omnitrack.conditions.theorem2_condition`), which does not involve the gains.
+    ``params`` (default (4.1)) has its damping replaced by ``h``.
+
+    Examples
+    --------
+    >>> condition_report("unbounded", 9.0).holds
+    True
+    >>> round(condition_report("bounded", 9.0).h_min, 3)
+    64.101
+    """
+    kind = _check_kind(kind)
+    if kind == "pdplus":
+        raise ValueError("`kind` 'pdplus' has no condition in the paper; use 'unbounded' or 'bounded'.")
+    base = RobotParameters.paper() if params is None else params
+    if not isinstance(base, RobotParameters):
+        raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+    p = base.with_damping(nonnegative_float(h, "h"))
+    if kind == "unbounded":
+        ctrl = scaled_controller(kind, scale, gamma=gamma, mu=mu)
+        return theorem1_condition(ctrl.mu, params=p, bounds=bounds, eps=eps)
+    scaled_controller(kind, scale, gamma=gamma)  # validates the scale and gains
+    return theorem2_condition(params=p, bounds=bounds, eps=eps)
+
+
+def conditions_over_grid(kind: str, grid: pd.DataFrame, **options) -> pd.DataFrame:
+    """The grid with the theorem's verdict at every point: ``holds``, ``ratio``, ``h_min``.
+
+    ``options`` go to :func:`condition_report`.
+
+    Examples
+    --------
+    >>> conditions_over_grid("bounded", gain_grid([9.0, 70.0], [1.0]))[["h", "holds"]]
+          h  holds
+    0   9.0  False
+    1  70.0   True
+    """
+    grid = _check_grid(grid)
+    reports = [condition_report(kind, h, s, **options) for h, s in zip(grid["h"], grid["scale"])]
+    out = grid.copy()
+    out["holds"] = [r.holds for r in reports]
+    out["ratio"] = [r.ratio for r in reports]
+    out["h_min"] = [r.h_min for r in reports]
+    return out
+
+
+def condition_boundary(kind: str, scales, **options) -> np.ndarray:
+    """Least damping ``h_min`` for which the condition holds, at each gain scale.
+
+    The condition holds exactly for ``h >= h_min`` (``h > h_min`` for (3.19)); the curve
+    ``h_min(scale)`` bounds the region where the theorem guarantees tracking. ``options`` go to
+    :func:`condition_report`.
+
+    Examples
+    --------
+    >>> condition_boundary("unbounded", [0.0, 1.0]).round(3).tolist()
+    [64.101, 0.0]
+    """
+    s = _values(scales, "scales")
+    return np.array([condition_report(kind, 0.0, float(v), **options).h_min for v in s])
+
+
+def least_condition_scale(h: float, *, gamma=None, mu=None, params: RobotParameters | None = None,
+                          bounds: ReferenceBounds | None = None, eps: float = 1e-3) -> float:
+    r"""Least scale ``s`` of the velocity gains :math:`s\mu` for which (3.3) holds at damping ``h``.
+
+    The left side of (3.3) grows with ``s`` and the right side falls, so the set of such ``s`` is
+    an interval ``[s_min, inf)``; ``0`` if (3.3) holds without velocity feedback.
+
+    Examples
+    --------
+    >>> round(least_condition_scale(9.0), 4)
+    0.7058
+    """
+    h = nonnegative_float(h, "h")
+
+    def margin(s):
+        return condition_report("unbounded", h, s, gamma=gamma, mu=mu, params=params,
+                                bounds=bounds, eps=eps).margin
+
+    if margin(0.0) >= 0:
+        return 0.0
+    hi = 1.0
+    while margin(hi) < 0:
+        hi *= 2.0
+        if hi > 1e9:
+            return math.inf
+    from scipy.optimize import brentq
+    return float(brentq(margin, 0.0, hi, xtol=1e-12, rtol=1e-12))
+
+
+# --------------------------------------------------------------------------- simulation
+def classify_tracking(t_settle, status=None) -> np.ndarray:
+    """Whether each row of runs tracks: every run settled (finite ``t_settle``) without failure.
+
+    Parameters
+    ----------
+    t_settle : array_like, shape (..., n_runs)
+        Settling times, ``inf`` for a run not settled by its horizon.
+    status : array_like of int, optional
+        Solver status of each run (0 = reached the horizon); a failed run does not track.
+
+    Examples
+    --------
+    >>> classify_tracking([[1.0, 2.0], [1.0, np.inf]]).tolist()
+    [True, False]
+    """
+    t_settle = np.asarray(t_settle, dtype=float)
+    if t_settle.ndim == 0:
+        raise ValueError("`t_settle` must have at least one axis (the runs).")
+    ok = np.isfinite(t_settle)
+    if status is not None:
+        status = np.asarray(status)
+        if status.shape != t_settle.shape:
+            raise ValueError(f"`status` has shape {status.shape} but `t_settle` has {t_settle.shape}.")
+        ok &= status == 0
+    return ok.all(axis=-1)
+
+
+def _check_grid(grid) -> pd.DataFrame:
+    if not isinstance(grid, pd.DataFrame) or not {"h", "scale"} <= set(grid.columns):
+        raise TypeError("`grid` must be a DataFrame with columns 'h' and 'scale' (see gain_grid).")
+    _values(grid["h"].to_numpy(), "grid['h']")
+    _values(grid["scale"].to_numpy(), "grid['scale']")
+    return grid.reset_index(drop=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class GridSimulation:
+    """Simulations of one controller at every grid point from one set of initial conditions.
+
+    Attributes
+    ----------
+    kind : str
+    grid : DataFrame
+        Columns ``h`` and ``scale``, one row per grid point.
+    initial : InitialConditions
+    t_final, rtol, atol, settle_tol : float
+    t_settle, e_final : ndarray, shape (n_points, n_runs)
+        Settling time (``inf``: not settled by ``t_final``) and final error norm of each run.
+    status, nsteps : ndarray of int, shape (n_points, n_runs)
+    """
+
+    kind: str
+    grid: pd.DataFrame
+    initial: InitialConditions
+    t_final: float
+    rtol: float
+    atol: float
+    settle_tol: float
+    t_settle: np.ndarray
+    e_final: np.ndarray
+    status: np.ndarray
+    nsteps: np.ndarray
+
+    @property
+    def tracked(self) -> np.ndarray:
+        """Per run: reached ``t_final`` and settled, shape (n_points, n_runs)."""
+        return np.isfinite(self.t_settle) & (self.status == 0)
+
+    @property
+    def tracks(self) -> np.ndarray:
+        """Per grid point: every run tracked (:func:`classify_tracking`)."""
+        return classify_tracking(self.t_settle, self.status)
+
+    def pivot(self) -> pd.DataFrame:
+        """Runs tracked out of runs, as text, with h down and the gain scale across."""
+        table = self.grid.copy()
+        n = self.t_settle.shape[1]
+        table["tracked"] = [f"{k}/{n}" for k in self.tracked.sum(axis=1)]
+        return table.pivot(index="h", columns="scale", values="tracked")
+
+    def summary(self) -> pd.DataFrame:
+        """One row per grid point: runs tracked, verdict, slowest settling time, solver failures."""
+        worst = np.where(self.tracks, np.max(np.where(self.tracked, self.t_settle, 0.0), axis=1), np.inf)
+        out = self.grid.copy()
+        out["tracked"] = self.tracked.sum(axis=1)
+        out["runs"] = self.t_settle.shape[1]
+        out["tracks"] = self.tracks
+        out["slowest t_settle"] = np.round(worst, 1)
+        out["solver failures"] = (self.status != 0).sum(axis=1)
+        return out
+
+
+def simulate_grid(kind: str, grid: pd.DataFrame, initial: InitialConditions, t_final: float, *,
+                  gamma=None, mu=None, params: RobotParameters | None = None, rtol: float = 1e-7,
+                  atol: float = 1e-7, settle_tol: float = 0.01, progress: bool = False) -> GridSimulation:
+    """Simulate ``kind`` at every grid point from every initial condition, in one batch call.
+
+    Each grid point ``(h, scale)`` runs :func:`scaled_controller` ``(kind, scale)`` on the plant
+    ``params.with_damping(h)`` (default (4.1)) and the ellipse of ``initial.reference``. The runs
+    are handed to :func:`omnitrack.simulation.simulate` in a fixed shuffled order, so the
+    expensive ones (small damping) spread over both cores; failures are recorded, not raised.
+
+    Examples
+    --------
+    >>> ics = demanding_initial_conditions(0)
+    >>> sim = simulate_grid("unbounded", gain_grid([9.0], [1.0]), ics, 40.0)
+    >>> sim.tracks.tolist(), sim.t_settle.shape
+    ([True], (1, 2))
+    """
+    kind = _check_kind(kind)
+    grid = _check_grid(grid)
+    if not isinstance(initial, InitialConditions):
+        raise TypeError(f"`initial` must be InitialConditions, got {initial!r}.")
+    t_final = positive_float(t_final, "t_final")
+    base = RobotParameters.paper() if params is None else params
+    if not isinstance(base, RobotParameters):
+        raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+    n_pts, n_ic = len(grid), len(initial)
+    plants = [base.with_damping(h) for h in grid["h"]]
+    ctrls = [scaled_controller(kind, s, gamma=gamma, mu=mu) for s in grid["scale"]]
+    point = np.repeat(np.arange(n_pts), n_ic)
+    run = np.tile(np.arange(n_ic), n_pts)
+    order = np.random.default_rng(0).permutation(point.size)
+    res = simulate([ctrls[i] for i in point[order]], initial.q_initial[run[order]], initial.dq_initial[run[order]],
+                   t_final, params=[plants[i] for i in point[order]], reference=initial.reference,
+                   rtol=rtol, atol=atol, settle_tol=settle_tol, on_failure="record",
+                   progress=progress)
+    back = np.empty_like(order)
+    back[order] = np.arange(order.size)
+
+    def per_point(values):
+        return np.asarray(values)[back].reshape(n_pts, n_ic)
+
+    return GridSimulation(kind=kind, grid=grid, initial=initial, t_final=t_final, rtol=res.rtol,
+                          atol=res.atol, settle_tol=settle_tol, t_settle=per_point(res.t_settle),
+                          e_final=per_point(np.linalg.norm(res.e_final, axis=1)),
+                          status=per_point(res.status), nsteps=per_point(res.nsteps))
+
+
+# --------------------------------------------------------------------------- thresholds
+def grid_bracket(sim: GridSimulation, scale: float) -> tuple:
+    """The grid's bracket of the damping threshold at one gain scale.
+
+    ``hi`` is the least grid damping from which on every grid damping tracks, ``lo`` the grid
+    damping just below it (``nan`` if the least grid damping already tracks or none tracks).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> grid = gain_grid([0.0, 0.5, 1.0, 2.0], [1.0])
+    >>> fake = SimpleNamespace(grid=grid, tracks=np.array([False, True, False, True]))
+    >>> grid_bracket(fake, 1.0)
+    (1.0, 2.0)
+    """
+    rows = np.isclose(sim.grid["scale"].to_numpy(), float(scale))
+    if not rows.any():
+        raise ValueError(f"`scale` {scale!r} is not a scale of the grid.")
+    h = sim.grid["h"].to_numpy()[rows]
+    ok = np.asarray(sim.tracks)[rows]
+    order = np.argsort(h)
+    h, ok = h[order], ok[order]
+    if not ok[-1]:
+        return (math.nan, math.nan)
+    failing = np.flatnonzero(~ok)
+    if failing.size == 0:
+        return (math.nan, float(h[0]))
+    k = int(failing[-1])
+    return (float(h[k]), float(h[k + 1]))
+
+
+@dataclasses.dataclass(frozen=True)
+class Threshold:
+    """A bracket ``[lo, hi]`` of a threshold: the predicate fails at ``lo`` and holds at ``hi``.
+
+    Attributes
+    ----------
+    lo, hi : float
+    evaluations : DataFrame
+        Every point evaluated (column ``x``) and the predicate there (``holds``), sorted by ``x``.
+    simulations : tuple of GridSimulation
+        For :func:`damping_threshold`: the simulations behind the evaluations, in order.
+    """
+
+    lo: float
+    hi: float
+    evaluations: pd.DataFrame
+    simulations: tuple = ()
+
+    @property
+    def estimate(self) -> float:
+        """Midpoint of the bracket."""
+        return 0.5 * (self.lo + self.hi)
+
+    @property
+    def width(self) -> float:
+        """``hi - lo``."""
+        return self.hi - self.lo
+
+
+def bisect_threshold(holds: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, *,
+                     xtol: float = 1e-3, points_per_round: int = 5, check_ends: bool = True,
+                     max_rounds: int = 60) -> Threshold:
+    """Bracket the point where a predicate of ``x`` switches from false (at ``lo``) to true (``hi``).
+
+    A multisection: each round evaluates ``points_per_round`` equally spaced interior points in
+    one call of ``holds`` (which takes an array of ``x`` and returns a bool array, so a batch of
+    simulations can run in parallel) and keeps the sub-bracket between the least point where it
+    holds and the largest point below that where it does not. Each round shrinks the bracket by
+    ``points_per_round + 1``. If the predicate is not monotone the result is *a* switching point
+    (one side failing, the other holding), which ``Threshold.evaluations`` lets one inspect.
+
+    Parameters
+    ----------
+    holds : callable
+        ``holds(x)`` for a 1-D array ``x`` returns a bool array of the same length.
+    lo, hi : float
+        Initial bracket, ``lo < hi``; the predicate must fail at ``lo`` and hold at ``hi``.
+    xtol : float
+        Stop when ``hi - lo <= xtol``.
+    points_per_round : int
+        Interior points per call of ``holds``.
+    check_ends : bool
+        Evaluate ``lo`` and ``hi`` first (with the first round) and raise if they do not bracket.
+    max_rounds : int
+        Upper limit on the rounds.
+
+    Examples
+    --------
+    >>> t = bisect_threshold(lambda x: x >= 0.3, 0.0, 1.0, xtol=1e-3, points_per_round=9)
+    >>> round(t.lo, 4), round(t.hi, 4)
+    (0.2999, 0.3)
+    """
+    lo = float(lo)
+    hi = float(hi)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ValueError(f"`lo` and `hi` must be finite with lo < hi, got {lo!r} and {hi!r}.")
+    xtol = positive_float(xtol, "xtol")
+    points_per_round = integer(points_per_round, "points_per_round", 1)
+    xs, verdicts = [], []
+
+    def evaluate(x):
+        out = np.asarray(holds(np.asarray(x, dtype=float)), dtype=bool)
+        if out.shape != np.shape(x):
+            raise ValueError(f"`holds` returned shape {out.shape} for {np.shape(x)} points.")
+        xs.extend(np.asarray(x, dtype=float).tolist())
+        verdicts.extend(out.tolist())
+        return out
+
+    first = True
+    for _ in range(max_rounds):
+        if hi - lo <= xtol:
+            break
+        inner = np.linspace(lo, hi, points_per_round + 2)[1:-1]
+        x = np.concatenate([[lo], inner, [hi]]) if (first and check_ends) else inner
+        out = evaluate(x)
+        if first and check_ends:
+            if out[0] or not out[-1]:
+                raise ValueError(f"the predicate must fail at `lo` = {lo:g} and hold at `hi` = {hi:g}; "
+                                 f"it gives {bool(out[0])} and {bool(out[-1])}.")
+            out = out[1:-1]
+        first = False
+        points = np.concatenate([[lo], inner, [hi]])
+        verdict = np.concatenate([[False], out, [True]])
+        k = int(np.argmax(verdict))           # least point where it holds
+        lo, hi = float(points[k - 1]), float(points[k])
+    table = pd.DataFrame({"x": xs, "holds": verdicts}).sort_values("x", kind="stable")
+    return Threshold(lo=lo, hi=hi, evaluations=table.reset_index(drop=True))
+
+
+def damping_threshold(kind: str, scale: float, initial: InitialConditions, t_final: float,
+                      lo: float, hi: float, *, xtol: float = 1e-3, points_per_round: int = 5,
+                      check_ends: bool = True, **options) -> Threshold:
+    """Bracket the least damping h at which ``kind`` tracks from every run of ``initial``.
+
+    :func:`bisect_threshold` on the predicate "the grid point ``(h, scale)`` tracks"
+    (:func:`simulate_grid`, ``options`` passed on). The result depends on the horizon
+    ``t_final`` and on the set of initial conditions.
+
+    Examples
+    --------
+    >>> ics = demanding_initial_conditions(0)
+    >>> t = damping_threshold("bounded", 1.0, ics, 200.0, 1.0, 9.0, xtol=1.0, points_per_round=3)
+    >>> t.lo < t.hi
+    True
+    """
+    sims = []
+
+    def holds(h_values):
+        sim = simulate_grid(kind, gain_grid(h_values, [scale]), initial, t_final, **options)
+        sims.append(sim)
+        return sim.tracks
+
+    found = bisect_threshold(holds, lo, hi, xtol=xtol, points_per_round=points_per_round,
+                             check_ends=check_ends)
+    return dataclasses.replace(found, simulations=tuple(sims))
+
+
+def recheck_failures(sims: Sequence[GridSimulation], t_final: float, *, h_range: tuple | None = None,
+                     **options) -> pd.DataFrame:
+    """Re-simulate the runs that did not track, over a longer horizon ``t_final``.
+
+    A run that fails within the first horizon but settles within the longer one was a long
+    transient; one that still fails is persistently off the reference (as far as any finite
+    horizon can tell). One row per such run (grid points with ``h`` in ``h_range``, default
+    all): ``h``, ``scale``, the run's label, its error at the first horizon, and the settling
+    time and final error over ``t_final``. ``options`` (``gamma``, ``mu``, ``params``) must be
+    those of the original simulations.
+    """
+    t_final = positive_float(t_final, "t_final")
+    rows = []
+    for sim in sims:
+        if not isinstance(sim, GridSimulation):
+            raise TypeError(f"every entry of `sims` must be a GridSimulation, got {sim!r}.")
+        for i, (h, scale) in enumerate(zip(sim.grid["h"], sim.grid["scale"])):
+            if h_range is not None and not (h_range[0] <= h <= h_range[1]):
+                continue
+            for j in np.flatnonzero(~sim.tracked[i]):
+                rows.append((sim, i, int(j), float(h), float(scale)))
+    columns = ["h", "scale", "run", "|e| at first horizon", "t_settle (longer horizon)",
+               "|e(T)| (longer horizon)"]
+    if not rows:
+        return pd.DataFrame(columns=columns)
+    first = rows[0][0]
+    kind = first.kind
+    ics = InitialConditions(q_initial=np.array([r[0].initial.q_initial[r[2]] for r in rows]),
+                            dq_initial=np.array([r[0].initial.dq_initial[r[2]] for r in rows]),
+                            labels=tuple(r[0].initial.labels[r[2]] for r in rows),
+                            reference=first.initial.reference)
+    base = RobotParameters.paper() if options.get("params") is None else options["params"]
+    plants = [base.with_damping(r[3]) for r in rows]
+    ctrls = [scaled_controller(kind, r[4], gamma=options.get("gamma"), mu=options.get("mu")) for r in rows]
+    res = simulate(ctrls, ics.q_initial, ics.dq_initial, t_final, params=plants, reference=ics.reference,
+                   rtol=first.rtol, atol=first.atol, settle_tol=first.settle_tol, on_failure="record")
+    return pd.DataFrame({"h": [r[3] for r in rows], "scale": [r[4] for r in rows],
+                         "run": list(ics.labels),
+                         "|e| at first horizon": [r[0].e_final[r[1], r[2]] for r in rows],
+                         "t_settle (longer horizon)": np.where(res.status == 0, res.t_settle, np.inf),
+                         "|e(T)| (longer horizon)": np.linalg.norm(res.e_final, axis=1)})
+
+
+def tolerance_check(sim: GridSimulation, points: Sequence[int], *, rtol: float, atol: float | None = None,
+                    **options) -> pd.DataFrame:
+    """Re-simulate some grid points at another tolerance and compare the run-by-run verdicts.
+
+    Returns one row per grid point in ``points``: the runs tracked at ``sim``'s tolerance and at
+    ``rtol``/``atol`` (``atol`` defaults to ``rtol``), and how many runs changed verdict.
+    ``options`` (``gamma``, ``mu``, ``params``) must be those ``sim`` was made with.
+    """
+    if not isinstance(sim, GridSimulation):
+        raise TypeError(f"`sim` must be a GridSimulation, got {sim!r}.")
+    idx = np.asarray(points, dtype=int)
+    if idx.ndim != 1 or idx.size == 0 or np.any((idx < 0) | (idx >= len(sim.grid))):
+        raise ValueError(f"`points` must be indices of grid points (0..{len(sim.grid) - 1}), got {points!r}.")
+    atol = rtol if atol is None else atol
+    again = simulate_grid(sim.kind, sim.grid.iloc[idx], sim.initial, sim.t_final, rtol=rtol,
+                          atol=atol, settle_tol=sim.settle_tol, **options)
+    out = sim.grid.iloc[idx].reset_index(drop=True)
+    out[f"tracked (rtol {sim.rtol:g})"] = sim.tracked[idx].sum(axis=1)
+    out[f"tracked (rtol {rtol:g})"] = again.tracked.sum(axis=1)
+    out["runs changed"] = (sim.tracked[idx] != again.tracked).sum(axis=1)
+    return out
+
+
+# --------------------------------------------------------------------------- summaries
+def conservativeness(theorem_h_min: float, simulated_h_min: float) -> float:
+    """The factor by which the theorem's least damping exceeds the least damping simulations need.
+
+    ``1`` when both are 0 (no gap), ``inf`` when only the simulations need none.
+
+    Examples
+    --------
+    >>> conservativeness(64.0, 0.5)
+    128.0
+    >>> conservativeness(0.0, 0.0)
+    1.0
+    """
+    a = nonnegative_float(theorem_h_min, "theorem_h_min")
+    b = nonnegative_float(simulated_h_min, "simulated_h_min")
+    if b == 0.0:
+        return 1.0 if a == 0.0 else math.inf
+    return a / b
+
+
+def conservativeness_table(cases: Sequence[dict]) -> pd.DataFrame:
+    """One row per case: the theorem's least h, the simulations' least h, and their ratio.
+
+    Each case is a dict with ``case`` (label), ``theorem`` (the theorem's least h) and
+    ``simulated`` (the least h the simulations need, e.g. :attr:`Threshold.estimate`); numbers
+    are rounded to 4 significant digits.
+
+    Examples
+    --------
+    >>> conservativeness_table([{"case": "x", "theorem": 64.1, "simulated": 0.8}])
+      case  theorem least h  simulations' least h  factor
+    0    x             64.1                   0.8   80.12
+    """
+    rows = []
+    for case in cases:
+        try:
+            label, a, b = case["case"], float(case["theorem"]), float(case["simulated"])
+        except (KeyError, TypeError, ValueError):
+            raise ValueError("every entry of `cases` needs 'case', 'theorem' and 'simulated'.") from None
+        rows.append({"case": label, "theorem least h": _sig(a), "simulations' least h": _sig(b),
+                     "factor": _sig(conservativeness(a, b))})
+    return pd.DataFrame(rows)
+
+
+def _sig(x: float, digits: int = 4) -> float:
+    """``x`` rounded to ``digits`` significant digits (0 and non-finite values unchanged)."""
+    if x == 0 or not math.isfinite(x):
+        return x
+    return round(x, digits - 1 - int(math.floor(math.log10(abs(x)))))
+
+
+def trajectory(kind: str, h: float, scale: float, q_initial, dq_initial, t_final: float, *, n_points: int = 2001,
+               gamma=None, mu=None, params: RobotParameters | None = None, rtol: float = 1e-7,
+               atol: float = 1e-7, **options):
+    """Re-simulate one run of a sweep on an output grid (a :class:`omnitrack.simulation.SimulationResult`).
+
+    The same controller, plant and tolerances as :func:`simulate_grid` at the point ``(h, scale)``.
+    """
+    base = RobotParameters.paper() if params is None else params
+    return simulate(scaled_controller(kind, scale, gamma=gamma, mu=mu), q_initial, dq_initial, t_final,
+                    params=base.with_damping(nonnegative_float(h, "h")), rtol=rtol, atol=atol,
+                    n_points=n_points, **options)

@@ -1,0 +1,62 @@
+"""The introduction's claim table (omnitrack.book.claims): every verdict is computed, and can fail."""
+import pytest
+
+from omnitrack.book import claims
+
+
+@pytest.fixture(scope="module")
+def table():
+    return claims.claim_table()
+
+
+def test_every_claim_has_a_verdict_a_place_and_evidence(table):
+    assert len(table.claims) == 13
+    for c in table.claims:
+        assert c.verdict in (claims.HOLDS, claims.CAVEAT, claims.FAILS)
+        assert c.where.startswith("{") and c.evidence
+
+
+def test_markdown_has_one_row_per_claim(table):
+    rows = table._repr_markdown_().splitlines()
+    assert len(rows) == 2 + len(table.claims)
+    assert all(row.startswith("|") and row.endswith("|") for row in rows)
+
+
+def test_theorem2_does_not_cover_the_papers_runs(table):
+    """The verdict comes from (3.19): h = 9 is below the 64.1 it needs (omnitrack.conditions)."""
+    covered = [c for c in table.claims if c.claim.startswith("Theorem 2 covers")][0]
+    assert covered.verdict == claims.FAILS and "64.1" in covered.evidence
+
+
+def test_a_failed_identity_turns_the_verdict(monkeypatch):
+    """If the derivation did not close, the table would say so."""
+    monkeypatch.setattr(claims, "_identity", lambda lhs, rhs: False)
+    assert claims._model_claim().verdict == claims.FAILS
+    assert claims._proof_claim("unbounded").verdict == claims.FAILS
+
+
+def test_bad_verdict_is_refused():
+    with pytest.raises(ValueError, match="`verdict` must be one of"):
+        claims.Claim("c", "{doc}`x`", "maybe", "e")
+
+
+def test_verdicts_follow_the_numbers(table):
+    """Table 1 agrees to 0.41 % (between 0.1 % and 5 %: a caveat); both PD+ runs settle, after 120 s."""
+    by_start = {c.claim.split(":")[0].split(" (")[0]: c for c in table.claims}
+    assert by_start["Table 1"].verdict == claims.CAVEAT and "converged to 9 digits" in by_start["Table 1"].evidence
+    low = [c for c in table.claims if "(0.5, 0.5, 0.4)" in c.claim][0]
+    assert low.verdict == claims.CAVEAT and "below 1 cm from 323" in low.evidence
+    gains48 = [c for c in table.claims if "gains (4.8) tracks" in c.claim][0]
+    assert gains48.verdict == claims.CAVEAT and "only from 179" in gains48.evidence
+    theorem2 = [c for c in table.claims if c.claim.startswith("Theorem 2:")][0]
+    assert theorem2.verdict == claims.CAVEAT and "h ≥ K/(2a) + ε" in theorem2.evidence
+
+
+def test_theorem2_claim_checks_the_damping_set(monkeypatch):
+    """If (3.24) were negative semidefinite on another set of h than (3.19) gives, the claim fails."""
+    import sympy as sp
+
+    from omnitrack.book import lyapunov
+
+    monkeypatch.setattr(lyapunov, "theorem2_damping_set", lambda: sp.Interval(0, sp.oo))
+    assert claims._proof_claim("bounded").verdict == claims.FAILS

@@ -1,0 +1,321 @@
+"""Tests of omnitrack.book.studies.atlas (sampling, horizons, classification, summaries, binning) and of
+the atlas figures in omnitrack.book.plotting.atlas.
+
+Reference values name their source: closed forms (the horizon rules, the force scales), an
+independent eigenvalue computation of the linear planar error dynamics, or small simulations whose
+outcome is known from the controller's structure (a 2 pi-periodic angle term).
+"""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from omnitrack import (BoundedController, CylindricalController, HarmonicReference, PDPlusController,
+                       RobotParameters, UnboundedController, simulate)
+from omnitrack.book.studies import atlas
+
+GAMMA = (32.0, 32.0, 1.5)
+
+
+# --------------------------------------------------------------------------- sampling
+def test_sample_is_seeded_and_within_its_ranges():
+    a = atlas.sample_initial_errors(500, seed=7, position_range=(0.01, 1000.0), velocity_max=50.0,
+                                    angle_turns=10.0, rate_max=20.0)
+    b = atlas.sample_initial_errors(500, seed=7, position_range=(0.01, 1000.0), velocity_max=50.0,
+                                    angle_turns=10.0, rate_max=20.0)
+    c = atlas.sample_initial_errors(500, seed=8)
+    assert np.array_equal(a.q_initial, b.q_initial) and np.array_equal(a.dq_initial, b.dq_initial)
+    assert not np.array_equal(a.q_initial, c.q_initial)
+    assert len(a) == 500 and a.q_initial.shape == a.dq_initial.shape == (500, 3)
+    assert 0.01 <= a.position_error.min() and a.position_error.max() <= 1000.0
+    assert 0.0 <= a.velocity_error.min() and a.velocity_error.max() <= 50.0
+    assert np.abs(a.angle_error).max() <= 20 * math.pi and np.abs(a.rate_error).max() <= 20.0
+    # log-uniform distance: about a fifth of the runs per decade
+    decade = np.floor(np.log10(a.position_error))
+    counts = np.bincount((decade + 2).astype(int), minlength=5)
+    assert counts.min() > 60
+
+
+def test_sample_magnitudes_match_the_errors_and_the_reference():
+    init = atlas.sample_initial_errors(50, seed=3)
+    ref_q, ref_dq, _ = HarmonicReference.paper().evaluate(0.0)
+    np.testing.assert_allclose(init.q_initial, ref_q + init.e0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(init.dq_initial, ref_dq + init.de0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.hypot(init.e0[:, 0], init.e0[:, 1]), init.position_error, rtol=1e-12)
+    np.testing.assert_allclose(np.hypot(init.de0[:, 0], init.de0[:, 1]), init.velocity_error, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(init.e0[:, 2], init.angle_error)
+    np.testing.assert_array_equal(init.de0[:, 2], init.rate_error)
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    ({"n": 0, "seed": 1}, "`n`"), ({"n": 2.5, "seed": 1}, "`n`"), ({"n": 3, "seed": -1}, "`seed`"),
+    ({"n": 3, "seed": 1, "position_range": (1.0, 0.5)}, "`position_range`"),
+    ({"n": 3, "seed": 1, "position_range": 5}, "`position_range`"),
+    ({"n": 3, "seed": 1, "velocity_max": 0.0}, "`velocity_max`"),
+    ({"n": 3, "seed": 1, "angle_turns": -1.0}, "`angle_turns`"),
+])
+def test_sample_rejects_bad_input(kwargs, word):
+    with pytest.raises((ValueError, TypeError), match=word):
+        atlas.sample_initial_errors(**kwargs)
+
+
+def test_initial_states_broadcasts_and_checks():
+    init = atlas.initial_states([[1.0, 0.0, 0.5], [0.0, 2.0, 0.0]], [0.0, 0.0, 1.0])
+    assert init.de0.shape == (2, 3) and np.all(init.de0[:, 2] == 1.0)
+    np.testing.assert_allclose(init.position_error, [1.0, 2.0])
+    with pytest.raises(ValueError, match="`e0`"):
+        atlas.initial_states([1.0, 2.0], [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="finite"):
+        atlas.initial_states([np.nan, 0.0, 0.0], [0.0, 0.0, 0.0])
+
+
+def test_grid_family_subset_and_shift():
+    fam = atlas.grid_initial_errors([-1.0, 0.0, 7.0], e_xy=(3.0, 4.0), de0=(1.0, 0.0, 2.0))
+    assert fam.position_error.tolist() == [5.0, 5.0, 5.0]
+    assert fam.rate_error.tolist() == [2.0, 2.0, 2.0]
+    sub = fam.subset([2])
+    assert sub.angle_error.tolist() == [7.0]
+    shifted = sub.shift_angle(1)
+    assert shifted.angle_error[0] == pytest.approx(7.0 - 2 * math.pi)
+    assert shifted.q_initial[0, 2] == pytest.approx(sub.q_initial[0, 2] - 2 * math.pi)
+    np.testing.assert_array_equal(shifted.q_initial[:, :2], sub.q_initial[:, :2])
+    with pytest.raises(ValueError, match="`angle_errors`"):
+        atlas.grid_initial_errors([])
+    with pytest.raises(ValueError, match="`de0`"):
+        atlas.grid_initial_errors([0.0], de0=(1.0, 2.0))
+
+
+# --------------------------------------------------------------------------- horizons and rates
+def test_force_scales_closed_form():
+    p = RobotParameters.paper()
+    s = atlas.force_scales(32.0, p)
+    assert s.force == pytest.approx(16 * math.pi)
+    assert s.acceleration == pytest.approx(16 * math.pi / p.m)
+    assert s.terminal_speed == pytest.approx(16 * math.pi / p.h)
+    assert s.coasting_per_speed == pytest.approx(p.m / p.h)
+    with pytest.raises(ValueError, match="`gamma`"):
+        atlas.force_scales(0.0)
+    with pytest.raises(TypeError, match="`params`"):
+        atlas.force_scales(1.0, params="paper")
+
+
+def test_force_bound_horizon_formula():
+    p = RobotParameters.paper()
+    T = atlas.force_bound_horizon(np.array([0.0, 1000.0]), np.array([0.0, 50.0]), 32.0, p, allowance=90.0)
+    v = 16 * math.pi / p.h
+    np.testing.assert_allclose(T, [90.0, 90.0 + (1000.0 + p.m / p.h * 50.0) / v])
+    with pytest.raises(ValueError, match="`distance`"):
+        atlas.force_bound_horizon(-1.0, 0.0, 32.0)
+
+
+def _planar_rate_by_eigenvalues(gamma, mu, p, omega):
+    """Slowest decay rate of m e'' + (h + mu) e' + m2 omega J e' + gamma e = 0 from its 4x4 matrix."""
+    J = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    D = (p.h + mu) * np.eye(2) + p.m2 * omega * J
+    M = np.block([[np.zeros((2, 2)), np.eye(2)], [-gamma / p.m * np.eye(2), -D / p.m]])
+    return -np.linalg.eigvals(M).real.max()
+
+
+@pytest.mark.parametrize("gamma, mu", [(1.0, 0.0), (32.0, 0.0), (25.0, 35.0), (0.5, 0.0)])
+def test_translational_decay_rate_matches_the_real_eigenvalues(gamma, mu):
+    p = RobotParameters.paper()
+    assert atlas.translational_decay_rate(gamma, mu, p) == pytest.approx(
+        _planar_rate_by_eigenvalues(gamma, mu, p, 10.0), rel=1e-10)
+
+
+def test_translational_decay_rate_without_spin_is_the_damped_oscillator():
+    p = RobotParameters.paper()
+    roots = np.roots([p.m, p.h, 1.0])
+    assert atlas.translational_decay_rate(1.0, 0.0, p, angular_rate=0.0) == pytest.approx(-roots.real.max())
+    with pytest.raises(ValueError, match="`mu`"):
+        atlas.translational_decay_rate(1.0, -1.0)
+
+
+def test_linear_horizon_formula():
+    p = RobotParameters.paper()
+    rate = atlas.translational_decay_rate(1.0, 0.0, p)
+    T = atlas.linear_horizon(100.0, 10.0, 1.0, 0.0, p, settle_tol=0.01, factor=1.0)
+    assert T == pytest.approx(math.log((100.0 + p.m * 10.0 / p.h) / 0.01) / rate)
+    assert atlas.linear_horizon(0.0, 0.0, 1.0) == 0.0
+
+
+def test_fitted_decay_rate_and_approach_speed():
+    t = np.linspace(0.0, 40.0, 401)
+    assert atlas.fitted_decay_rate(t, 5.0 * np.exp(-0.3 * t), 1e-4, 1.0) == pytest.approx(0.3)
+    with pytest.raises(ValueError, match="three points"):
+        atlas.fitted_decay_rate(t, np.ones_like(t), 2.0, 3.0)
+    t = np.linspace(0.0, 60.0, 601)
+    ramp = np.maximum(100.0 - 2.0 * t, 0.0)
+    assert atlas.approach_speed(t, ramp) == pytest.approx(2.0)
+    with pytest.raises(ValueError, match="`end`"):
+        atlas.approach_speed(t, np.ones_like(t))
+
+
+def test_angle_period():
+    assert atlas.angle_period(UnboundedController((1, 1, 1), (1, 1, 1))) is None
+    assert atlas.angle_period(BoundedController(GAMMA)) is None
+    assert atlas.angle_period(PDPlusController(GAMMA)) is None
+    assert atlas.angle_period(CylindricalController(GAMMA, third="sin")) == pytest.approx(2 * math.pi)
+    assert atlas.angle_period(CylindricalController(GAMMA, third="two_sin_half")) == pytest.approx(4 * math.pi)
+    with pytest.raises(TypeError, match="`controller`"):
+        atlas.angle_period("bounded")
+
+
+# --------------------------------------------------------------------------- classification
+def test_run_batch_converged_and_not_settled():
+    init = atlas.grid_initial_errors([0.3, -0.3], e_xy=(2.0, -1.0))
+    df = atlas.run_batch(UnboundedController((25, 25, 20), (35, 35, 20)), init, 30.0)
+    assert df["category"].tolist() == ["converged", "converged"]
+    assert np.all(np.isfinite(df["t_settle"])) and np.all(df["t_settle"] == df["t_settle_equilibrium"])
+    # the same runs with too short a horizon
+    short = atlas.run_batch(UnboundedController((25, 25, 20), (35, 35, 20)), init, 1.0)
+    assert short["category"].tolist() == ["not_settled", "not_settled"]
+    assert np.all(np.isinf(short["t_settle"]))
+
+
+def test_run_batch_settling_time_is_the_simulators():
+    init = atlas.grid_initial_errors([0.3], e_xy=(2.0, -1.0))
+    ctrl = BoundedController(GAMMA)
+    df = atlas.run_batch(ctrl, init, 60.0, rtol=1e-8, atol=1e-8)
+    res = simulate(ctrl, init.q_initial, init.dq_initial, 60.0, rtol=1e-8, atol=1e-8)
+    assert df["t_settle"].iloc[0] == res.t_settle[0]
+    assert df["isi"].iloc[0] == res.isi[0] and df["isi_feedforward"].iloc[0] == res.isi_feedforward[0]
+
+
+def test_run_batch_failed_runs_are_recorded():
+    init = atlas.grid_initial_errors([0.3, 0.4])
+    df = atlas.run_batch(BoundedController(GAMMA), init, 50.0, max_steps=5)
+    assert df["category"].tolist() == ["failed", "failed"]
+    assert np.all(df["status"] != 0) and np.all(np.isinf(df["t_settle_equilibrium"]))
+
+
+def test_run_batch_periodic_controller_other_equilibrium_and_wrapping():
+    angles = np.array([0.4, 2 * math.pi + 0.4, -4 * math.pi - 0.4])
+    init = atlas.grid_initial_errors(angles)
+    ctrl = CylindricalController(GAMMA, third="sin")
+    wrapped = atlas.run_batch(ctrl, init, 40.0)
+    raw = atlas.run_batch(ctrl, init, 40.0, wrap=False)
+    assert wrapped["k"].tolist() == [0, 1, -2] == raw["k"].tolist()
+    assert wrapped["category"].tolist() == ["converged", "other_equilibrium", "other_equilibrium"]
+    assert raw["category"].tolist() == wrapped["category"].tolist()
+    # settling onto 2 pi k takes as long as settling from the reduced angle onto 0
+    t = wrapped["t_settle_equilibrium"].to_numpy()
+    # (the shifted starts differ from 0.4 by rounding only, so the step points nearly coincide)
+    assert t[1] == pytest.approx(t[0], abs=1e-4) and np.isinf(wrapped["t_settle"].iloc[1])
+    np.testing.assert_allclose(raw["t_settle_equilibrium"], t, atol=1e-4)
+    np.testing.assert_allclose(wrapped["e3_final"], 2 * math.pi * np.array([0, 1, -2]), atol=0.01)
+
+
+def test_run_batch_non_periodic_controller_unwinds():
+    init = atlas.grid_initial_errors([2 * math.pi + 0.4])
+    df = atlas.run_batch(UnboundedController((25, 25, 20), (35, 35, 20)), init, 30.0)
+    assert df["category"].tolist() == ["converged"] and df["k"].tolist() == [0]
+
+
+def test_run_batch_bands():
+    init = atlas.initial_states([[0.05, 0.0, 0.0], [5.0, 0.0, 0.0], [50.0, 0.0, 0.0]], [0.0, 0.0, 0.0])
+    df = atlas.run_batch(UnboundedController((25, 25, 20), (35, 35, 20)), init, [10.0, 20.0, 30.0],
+                         band_edges=[0.01, 1.0, 10.0, 100.0])
+    assert df["t_final"].tolist() == [10.0, 20.0, 30.0]
+    with pytest.raises(ValueError, match="one horizon per band"):
+        atlas.run_batch(BoundedController(GAMMA), init, [10.0, 20.0], band_edges=[0.01, 1.0, 10.0, 100.0])
+    with pytest.raises(ValueError, match="within"):
+        atlas.run_batch(BoundedController(GAMMA), init, [10.0], band_edges=[0.01, 1.0])
+    with pytest.raises(ValueError, match="increasing"):
+        atlas.run_batch(BoundedController(GAMMA), init, [10.0], band_edges=[1.0, 0.01])
+    with pytest.raises(TypeError, match="`init`"):
+        atlas.run_batch(BoundedController(GAMMA), init.q_initial, 10.0)
+
+
+# --------------------------------------------------------------------------- summaries
+def _frame(categories, k, t, angle=None, **extra):
+    df = pd.DataFrame({"category": categories, "k": k, "t_settle": np.where(np.array(k) == 0, t, np.inf),
+                       "t_settle_equilibrium": t})
+    if angle is not None:
+        df["angle_error"] = angle
+    for key, value in extra.items():
+        df[key] = value
+    return df
+
+
+def test_summarize_counts_and_statistics():
+    df = _frame(["converged"] * 9 + ["other_equilibrium", "not_settled", "failed"],
+                [0] * 9 + [2, 0, 0], list(range(1, 10)) + [50.0, np.inf, np.inf])
+    s = atlas.summarize({"c": df})
+    row = s.loc["c"]
+    assert (row["runs"], row["converged"], row["other_equilibrium"], row["not_settled"], row["failed"]) == (12, 9, 1, 1, 1)
+    assert row["share converged %"] == 75.0
+    assert row["median s"] == 5.0 and row["max s"] == 9.0 and row["p90 s"] == pytest.approx(8.2)
+    eq = atlas.summarize({"c": df}, time="t_settle_equilibrium").loc["c"]
+    assert eq["max s"] == 50.0
+    with pytest.raises(ValueError, match="`time`"):
+        atlas.summarize({"c": df}, time="isi")
+    with pytest.raises(ValueError, match="lacks"):
+        atlas.summarize({"c": pd.DataFrame({"k": [0]})})
+    with pytest.raises(TypeError, match="DataFrame"):
+        atlas.summarize({"c": [1, 2]})
+
+
+def test_share_by_and_slip_turns():
+    df = _frame(["converged", "other_equilibrium", "converged", "other_equilibrium"], [0, 1, 0, -3],
+                [1.0, 2.0, 3.0, 4.0], angle=[0.1, 6.0, -0.2, -14.0])
+    shares = atlas.share_by(df, "angle_error", [-20.0, -1.0, 1.0, 20.0])
+    assert shares["runs"].tolist() == [1, 2, 1] and shares["share %"].tolist() == [0.0, 100.0, 0.0]
+    # nearest multiples of 2 pi: 0, 1, 0, -2
+    assert atlas.slip_turns(df).tolist() == [0, 0, 0, -1]
+    with pytest.raises(ValueError, match="`column`"):
+        atlas.share_by(df, "nope", [0, 1])
+    with pytest.raises(ValueError, match="`category`"):
+        atlas.share_by(df, "angle_error", [0, 1], category="lost")
+
+
+def test_compare_frames():
+    a = _frame(["converged", "other_equilibrium"], [0, 1], [2.0, 3.0])
+    b = _frame(["converged", "not_settled"], [0, 2], [2.25, np.inf])
+    assert atlas.compare_frames(a, b) == {"runs": 2, "same category": 1, "same k": 1, "max dt": 0.25,
+                                          "median dt": 0.25}
+    with pytest.raises(ValueError, match="same runs"):
+        atlas.compare_frames(a, a.iloc[:1])
+
+
+# --------------------------------------------------------------------------- binning
+def test_bin_statistic_mean_median_count():
+    x = np.array([0.5, 1.5, 1.5, 2.0, 5.0])       # 5.0 is outside the edges
+    y = np.array([0.0, 0.0, 1.0, 1.0, 0.0])
+    v = np.array([1.0, 3.0, 5.0, np.nan, 7.0])
+    xe, ye = [0.0, 1.0, 2.0], [0.0, 0.5, 1.0]
+    counts = atlas.bin_statistic(x, y, v, xe, ye, "count")
+    assert counts.values.tolist() == [[1.0, 1.0], [0.0, 2.0]]       # x = 2.0 falls in the last, closed bin
+    med = atlas.bin_statistic(x, y, v, xe, ye, "median")
+    assert med.values[0].tolist() == [1.0, 3.0] and med.values[1, 1] == 5.0 and np.isnan(med.values[1, 0])
+    share = atlas.bin_statistic(x, y, x > 1.0, xe, ye, "mean")
+    assert share.values[0].tolist() == [0.0, 1.0] and share.counts.tolist() == [[1, 1], [0, 2]]
+    with pytest.raises(ValueError, match="`statistic`"):
+        atlas.bin_statistic(x, y, v, xe, ye, "max")
+    with pytest.raises(ValueError, match="`x_edges`"):
+        atlas.bin_statistic(x, y, v, [1.0], ye)
+    with pytest.raises(ValueError, match="one length"):
+        atlas.bin_statistic(x, y[:2], v, xe, ye)
+
+
+# --------------------------------------------------------------------------- figures
+def test_atlas_figures_return_figures():
+    from matplotlib.figure import Figure
+
+    from omnitrack.book.plotting import atlas as plots
+
+    grid = atlas.bin_statistic([0.1, 10.0], [1.0, 2.0], [1.0, 0.0], np.logspace(-2, 2, 5), [0.0, 5.0])
+    fig = plots.plot_heatmaps({"a": grid, "b": grid}, colorbar_label="share", ncols=1)
+    assert isinstance(fig, Figure) and len(fig.axes) == 3
+    assert fig._repr_png_()[:4] == b"\x89PNG"
+    init = atlas.grid_initial_errors([0.5])
+    res = simulate(BoundedController(GAMMA), init.q_initial[0], init.dq_initial[0], 5.0, n_points=51)
+    fig = plots.plot_error_histories({"bounded": res}, equilibria={"bounded": 0})
+    assert isinstance(fig, Figure) and len(fig.axes) == 2
+    with pytest.raises(TypeError, match="BinnedGrid"):
+        plots.plot_heatmaps({"a": 1.0}, colorbar_label="x")
+    with pytest.raises(TypeError, match="SimulationResult"):
+        plots.plot_error_histories({"a": 1.0})
+    with pytest.raises(TypeError, match="mapping"):
+        plots.plot_error_histories([res])

@@ -1,0 +1,337 @@
+"""The conditions-against-simulation study (omnitrack.book.studies.sweeps): initial conditions, grids,
+the conditions (3.3) and (3.19) over a grid, the tracking classification, the threshold search."""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from omnitrack import BoundedController, HarmonicReference, PDPlusController, RobotParameters, UnboundedController, simulate, theorem1_condition
+from omnitrack.book import paper
+from omnitrack.book.studies import sweeps
+
+K_PAPER = 32.05     # m0 d eta2 + m2 eta1 (closed form, (3.13))
+A_PAPER = 0.25
+EPS = 1e-3
+
+
+# --------------------------------------------------------------------------- initial conditions
+def test_demanding_initial_conditions_start_with_the_papers():
+    ics = sweeps.demanding_initial_conditions(3, seed=7)
+    assert len(ics) == 5
+    assert ics.labels == ("(4.4)", "(4.6)", "seeded 1", "seeded 2", "seeded 3")
+    np.testing.assert_array_equal(ics.q_initial[0], paper.Q_INITIAL_FIG2)
+    np.testing.assert_array_equal(ics.q_initial[1], paper.Q_INITIAL_FIG5)
+    np.testing.assert_array_equal(ics.dq_initial[1], paper.DQ_INITIAL_FIG5)
+
+
+def test_demanding_initial_conditions_are_seeded_and_bounded():
+    a = sweeps.demanding_initial_conditions(50, seed=3, position_error=10.0, angle_error=1.0,
+                                            velocity_error=2.0, rate_error=3.0)
+    b = sweeps.demanding_initial_conditions(50, seed=3, position_error=10.0, angle_error=1.0,
+                                            velocity_error=2.0, rate_error=3.0)
+    np.testing.assert_array_equal(a.q_initial, b.q_initial)
+    e0, de0 = a.e0[2:], a.de0[2:]
+    assert np.all(np.abs(e0[:, :2]) <= 10.0) and np.all(np.abs(e0[:, 2]) <= 1.0)
+    assert np.all(np.abs(de0[:, :2]) <= 2.0) and np.all(np.abs(de0[:, 2]) <= 3.0)
+    # the draws fill the boxes (not all tiny)
+    assert np.abs(e0[:, 0]).max() > 5.0
+    c = sweeps.demanding_initial_conditions(50, seed=4, position_error=10.0)
+    assert not np.array_equal(a.q_initial[2:], c.q_initial[2:])
+
+
+def test_initial_conditions_table_has_one_row_per_run():
+    ics = sweeps.demanding_initial_conditions(1)
+    table = ics.table()
+    assert list(table.index) == list(ics.labels)
+    assert table.loc["(4.6)", "e1(0)"] == 80.0
+    assert table.loc["(4.6)", "|e(0)|"] == pytest.approx(math.hypot(80, 100, 2.995), abs=1e-3)
+
+
+@pytest.mark.parametrize("kwargs, exc", [({"n_seeded": -1}, ValueError), ({"n_seeded": 1.5}, ValueError),
+                                         ({"seed": "x"}, TypeError), ({"position_error": -1.0}, ValueError),
+                                         ({"reference": "ellipse"}, TypeError)])
+def test_demanding_initial_conditions_reject_bad_input(kwargs, exc):
+    with pytest.raises(exc):
+        sweeps.demanding_initial_conditions(**kwargs)
+
+
+def test_initial_conditions_from_errors_round_trip(reference):
+    e0 = np.array([[1.0, -2.0, 0.5], [0.0, 0.1, -0.2]])
+    de0 = np.array([[0.5, 0.0, 1.0], [0.0, 0.0, 0.0]])
+    ics = sweeps.initial_conditions_from_errors(e0, de0, ["a", "b"], reference=reference)
+    np.testing.assert_allclose(ics.e0, e0, atol=1e-12)
+    np.testing.assert_allclose(ics.de0, de0, atol=1e-12)
+    assert ics.labels == ("a", "b")
+    with pytest.raises(ValueError, match="`labels`"):
+        sweeps.initial_conditions_from_errors(e0, de0, ["a"])
+    with pytest.raises(ValueError, match="`e0` and `de0`"):
+        sweeps.initial_conditions_from_errors(e0, de0[:1])
+    with pytest.raises(ValueError, match="finite"):
+        sweeps.initial_conditions_from_errors([np.nan, 0, 0], [0, 0, 0])
+
+
+# --------------------------------------------------------------------------- grids and gains
+def test_gain_grid_is_h_major():
+    grid = sweeps.gain_grid([0.0, 1.0, 2.0], [0.5, 1.0])
+    assert grid["h"].tolist() == [0.0, 0.0, 1.0, 1.0, 2.0, 2.0]
+    assert grid["scale"].tolist() == [0.5, 1.0] * 3
+
+
+@pytest.mark.parametrize("h, s", [([], [1.0]), ([-1.0], [1.0]), ([1.0], [np.inf]), ([[1.0]], [1.0]),
+                                  (["a"], [1.0])])
+def test_gain_grid_rejects_bad_values(h, s):
+    with pytest.raises((ValueError, TypeError)):
+        sweeps.gain_grid(h, s)
+
+
+def test_scaled_controller_scales_the_right_gains():
+    u = sweeps.scaled_controller("unbounded", 0.5)
+    assert isinstance(u, UnboundedController)
+    assert u.gamma == paper.GAMMA_UNBOUNDED and u.mu == (17.5, 17.5, 10.0)
+    assert sweeps.scaled_controller("unbounded", 0.0).mu == (0.0, 0.0, 0.0)
+    b = sweeps.scaled_controller("bounded", 2.0)
+    assert isinstance(b, BoundedController) and b.gamma == (64.0, 64.0, 3.0)
+    p = sweeps.scaled_controller("pdplus", 3.0)
+    assert isinstance(p, PDPlusController) and p.gamma == pytest.approx((3.0, 3.0, 1.2))
+    assert sweeps.scaled_controller("bounded", 1.0, gamma=(1, 2, 3)).gamma == (1.0, 2.0, 3.0)
+
+
+@pytest.mark.parametrize("args, kwargs", [(("bounded", 0.0), {}), (("bounded", 1.0), {"mu": (1, 1, 1)}),
+                                          (("unbounded", -1.0), {}), (("cylindrical", 1.0), {})])
+def test_scaled_controller_rejects_bad_input(args, kwargs):
+    with pytest.raises(ValueError):
+        sweeps.scaled_controller(*args, **kwargs)
+
+
+# --------------------------------------------------------------------------- conditions
+def test_condition_report_is_theorem1_with_scaled_mu():
+    params = RobotParameters.paper().with_damping(3.0)
+    ours = sweeps.condition_report("unbounded", 3.0, 0.4)
+    direct = theorem1_condition((14.0, 14.0, 8.0), params=params)
+    assert ours.holds == direct.holds and ours.margin == pytest.approx(direct.margin, rel=1e-14)
+
+
+def test_condition_report_bounded_ignores_the_gains():
+    reports = [sweeps.condition_report("bounded", 9.0, s) for s in (0.1, 1.0, 10.0)]
+    assert {r.h_min for r in reports} == {reports[0].h_min}
+    # (3.19): h > eps + K / (2 a), closed form
+    assert reports[0].h_min == pytest.approx(EPS + K_PAPER / (2 * A_PAPER), rel=1e-12)
+    assert sweeps.condition_report("bounded", 64.2).holds and not sweeps.condition_report("bounded", 64.1).holds
+    with pytest.raises(ValueError, match="pdplus"):
+        sweeps.condition_report("pdplus", 9.0)
+    with pytest.raises(ValueError, match="`h`"):
+        sweeps.condition_report("bounded", -1.0)
+
+
+def test_conditions_over_grid_agree_with_h_min():
+    grid = sweeps.gain_grid([0.0, 5.0, 20.0, 60.0, 70.0], [0.0, 0.3, 1.0])
+    table = sweeps.conditions_over_grid("unbounded", grid)
+    assert list(table.columns) == ["h", "scale", "holds", "ratio", "h_min"]
+    assert (table.holds == (table.h >= table.h_min)).all()
+    assert (table.holds == (table.ratio >= 1.0)).all()
+    with pytest.raises(TypeError, match="`grid`"):
+        sweeps.conditions_over_grid("unbounded", [(0.0, 1.0)])
+
+
+def test_condition_boundary_ends_and_monotone():
+    s = np.linspace(0.0, 1.0, 21)
+    h_min = sweeps.condition_boundary("unbounded", s)
+    # mu = 0: (3.3) reduces to (3.19), h >= eps + K / (2 a); the paper's mu: no damping needed
+    assert h_min[0] == pytest.approx(EPS + K_PAPER / (2 * A_PAPER), rel=1e-9)
+    assert h_min[-1] == 0.0
+    assert np.all(np.diff(h_min) <= 1e-12)
+    # on the boundary the inequality is tight
+    for scale, h in zip(s[1:-3], h_min[1:-3]):
+        assert abs(sweeps.condition_report("unbounded", h, scale).margin) < 1e-8
+
+
+def test_least_condition_scale_is_tight():
+    s_min = sweeps.least_condition_scale(9.0)
+    assert s_min == pytest.approx(0.705761, abs=1e-6)
+    assert sweeps.condition_report("unbounded", 9.0, s_min * (1 + 1e-9)).holds
+    assert not sweeps.condition_report("unbounded", 9.0, s_min * (1 - 1e-6)).holds
+    assert sweeps.least_condition_scale(100.0) == 0.0
+    # consistent with the boundary: h_min(s_min(h)) = h
+    assert sweeps.condition_boundary("unbounded", [s_min])[0] == pytest.approx(9.0, rel=1e-8)
+
+
+# --------------------------------------------------------------------------- tracking
+def test_classify_tracking():
+    t = np.array([[1.0, 2.0], [1.0, np.inf], [np.inf, np.inf]])
+    assert sweeps.classify_tracking(t).tolist() == [True, False, False]
+    status = np.array([[0, 2], [0, 0], [0, 0]])
+    assert sweeps.classify_tracking(t, status).tolist() == [False, False, False]
+    with pytest.raises(ValueError, match="`status`"):
+        sweeps.classify_tracking(t, status[:2])
+    with pytest.raises(ValueError, match="`t_settle`"):
+        sweeps.classify_tracking(1.0)
+
+
+def test_simulate_grid_matches_single_runs():
+    """The shuffled batch returns each run at its grid point (compared with direct calls)."""
+    ics = sweeps.demanding_initial_conditions(1, seed=1)
+    grid = sweeps.gain_grid([4.0, 9.0], [0.5, 1.0])
+    sim = sweeps.simulate_grid("bounded", grid, ics, 30.0)
+    assert sim.t_settle.shape == (4, 3) and sim.status.shape == (4, 3)
+    for i, (h, s) in enumerate(zip(grid.h, grid.scale)):
+        direct = simulate(BoundedController(tuple(s * np.array(paper.GAMMA_BOUNDED))), ics.q_initial, ics.dq_initial, 30.0,
+                          params=RobotParameters.paper().with_damping(h), rtol=1e-7, atol=1e-7)
+        np.testing.assert_allclose(sim.e_final[i], np.linalg.norm(direct.e_final, axis=1), rtol=1e-12)
+        np.testing.assert_array_equal(sim.t_settle[i], direct.t_settle)
+
+
+def test_grid_simulation_summary_and_pivot():
+    ics = sweeps.demanding_initial_conditions(0)
+    sim = sweeps.simulate_grid("unbounded", sweeps.gain_grid([0.0, 9.0], [0.0, 1.0]), ics, 40.0)
+    summary = sim.summary()
+    assert list(summary.columns) == ["h", "scale", "tracked", "runs", "tracks", "slowest t_settle",
+                                     "solver failures"]
+    assert summary.runs.eq(2).all()
+    assert summary.loc[(summary.h == 9.0) & (summary.scale == 1.0), "tracks"].item()
+    # no damping and no velocity feedback: the energy of the start is never dissipated
+    assert not summary.loc[(summary.h == 0.0) & (summary.scale == 0.0), "tracks"].item()
+    assert np.isinf(summary.loc[~summary.tracks, "slowest t_settle"]).all()
+    pivot = sim.pivot()
+    assert pivot.shape == (2, 2) and pivot.loc[9.0, 1.0] == "2/2"
+
+
+def test_simulate_grid_rejects_bad_input():
+    ics = sweeps.demanding_initial_conditions(0)
+    grid = sweeps.gain_grid([9.0], [1.0])
+    with pytest.raises(TypeError, match="`initial`"):
+        sweeps.simulate_grid("bounded", grid, (paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5), 10.0)
+    with pytest.raises(ValueError, match="`t_final`"):
+        sweeps.simulate_grid("bounded", grid, ics, -1.0)
+    with pytest.raises(ValueError, match="`kind`"):
+        sweeps.simulate_grid("cylindrical", grid, ics, 10.0)
+
+
+# --------------------------------------------------------------------------- thresholds
+def test_bisect_threshold_monotone():
+    calls = []
+
+    def holds(x):
+        calls.append(len(x))
+        return x >= 0.3141
+
+    t = sweeps.bisect_threshold(holds, 0.0, 1.0, xtol=1e-4, points_per_round=4)
+    assert t.lo < 0.3141 <= t.hi and t.width <= 1e-4
+    assert t.estimate == pytest.approx(0.5 * (t.lo + t.hi))
+    assert calls[0] == 6 and set(calls[1:]) == {4}       # the ends are checked in the first round
+    assert t.evaluations.x.is_monotonic_increasing
+    assert (t.evaluations.holds == (t.evaluations.x >= 0.3141)).all()
+
+
+def test_bisect_threshold_non_monotone_returns_a_switch():
+    def holds(x):
+        return (x > 0.7) | ((x > 0.2) & (x < 0.4))
+
+    t = sweeps.bisect_threshold(holds, 0.0, 1.0, xtol=1e-3, points_per_round=3)
+    assert not holds(np.array([t.lo]))[0] and holds(np.array([t.hi]))[0]
+    assert t.width <= 1e-3
+
+
+def test_bisect_threshold_rejects_bad_brackets():
+    with pytest.raises(ValueError, match="fail at `lo`"):
+        sweeps.bisect_threshold(lambda x: x >= 0.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match="lo < hi"):
+        sweeps.bisect_threshold(lambda x: x >= 0.5, 1.0, 0.0)
+    with pytest.raises(ValueError, match="`points_per_round`"):
+        sweeps.bisect_threshold(lambda x: x >= 0.5, 0.0, 1.0, points_per_round=0)
+    with pytest.raises(ValueError, match="returned shape"):
+        sweeps.bisect_threshold(lambda x: np.array([True]), 0.0, 1.0)
+
+
+def test_grid_bracket():
+    from types import SimpleNamespace
+    grid = sweeps.gain_grid([0.0, 0.5, 1.0, 2.0], [1.0, 2.0])
+    tracks = np.array([False, False, False, False, True, False, True, True])
+    fake = SimpleNamespace(grid=grid, tracks=tracks)
+    assert sweeps.grid_bracket(fake, 1.0) == (0.5, 1.0)
+    assert sweeps.grid_bracket(fake, 2.0) == (1.0, 2.0)
+    all_ok = SimpleNamespace(grid=grid, tracks=np.ones(8, bool))
+    assert math.isnan(sweeps.grid_bracket(all_ok, 1.0)[0])
+    none_ok = SimpleNamespace(grid=grid, tracks=np.zeros(8, bool))
+    assert all(math.isnan(v) for v in sweeps.grid_bracket(none_ok, 1.0))
+    with pytest.raises(ValueError, match="`scale`"):
+        sweeps.grid_bracket(fake, 3.0)
+
+
+def test_recheck_failures_over_a_longer_horizon():
+    """(4.6) under the bounded controller settles at 93.69 s: a failure at T = 50 s, not at 120 s."""
+    ics = sweeps.initial_conditions_from_errors(
+        np.array(paper.Q_INITIAL_FIG5) - HarmonicReference.paper().evaluate(0.0)[0],
+        np.array(paper.DQ_INITIAL_FIG5) - HarmonicReference.paper().evaluate(0.0)[1], ["(4.6)"])
+    short = sweeps.simulate_grid("bounded", sweeps.gain_grid([9.0], [1.0]), ics, 50.0)
+    assert not short.tracks[0]
+    table = sweeps.recheck_failures([short], 120.0)
+    assert len(table) == 1 and table.run.item() == "(4.6)"
+    assert table["t_settle (longer horizon)"].item() == pytest.approx(93.69, abs=0.2)   # rtol 1e-7
+    assert table["|e| at first horizon"].item() == pytest.approx(short.e_final[0, 0])
+    assert sweeps.recheck_failures([short], 120.0, h_range=(10.0, 20.0)).empty
+    with pytest.raises(TypeError, match="`sims`"):
+        sweeps.recheck_failures([None], 120.0)
+
+
+def test_tolerance_check_compares_verdicts():
+    ics = sweeps.demanding_initial_conditions(0)
+    sim = sweeps.simulate_grid("unbounded", sweeps.gain_grid([9.0], [1.0]), ics, 40.0)
+    table = sweeps.tolerance_check(sim, [0], rtol=1e-9)
+    assert table["runs changed"].tolist() == [0]
+    assert table["tracked (rtol 1e-07)"].tolist() == table["tracked (rtol 1e-09)"].tolist() == [2]
+    with pytest.raises(ValueError, match="`points`"):
+        sweeps.tolerance_check(sim, [5], rtol=1e-9)
+    with pytest.raises(TypeError, match="`sim`"):
+        sweeps.tolerance_check("sim", [0], rtol=1e-9)
+
+
+# --------------------------------------------------------------------------- summaries
+def test_conservativeness():
+    assert sweeps.conservativeness(64.0, 0.5) == 128.0
+    assert sweeps.conservativeness(0.0, 0.0) == 1.0
+    assert sweeps.conservativeness(1.0, 0.0) == math.inf
+    with pytest.raises(ValueError, match="`simulated_h_min`"):
+        sweeps.conservativeness(1.0, -1.0)
+
+
+def test_conservativeness_table_rounds_to_four_digits():
+    table = sweeps.conservativeness_table([{"case": "a", "theorem": 64.101, "simulated": 0.99363},
+                                           {"case": "b", "theorem": 0.0, "simulated": 0.0}])
+    assert isinstance(table, pd.DataFrame)
+    assert table.factor.tolist() == [64.51, 1.0]
+    assert table["simulations' least h"].tolist() == [0.9936, 0.0]
+    with pytest.raises(ValueError, match="`cases`"):
+        sweeps.conservativeness_table([{"case": "a"}])
+
+
+def test_trajectory_is_the_grid_run():
+    ics = sweeps.demanding_initial_conditions(0)
+    sim = sweeps.simulate_grid("bounded", sweeps.gain_grid([9.0], [1.0]), ics, 60.0)
+    run = sweeps.trajectory("bounded", 9.0, 1.0, ics.q_initial[1], ics.dq_initial[1], 60.0, n_points=11)
+    assert run.t.size == 11
+    assert np.linalg.norm(run.e_final) == pytest.approx(sim.e_final[0, 1], rel=1e-12)
+
+
+# --------------------------------------------------------------------------- figures
+def test_condition_regions_and_error_figures():
+    from matplotlib.figure import Figure
+    from omnitrack.book.plotting import sweeps as plots
+
+    ics = sweeps.demanding_initial_conditions(0)
+    unb = sweeps.simulate_grid("unbounded", sweeps.gain_grid([0.0, 9.0], [0.0, 1.0]), ics, 20.0)
+    bnd = sweeps.simulate_grid("bounded", sweeps.gain_grid([0.0, 9.0], [0.5, 1.0]), ics, 20.0)
+    s = np.linspace(0.0, 1.5, 7)
+    fig = plots.condition_regions_figure(
+        [unb, bnd], [(s, sweeps.condition_boundary("unbounded", s)), (s[1:], sweeps.condition_boundary("bounded", s[1:]))],
+        ["a", "b"])
+    assert isinstance(fig, Figure) and len(fig.axes) == 2
+    assert fig.axes[0].get_xscale() == "symlog" and fig.axes[1].get_yscale() == "log"
+    assert repr(fig).startswith("<Figure size") and fig._repr_png_()[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="equal length"):
+        plots.condition_regions_figure([unb], [], ["a"])
+    run = sweeps.trajectory("bounded", 9.0, 1.0, paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5, 10.0, n_points=50)
+    fig = plots.error_norm_figure([run], ["(4.6)"])
+    assert isinstance(fig, Figure) and fig.axes[0].get_yscale() == "log"
+    with pytest.raises(ValueError, match="equal length"):
+        plots.error_norm_figure([run], [])

@@ -1,0 +1,50 @@
+"""``import omnitrack`` stays light: the heavy libraries load only where they are used."""
+import subprocess
+import sys
+
+
+def test_import_loads_numpy_only():
+    """A fresh ``import omnitrack`` loads no third-party package but numpy (scipy and numba come
+    with the first simulation; sympy, pandas, matplotlib only with the book layer)."""
+    code = ("import sys; before = set(sys.modules); import omnitrack; "
+            "print(sorted({m.split('.')[0] for m in set(sys.modules) - before} - set(sys.stdlib_module_names)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['numpy', 'omnitrack']", out
+
+
+def test_core_modules_import_no_book_layer_and_no_book_dependency():
+    """Walk every module of the core (omnitrack/*.py) and the core tests: none imports sympy,
+    pandas, matplotlib, ipywidgets or anything from omnitrack.book, at any level."""
+    import ast
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    forbidden = {"sympy", "pandas", "matplotlib", "ipywidgets"}
+    files = sorted((root / "omnitrack").glob("*.py")) + sorted((root / "tests" / "core").glob("*.py"))
+    assert len(files) > 15
+    offending = []
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [("." * node.level) + (node.module or "")]
+                if node.level and not node.module:  # "from . import x"
+                    names = ["." + alias.name for alias in node.names]
+            else:
+                continue
+            for name in names:
+                top = name.lstrip(".").split(".")[0]
+                if top in forbidden or name.startswith(("omnitrack.book", ".book")) or name == "omnitrack.book":
+                    offending.append(f"{path.relative_to(root)}: {name}")
+    assert offending == []
+
+
+def test_the_cli_is_core_and_runs_without_the_book_layer():
+    """``python -m omnitrack simulate`` works with the book layer unimportable."""
+    code = ("import sys; sys.modules['omnitrack.book'] = None; from omnitrack.cli import main; "
+            "raise SystemExit(main(['simulate', '--controller', 'bounded', '--gamma', '32,32,1.5', "
+            "'--q-initial', '101,-98,-2.21', '--dq-initial', '25,-15,20', '--t-final', '1']))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "ISI" in done.stdout

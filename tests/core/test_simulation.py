@@ -1,0 +1,448 @@
+"""The closed-loop simulator: accuracy of the indices, backends, batch mode, Lyapunov functions,
+convergence of the tracking error, failures and input checking."""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import simpson
+
+from omnitrack import (BatchResult, BoundedController, CallableReference, CylindricalController,
+                       HarmonicReference, PDPlusController, RobotParameters, SimulationError,
+                       SimulationResult, UnboundedController, mass_matrix, simulate,
+                       theorem1_condition, theorem2_condition)
+from section4 import SETUPS, TABLE2_CONTROLLERS, TABLE2_INITIAL
+from omnitrack.simulation import DEFAULT_ATOL, DEFAULT_RTOL
+
+INDICES = ("isi", "rmse_e", "rmse_de")
+
+
+def _table_runs():
+    """The set-ups of Table 1 (T = 120 s) and Table 2 (absolute reading of the initial data, T = 50 s)."""
+    runs = {key: (SETUPS[key].controller, SETUPS[key].q_initial, SETUPS[key].dq_initial,
+                  SETUPS[key].t_final) for key in ("fig5-7", "fig11-12")}
+    q0, dq0 = TABLE2_INITIAL
+    for name, controller in TABLE2_CONTROLLERS.items():
+        runs[f"table2-{name}"] = (controller, q0, dq0, 50.0)
+    return runs
+
+
+TABLE_RUNS = _table_runs()
+
+
+# ----------------------------------------------------------------------------- (a) accuracy
+@pytest.mark.parametrize("key", list(TABLE_RUNS))
+def test_indices_converged_at_default_tolerances(key):
+    """Independent computation: the same run at rtol = atol = 1e-12. ISI, RMSE(e) and RMSE(e') at
+    the defaults (1e-10) agree with it to at least 6 significant digits (relative difference
+    < 5e-7) -- the default accuracy requirement. Measured: about 9 digits or better."""
+    controller, q0, dq0, t_final = TABLE_RUNS[key]
+    default = simulate(controller, q0, dq0, t_final, n_points=0)
+    fine = simulate(controller, q0, dq0, t_final, n_points=0, rtol=1e-12, atol=1e-12)
+    assert (default.stats.rtol, default.stats.atol) == (DEFAULT_RTOL, DEFAULT_ATOL) == (1e-10, 1e-10)
+    for name in INDICES:
+        a, b = getattr(default, name), getattr(fine, name)
+        assert abs(a - b) < 5e-7 * abs(b), (name, a, b)
+    assert fine.stats.nfev > default.stats.nfev
+
+
+def test_indices_match_quadrature_of_dense_output(reference):
+    """Independent computation: ISI = int ||U||^2 and RMSE from Simpson's rule over the dense output
+    (U recomputed on the grid by the controller) agree with the integrated indices; the running
+    integrals end at the indices."""
+    setup = SETUPS["fig2-4"]
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, 10.0, n_points=20001, rtol=1e-12, atol=1e-12)
+    isi = simpson(np.sum(res.U**2, axis=1), x=res.t)
+    rmse_e = math.sqrt(simpson(np.sum(res.e**2, axis=1), x=res.t) / 10.0)
+    rmse_de = math.sqrt(simpson(np.sum(res.de**2, axis=1), x=res.t) / 10.0)
+    assert res.isi == pytest.approx(isi, rel=1e-8)
+    assert res.rmse_e == pytest.approx(rmse_e, rel=1e-8)
+    assert res.rmse_de == pytest.approx(rmse_de, rel=1e-8)
+    np.testing.assert_allclose(res.running[-1, :3], [res.isi, res.rmse_e**2 * 10, res.rmse_de**2 * 10], rtol=1e-13)
+    np.testing.assert_array_equal(res.running[0], 0.0)
+    assert res.isi_feedforward == pytest.approx(simpson(np.sum(res.controls.U_feedforward**2, axis=1), x=res.t), rel=1e-8)
+    assert res.isi_stabilizing == pytest.approx(simpson(np.sum(res.controls.U_stabilizing**2, axis=1), x=res.t), rel=1e-8)
+    # the cross term, which omnitrack.book.studies.energy reports as ISI minus the two integrated parts,
+    # equals 2 int U_ff . U_stab computed from the dense output
+    cross = 2.0 * simpson(np.sum(res.controls.U_feedforward * res.controls.U_stabilizing, axis=1), x=res.t)
+    assert res.isi - res.isi_feedforward - res.isi_stabilizing == pytest.approx(cross, abs=1e-8 * res.isi)
+
+
+# ----------------------------------------------------------------------------- (b) backends
+@pytest.mark.parametrize("key, t_final", [("fig2-4", 3.0), ("fig5-7", 3.0)])
+def test_compiled_path_agrees_with_scipy_path(reference, key, t_final):
+    """Independent computation: scipy's DOP853 on the same equations, through a CallableReference
+    wrapping HarmonicReference.paper().evaluate; ISI and final state agree to 1e-7 relative."""
+    setup = SETUPS[key]
+    compiled = simulate(setup.controller, setup.q_initial, setup.dq_initial, t_final, n_points=11)
+    scipy_run = simulate(setup.controller, setup.q_initial, setup.dq_initial, t_final, n_points=11,
+                         reference=CallableReference(reference.evaluate))
+    assert compiled.stats.backend == "compiled DOP853" and scipy_run.stats.backend == "scipy DOP853"
+    assert compiled.isi == pytest.approx(scipy_run.isi, rel=1e-7)
+    for name in ("rmse_e", "rmse_de"):
+        assert getattr(compiled, name) == pytest.approx(getattr(scipy_run, name), rel=1e-7)
+    scale = np.abs(scipy_run.q_final).max()
+    np.testing.assert_allclose(compiled.q_final, scipy_run.q_final, rtol=1e-7, atol=1e-7 * scale)
+    np.testing.assert_allclose(compiled.dq_final, scipy_run.dq_final, rtol=1e-7,
+                               atol=1e-7 * np.abs(scipy_run.dq_final).max())
+    np.testing.assert_allclose(compiled.q, scipy_run.q, rtol=1e-7, atol=1e-7 * scale)
+
+
+def test_scipy_path_batch_with_cylindrical_controller(reference):
+    """The scipy path runs a batch of cylindrical controllers (the reading of (4.10) is one branch
+    for the vectorized right-hand side) and agrees with the compiled path."""
+    ctrl = CylindricalController((32.0, 32.0, 1.5), third="sin_half")
+    q0 = np.array([[101.0, -98.0, -2.21], [21.0, 2.0, 0.0]])
+    compiled = simulate(ctrl, q0, (25.0, -15.0, 20.0), 1.0)
+    scipy_run = simulate(ctrl, q0, (25.0, -15.0, 20.0), 1.0, reference=CallableReference(reference.evaluate))
+    np.testing.assert_allclose(compiled.isi, scipy_run.isi, rtol=1e-7)
+    np.testing.assert_allclose(compiled.q_final, scipy_run.q_final, rtol=1e-7)
+    with pytest.raises(ValueError, match=r"same `third` reading"):
+        simulate([ctrl, CylindricalController((32.0, 32.0, 1.5), third="sin")], q0, (25.0, -15.0, 20.0), 1.0,
+                 reference=CallableReference(reference.evaluate))
+
+
+# ----------------------------------------------------------------------------- (c) batch mode
+def test_batch_equals_single_runs():
+    """Independent computation: each run of a compiled batch equals the same run made alone
+    (every trajectory has its own adaptive step), to rounding."""
+    setup = SETUPS["fig5-7"]
+    q0 = np.array([setup.q_initial, (51.0, -68.0, -2.21), (0.0, 0.0, 0.0)])
+    dq0 = np.array([setup.dq_initial, (25.0, -15.0, 20.0), (1.0, 2.0, 3.0)])
+    batch = simulate(setup.controller, q0, dq0, 20.0)
+    assert isinstance(batch, BatchResult) and len(batch) == 3 and batch.y is None
+    assert batch.ok.all() and batch.backend == "compiled DOP853"
+    for k in range(3):
+        single = simulate(setup.controller, q0[k], dq0[k], 20.0, n_points=0)
+        for name in INDICES + ("isi_feedforward", "isi_stabilizing", "t_settle"):
+            assert getattr(batch, name)[k] == pytest.approx(getattr(single, name), rel=1e-13)
+        for name in ("q_final", "dq_final", "e_final", "de_final"):
+            np.testing.assert_allclose(getattr(batch, name)[k], getattr(single, name), rtol=1e-13, atol=1e-12)
+        assert batch.nfev[k] == single.stats.nfev and batch.nsteps[k] == single.stats.nsteps
+
+
+def test_batch_broadcasts_and_returns_grid():
+    """q0 of shape (N, 3) with a (3,) dq0 is broadcast; a requested grid fills ``y`` per run."""
+    setup = SETUPS["fig2-4"]
+    q0 = np.array([setup.q_initial, (60.0, -60.0, 0.0)])
+    t_eval = np.linspace(0.0, 3.0, 7)
+    batch = simulate(setup.controller, q0, setup.dq_initial, 3.0, t_eval=t_eval)
+    assert batch.y.shape == (2, 7, 11)
+    np.testing.assert_array_equal(batch.dq_initial, [setup.dq_initial, setup.dq_initial])
+    single = simulate(setup.controller, q0[1], setup.dq_initial, 3.0, t_eval=t_eval)
+    np.testing.assert_allclose(batch.y[1, :, :3], single.q, rtol=1e-13, atol=1e-12)
+    np.testing.assert_allclose(batch.y[1, :, 6:], single.running, rtol=1e-13, atol=1e-12)
+
+
+def test_batch_with_per_run_params_and_controllers(params):
+    """Sequences of N params (a damping sweep) and of N controllers (a gain sweep) give each run
+    its own; each equals the single run with that params/controller."""
+    setup = SETUPS["fig5-7"]
+    dampings = [params, params.with_damping(30.0), params.with_damping(70.0)]
+    gains = [BoundedController((32.0, 32.0, 1.5)), BoundedController((10.0, 10.0, 1.0)),
+             BoundedController((50.0, 40.0, 3.0))]
+    q0 = np.tile(setup.q_initial, (3, 1))
+    batch = simulate(gains, q0, setup.dq_initial, 10.0, params=dampings)
+    assert batch.params == dampings and batch.controller == gains
+    for k in range(3):
+        single = simulate(gains[k], setup.q_initial, setup.dq_initial, 10.0, params=dampings[k], n_points=0)
+        assert batch.isi[k] == pytest.approx(single.isi, rel=1e-13)
+        np.testing.assert_allclose(batch.q_final[k], single.q_final, rtol=1e-13)
+    assert len(set(np.round(batch.isi, 3))) == 3  # the runs did differ
+
+
+def test_scipy_batch_agrees_with_single_runs(reference):
+    """The scipy batch shares one step sequence across runs, so it agrees with single runs to the
+    tolerance, not to rounding."""
+    wrapped = CallableReference(reference.evaluate)
+    setup = SETUPS["fig2-4"]
+    q0 = np.array([setup.q_initial, (30.0, 0.0, 1.0)])
+    batch = simulate(setup.controller, q0, setup.dq_initial, 1.0, reference=wrapped)
+    assert batch.backend == "scipy DOP853"
+    for k in range(2):
+        single = simulate(setup.controller, q0[k], setup.dq_initial, 1.0, reference=wrapped, n_points=0)
+        assert batch.isi[k] == pytest.approx(single.isi, rel=1e-8)
+        np.testing.assert_allclose(batch.q_final[k], single.q_final, rtol=1e-8)
+
+
+# ----------------------------------------------------------------------------- (d) Lyapunov functions
+def _kinetic_part(res):
+    return 0.5 * np.einsum("ni,nij,nj->n", res.de, mass_matrix(res.q[:, 2], res.params), res.de)
+
+
+def _check_non_increasing(V):
+    """V non-increasing up to 1e-9 of V(0) (dense-output interpolation); returns the worst rise / V(0)."""
+    rise = np.diff(V).max() / V[0]
+    assert rise <= 1e-9, rise
+    return rise
+
+
+def test_lyapunov_37_non_increasing_for_unbounded_controller():
+    """Theorem 1: (3.3) holds for the Figs 2-4 set-up, so V = 1/2 e'^T A(q3) e' + 1/2 sum gamma_j e_j^2
+    of (3.7) is non-increasing along the trajectory (checked on 20001 points of the dense output)."""
+    setup = SETUPS["fig2-4"]
+    assert theorem1_condition(setup.controller.mu).holds
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, setup.t_final, n_points=20001)
+    V = _kinetic_part(res) + 0.5 * np.sum(np.array(setup.controller.gamma) * res.e**2, axis=1)
+    _check_non_increasing(V)
+    assert V[-1] < 1e-15 * V[0]
+    # While V is not yet at rounding level it decreases strictly, relative to its current value.
+    alive = V[:-1] > 1e-8 * V[0]
+    assert np.all(np.diff(V)[alive] < 0)
+
+
+def test_lyapunov_320_non_increasing_for_bounded_controller_with_damping_70(params):
+    """Theorem 2: (3.19) holds with h = 70, so V = 1/2 e'^T A e' + sum gamma_j (e_j arctan e_j -
+    1/2 ln(1 + e_j^2)) of (3.20) is non-increasing along the Figs 5-7 trajectory."""
+    setup = SETUPS["fig5-7"]
+    damped = params.with_damping(70.0)
+    assert theorem2_condition(params=damped).holds
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, setup.t_final, params=damped, n_points=20001)
+    e = res.e
+    potential = np.sum(np.array(setup.controller.gamma) * (e * np.arctan(e) - 0.5 * np.log1p(e**2)), axis=1)
+    V = _kinetic_part(res) + potential
+    _check_non_increasing(V)
+    assert np.all(np.diff(V) < 0)
+    assert V[-1] < 0.1 * V[0]
+
+
+# ----------------------------------------------------------------------------- (e) convergence
+@pytest.mark.parametrize("key, e_bound, de_bound", [("fig2-4", 1e-9, 1e-8), ("fig5-7", 2e-3, 2e-3)])
+def test_tracking_error_goes_to_zero(key, e_bound, de_bound):
+    """Figs 2-4 (Theorem 1) and Figs 5-7 (bounded controller at h = 9): the error at T is small.
+    Measured: |e(50)| ~ 2e-12, |e'(50)| ~ 1e-11 (Figs 2-4); |e(120)| ~ 1.3e-4, |e'(120)| ~ 1.2e-4
+    (Figs 5-7). Bounds carry a margin of ~10x or more."""
+    setup = SETUPS[key]
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, setup.t_final, n_points=0)
+    assert np.abs(res.e_final).max() < e_bound
+    assert np.abs(res.de_final).max() < de_bound
+    assert np.isfinite(res.t_settle) and res.t_settle < setup.t_final
+    assert np.linalg.norm(res.e_final) < res.settle_tol
+
+
+def test_settling_time_is_last_step_time_above_tolerance():
+    """t_settle is the last integrator step time at which ||e|| >= settle_tol (as documented, it is
+    judged at step points, so the dense output may stay above the tolerance for part of the next
+    step). Checked on a dense grid; the compiled steps do not depend on the output grid.
+    Measured: t_settle = 14.2567 s, last grid time above 0.01 at 14.300 s (Figs 2-4 set-up)."""
+    setup = SETUPS["fig2-4"]
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, 30.0, n_points=6001)
+    t_s = res.t_settle
+    norms = np.linalg.norm(res.e, axis=1)
+    last_above = res.t[np.flatnonzero(norms >= res.settle_tol)[-1]]
+    assert t_s <= last_above < t_s + 0.2  # within the following step (steps here are < 0.2 s)
+    at = simulate(setup.controller, setup.q_initial, setup.dq_initial, 30.0, t_eval=[t_s])
+    assert np.linalg.norm(at.e[0]) >= res.settle_tol * (1 - 1e-9)
+    never = simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, n_points=0)
+    assert never.t_settle == math.inf
+    q0, dq0, _ = HarmonicReference.paper().evaluate(0.0)
+    on_track = simulate(setup.controller, q0, dq0, 1.0, n_points=0)
+    assert on_track.t_settle == 0.0 and np.abs(on_track.e_final).max() < 1e-9
+
+
+# ----------------------------------------------------------------------------- (f) failures
+def test_blowup_raises_with_what_and_when():
+    """A state beyond ``blowup`` raises SimulationError naming the bound and the time."""
+    setup = SETUPS["fig2-4"]
+    with pytest.raises(SimulationError, match=r"exceeded the blow-up bound `blowup` in magnitude at t = [0-9.e+-]+ s"):
+        simulate(setup.controller, setup.q_initial, setup.dq_initial, 5.0, blowup=10.0)
+
+
+def test_step_limit_raises_with_what_and_when():
+    """Huge gains make the loop stiff; with a short ``max_steps`` the step limit is reached."""
+    huge = UnboundedController((1e9, 1e9, 1e9), (1e9, 1e9, 1e9))
+    setup = SETUPS["fig2-4"]
+    with pytest.raises(SimulationError, match=r"the step limit `max_steps` was reached at t = [0-9.e+-]+ s"):
+        simulate(huge, setup.q_initial, setup.dq_initial, 5.0, max_steps=1000)
+
+
+@pytest.mark.parametrize("blowup, when", [(10.0, r"0"), (68.5, r"0\.0[0-9]+")])
+def test_scipy_path_blowup_raises(reference, blowup, when):
+    """The scipy path also stops at the bound: at once when the initial state is already beyond it,
+    later when the state grows past it (|q2| starts at 68 and peaks at 68.73 near t = 0.1 s)."""
+    setup = SETUPS["fig2-4"]
+    with pytest.raises(SimulationError, match=rf"blow-up bound `blowup` in magnitude at t = {when} s"):
+        simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, blowup=blowup,
+                 reference=CallableReference(reference.evaluate))
+    # the compiled path checks after each step, so it reports the end of the first step past the bound
+    with pytest.raises(SimulationError, match=r"blow-up bound `blowup` in magnitude at t = [0-9.e+-]+ s"):
+        simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, blowup=blowup)
+
+
+def test_batch_records_failures():
+    """on_failure='record': the failed run has its status, NaN indices and states past the
+    failure, and a message; the other runs are untouched. 'raise' names the run."""
+    setup = SETUPS["fig2-4"]
+    huge = UnboundedController((1e9, 1e9, 1e9), (1e9, 1e9, 1e9))
+    controllers = [setup.controller, huge, setup.controller]
+    q0 = np.tile(setup.q_initial, (3, 1))
+    batch = simulate(controllers, q0, setup.dq_initial, 2.0, max_steps=2000, on_failure="record", n_points=5)
+    np.testing.assert_array_equal(batch.ok, [True, False, True])
+    assert batch.status[1] == 4 and batch.t_end[1] < 2.0 and batch.t_end[0] == 2.0
+    assert batch.messages[0] == "ok" and batch.messages[2] == "ok"
+    assert batch.messages[1].startswith("the step limit `max_steps` was reached at t = ")
+    for name in INDICES + ("q_final", "e_final"):
+        assert np.all(np.isnan(getattr(batch, name)[1]))
+        assert np.all(np.isfinite(getattr(batch, name)[[0, 2]]))
+    assert np.all(np.isnan(batch.y[1, 1:])) and np.all(np.isfinite(batch.y[[0, 2]]))
+    assert batch.isi[0] == batch.isi[2]
+    assert not batch.settled[1]
+    with pytest.raises(SimulationError, match=r"run 1 of 3 .*1 runs failed.*`max_steps` was reached at t ="):
+        simulate(controllers, q0, setup.dq_initial, 2.0, max_steps=2000)
+
+
+def test_scipy_batch_records_failures_and_the_other_runs_go_on(reference):
+    """The scipy path (a CallableReference) keeps the step limit per run and isolates failures:
+    a run that needs too many steps, and one that blows up, fail alone; the others equal single
+    runs."""
+    wrapped = CallableReference(reference.evaluate)
+    setup = SETUPS["fig2-4"]
+    huge = UnboundedController((1e9, 1e9, 1e9), (1e9, 1e9, 1e9))
+    controllers = [setup.controller, huge, setup.controller, setup.controller]
+    q0 = np.array([setup.q_initial, setup.q_initial, (9990.0, 0.0, 0.0), (30.0, 0.0, 1.0)])
+    dq0 = np.array([setup.dq_initial, setup.dq_initial, (2000.0, 0.0, 0.0), setup.dq_initial])
+    batch = simulate(controllers, q0, dq0, 2.0, reference=wrapped, max_steps=400,
+                     blowup=1.01e4, on_failure="record", n_points=5)
+    assert batch.backend == "scipy DOP853"
+    np.testing.assert_array_equal(batch.status, [0, 4, 3, 0])
+    assert batch.messages[1].startswith("the step limit `max_steps` was reached at t = ")
+    assert batch.nsteps[1] == 400 and 0.0 < batch.t_end[1] < 2.0
+    # the third run starts 10 km off the ellipse, moving away at 2 km/s: x peaks at 10143.7 near
+    # t = 0.16 s (compiled path, 1 ms output), so it crosses 1.01e4 before that
+    assert batch.messages[2].startswith("the state exceeded the blow-up bound") and 0.0 < batch.t_end[2] < 0.161
+    crossing = simulate(setup.controller, q0[2], dq0[2], batch.t_end[2], reference=wrapped, n_points=0)
+    assert np.abs(np.hstack([crossing.q_final, crossing.dq_final])).max() == pytest.approx(1.01e4, rel=1e-7)
+    assert np.all(np.isnan(batch.y[1, 1:])) and np.all(np.isnan(batch.isi[[1, 2]]))
+    for k in (0, 3):
+        single = simulate(setup.controller, q0[k], dq0[k], 2.0, reference=wrapped, n_points=5)
+        assert batch.isi[k] == pytest.approx(single.isi, rel=1e-8)
+        np.testing.assert_allclose(batch.y[k, :, :6], np.hstack([single.q, single.dq]), rtol=1e-7, atol=1e-9)
+        assert batch.nsteps[k] < 400
+    with pytest.raises(SimulationError, match=r"`max_steps` was reached at t = "):
+        simulate(huge, setup.q_initial, setup.dq_initial, 2.0, reference=wrapped, max_steps=400)
+
+
+@pytest.mark.parametrize("path", ["compiled", "scipy"])
+def test_overflowing_run_fails_alone_with_a_status(reference, path):
+    """A run 1e160 m off the ellipse: its squared errors overflow at the first evaluation. Both
+    paths record a failure for it (the compiled one used to raise ZeroDivisionError from inside
+    its parallel loop, as a SystemError) and the other runs equal single runs."""
+    setup = SETUPS["fig2-4"]
+    extra = {} if path == "compiled" else dict(reference=CallableReference(reference.evaluate))
+    q0 = np.array([setup.q_initial, (1e160, 0.0, 0.0), (30.0, 0.0, 1.0)])
+    batch = simulate(setup.controller, q0, setup.dq_initial, 1.0, blowup=1e300, on_failure="record", **extra)
+    np.testing.assert_array_equal(batch.ok, [True, False, True])
+    assert batch.messages[1].startswith("the step size fell below 10 ulp of t")
+    for k in (0, 2):
+        single = simulate(setup.controller, q0[k], setup.dq_initial, 1.0, n_points=0, **extra)
+        assert batch.isi[k] == pytest.approx(single.isi, rel=1e-8)
+    with pytest.raises(SimulationError, match="the step size fell below 10 ulp of t"):
+        simulate(setup.controller, q0[1], setup.dq_initial, 1.0, blowup=1e300, **extra)
+
+
+def test_single_run_always_raises():
+    """A single run raises even with on_failure='record'."""
+    setup = SETUPS["fig2-4"]
+    with pytest.raises(SimulationError):
+        simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, blowup=10.0, on_failure="record")
+
+
+# ----------------------------------------------------------------------------- (g) bad inputs
+CTRL = BoundedController((32.0, 32.0, 1.5))
+Q0, DQ0 = (101.0, -98.0, -2.21), (25.0, -15.0, 20.0)
+BAD_INPUTS = [
+    (dict(t_final=0.0), ValueError, r"`t_final` must be positive"),
+    (dict(t_final=-1.0), ValueError, r"`t_final` must be positive"),
+    (dict(t_final=math.nan), ValueError, r"`t_final` must be finite"),
+    (dict(t_final=None), TypeError, r"`t_final` must be a real number"),
+    (dict(q_initial=(1.0, math.nan, 0.0)), ValueError, r"`q_initial` must be finite"),
+    (dict(dq_initial=(1.0, 0.0, math.inf)), ValueError, r"`dq_initial` must be finite"),
+    (dict(q_initial=(1.0, 2.0)), ValueError, r"`q_initial` must have shape \(3,\) or \(N, 3\)"),
+    (dict(dq_initial=np.zeros((2, 2))), ValueError, r"`dq_initial` must have shape"),
+    (dict(q_initial=np.zeros((0, 3))), ValueError, r"`q_initial` must have shape"),
+    (dict(q_initial=np.zeros((2, 3, 3))), ValueError, r"`q_initial` must have shape"),
+    (dict(q_initial=np.zeros((2, 3)), dq_initial=np.zeros((3, 3))), ValueError, r"`q_initial` and `dq_initial` have incompatible batch shapes"),
+    (dict(t_eval=[0.0, 5.0, 11.0]), ValueError, r"Values in `t_eval` are not within \[0, `t_final`\]"),
+    (dict(t_eval=[-1.0, 5.0]), ValueError, r"Values in `t_eval` are not within"),
+    (dict(t_eval=[0.0, 5.0, 2.0]), ValueError, r"Values in `t_eval` must be sorted"),
+    (dict(t_eval=[[0.0, 1.0]]), ValueError, r"`t_eval` must be one-dimensional"),
+    (dict(t_eval=[0.0, math.nan]), ValueError, r"`t_eval` must be finite"),
+    (dict(t_eval=[0.0, 1.0], n_points=5), ValueError, r"either `t_eval` or `n_points`"),
+    (dict(n_points=-1), ValueError, r"`n_points` must be a non-negative integer"),
+    (dict(n_points=2.5), ValueError, r"`n_points`"),
+    (dict(n_points=True), ValueError, r"`n_points`"),
+    (dict(rtol=1e-15), ValueError, r"`rtol` must be at least 100 \* machine epsilon"),
+    (dict(rtol=0.0), ValueError, r"`rtol` must be positive"),
+    (dict(atol=-1e-10), ValueError, r"`atol` must be positive"),
+    (dict(atol=math.nan), ValueError, r"`atol` must be finite"),
+    (dict(max_step=0.0), ValueError, r"`max_step` must be positive"),
+    (dict(max_step=math.nan), ValueError, r"`max_step` must be finite"),
+    (dict(max_step=-math.inf), ValueError, r"`max_step` must be finite"),
+    (dict(settle_tol=0.0), ValueError, r"`settle_tol` must be positive"),
+    (dict(blowup=-1.0), ValueError, r"`blowup` must be positive"),
+    (dict(max_steps=0), ValueError, r"`max_steps` must be a positive integer"),
+    (dict(max_steps=10.5), ValueError, r"`max_steps`"),
+    (dict(max_steps=True), ValueError, r"`max_steps`"),
+    (dict(on_failure="ignore"), ValueError, r"`on_failure` must be 'raise' or 'record'"),
+    (dict(params="paper"), TypeError, r"`params` must be a RobotParameters or a sequence"),
+    (dict(params=[RobotParameters.paper()]), ValueError, r"a sequence of `params` needs q_initial of shape \(N, 3\)"),
+    (dict(controller=[CTRL]), ValueError, r"a sequence of controllers needs q_initial of shape \(N, 3\)"),
+    (dict(controller="bounded"), TypeError, r"`controller` must be a BuiltinController or a sequence"),
+    (dict(reference=lambda t: t), TypeError, r"`reference` must be a HarmonicReference or a CallableReference"),
+]
+
+
+@pytest.mark.parametrize("change, error, match", BAD_INPUTS,
+                         ids=[f"{next(iter(c))}-{i}" for i, (c, _, _) in enumerate(BAD_INPUTS)])
+def test_bad_inputs_name_the_argument(change, error, match):
+    """Each bad argument raises ValueError/TypeError whose message names it in backticks."""
+    kwargs = dict(controller=CTRL, q_initial=Q0, dq_initial=DQ0, t_final=10.0)
+    kwargs.update(change)
+    with pytest.raises(error, match=match):
+        simulate(kwargs.pop("controller"), kwargs.pop("q_initial"), kwargs.pop("dq_initial"), kwargs.pop("t_final"), **kwargs)
+
+
+@pytest.mark.parametrize("change, match", [
+    (dict(params=[RobotParameters.paper()] * 2), r"`params` has 2 entries but there are 3 initial conditions"),
+    (dict(controller=[CTRL] * 4), r"`controller` has 4 entries but there are 3 initial conditions"),
+    (dict(controller=[CTRL, PDPlusController((1, 1, 1)), CTRL]), r"all entries of `controller` must be of one controller type"),
+])
+def test_mismatched_sequences_raise(change, match):
+    """Per-run sequences must have one entry per initial condition, and controllers one type."""
+    kwargs = dict(controller=CTRL, params=None)
+    kwargs.update(change)
+    with pytest.raises(ValueError, match=match):
+        simulate(kwargs["controller"], np.tile(Q0, (3, 1)), DQ0, 1.0, params=kwargs["params"])
+    with pytest.raises(TypeError, match=r"every entry of `params` must be a RobotParameters"):
+        simulate(CTRL, np.tile(Q0, (3, 1)), DQ0, 1.0, params=[RobotParameters.paper(), None, None])
+
+
+# ----------------------------------------------------------------------------- (h) records
+def test_result_records_what_it_ran_with(params, reference):
+    """The result records params, controller, reference, solver statistics and t_settle."""
+    damped = params.with_damping(30.0)
+    res = simulate(CTRL, Q0, DQ0, 5.0, params=damped, n_points=51)
+    assert isinstance(res, SimulationResult)
+    assert res.params is damped and res.controller is CTRL and res.reference == reference
+    assert res.stats.backend == "compiled DOP853" and res.stats.nfev > 0 and res.stats.nsteps > 0
+    assert res.stats.nrejected >= 0 and (res.stats.rtol, res.stats.atol) == (DEFAULT_RTOL, DEFAULT_ATOL)
+    assert "successfully" in res.stats.message
+    assert res.t_final == 5.0 and res.t.shape == (51,) and res.t[-1] == 5.0
+    assert res.q.shape == res.dq.shape == res.e.shape == res.de.shape == res.U.shape == (51, 3)
+    assert res.running.shape == (51, 5)
+    assert isinstance(res.t_settle, float) and res.settle_tol == 0.01
+    np.testing.assert_array_equal(res.q[-1], res.q_final)
+    np.testing.assert_array_equal(res.q[0], Q0)
+    summary = res.summary()
+    assert summary["controller"]["controller"] == "bounded" and summary["h"] == pytest.approx(30.0)
+    assert summary["isi"] == res.isi and summary["solver"]["nfev"] == res.stats.nfev
+    default = simulate(CTRL, Q0, DQ0, 1.0)
+    assert default.t.shape == (2001,) and default.params == RobotParameters.paper()
+
+
+def test_batch_records_what_it_ran_with():
+    """A batch records the tolerances, backend, per-run statistics and what it ran with."""
+    batch = simulate(CTRL, np.tile(Q0, (2, 1)), DQ0, 1.0, rtol=1e-9, atol=1e-9)
+    assert batch.rtol == 1e-9 and batch.atol == 1e-9 and batch.controller is CTRL
+    assert batch.params == RobotParameters.paper() and batch.reference == HarmonicReference.paper()
+    assert np.all(batch.nfev > 0) and np.all(batch.nsteps > 0) and batch.t.shape == (0,)
+    assert batch.t_final == 1.0 and batch.t_settle.shape == (2,)
