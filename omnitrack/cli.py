@@ -64,7 +64,7 @@ PROG = "omnitrack"
 
 # Taken from the controllers module, so the choices and the default never drift from it.
 _CONTROLLER_NAMES = tuple(_controllers.CONTROLLERS)
-_THIRD_READINGS = tuple(_controllers._THIRD_READINGS)
+_THIRD_READINGS = tuple(_controllers.THIRD_READINGS)
 _THIRD_DEFAULT = _controllers.CylindricalController.third
 
 # Package argument names (as they appear in backticks in its error messages) -> CLI options.

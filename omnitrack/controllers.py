@@ -233,7 +233,8 @@ class PDPlusController(_PositionFeedbackController):
     equation: ClassVar[str] = "(4.7)"
 
 
-_THIRD_READINGS = {"sin": _kernels.CYL_SIN, "sin_half": _kernels.CYL_SIN_HALF,
+#: The readings of the garbled angle term of (4.10) that :class:`CylindricalController` offers.
+THIRD_READINGS = {"sin": _kernels.CYL_SIN, "sin_half": _kernels.CYL_SIN_HALF,
                    "two_sin_half": _kernels.CYL_TWO_SIN_HALF}
 
 
@@ -263,11 +264,11 @@ class CylindricalController(BuiltinController):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gamma", vector3(self.gamma, "gamma", positive=True))
-        if self.third not in _THIRD_READINGS:
-            raise ValueError(f"`third` must be one of {sorted(_THIRD_READINGS)}, got {self.third!r}.")
+        if self.third not in THIRD_READINGS:
+            raise ValueError(f"`third` must be one of {sorted(THIRD_READINGS)}, got {self.third!r}.")
 
     def gains_vector(self) -> np.ndarray:
-        return np.array(self.gamma + (0.0, 0.0, 0.0, float(_THIRD_READINGS[self.third])))
+        return np.array(self.gamma + (0.0, 0.0, 0.0, float(THIRD_READINGS[self.third])))
 
 
 CONTROLLERS = {cls.name: cls for cls in (UnboundedController, BoundedController, PDPlusController,

@@ -75,7 +75,7 @@ def _proof_claim(kind: str) -> Claim:
                      + "; (3.3) must read h + μj > ε (strict) and (3.14) ≤ 0, not < 0.")
     # the dampings that make (3.24) negative semidefinite, against those that satisfy (3.19)
     nsd = lyapunov.theorem2_damping_set()
-    condition = sp.solveset(lyapunov.condition_expression(2) >= 0, lyapunov._h, domain=sp.S.Reals)
+    condition = sp.solveset(lyapunov.condition_expression(2) >= 0, lyapunov.SYMBOLS["h"], domain=sp.S.Reals)
     exact = nsd == condition
     where = (f"h ≥ {sp.sstr(nsd.inf)}".replace("*", "").replace("epsilon", "ε")
              if isinstance(nsd, sp.Interval) and nsd.sup == sp.oo else sp.sstr(nsd))

@@ -39,7 +39,7 @@ from ..parameters import RobotParameters
 from ..reference import HarmonicReference
 from ..simulation import SimulationResult, simulate
 
-__all__ = ["FigureSpec", "FIGURES", "FIGURE_TIME_STEP", "TICK_STEPS", "figure_simulations",
+__all__ = ["FigureSpec", "FIGURES", "figure_spec", "FIGURE_TIME_STEP", "TICK_STEPS", "figure_simulations",
            "figure_result", "window_mask", "Extent", "path_extent", "angle_extent",
            "limits_at_step", "AxisComparison", "compare_axis", "axes_comparison",
            "angle_window_comparison", "initial_condition_candidates",
@@ -168,7 +168,14 @@ def figure_simulations(keys: Iterable[str] | None = None, *,
     return {k: SETUPS[k].simulate(t_eval=_grid(SETUPS[k].t_final, time_step)) for k in keys}
 
 
-def _spec(number) -> FigureSpec:
+def figure_spec(number) -> FigureSpec:
+    """The :class:`FigureSpec` of the paper's figure ``number`` (2 to 12); any other value is refused.
+
+    Examples
+    --------
+    >>> figure_spec(5).setup
+    'fig5-7'
+    """
     if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in FIGURES:
         raise ValueError(f"`number` must be a figure number of the paper, 2 to 12, got {number!r}.")
     return FIGURES[int(number)]
@@ -182,7 +189,7 @@ def figure_result(number: int, results: Mapping[str, SimulationResult]) -> Simul
     >>> figure_result(12, {"fig11-12": "the run"})
     'the run'
     """
-    spec = _spec(number)
+    spec = figure_spec(number)
     if spec.setup not in results:
         raise ValueError(f"`results` has no run {spec.setup!r}, which Fig. {spec.number} shows.")
     return results[spec.setup]
@@ -439,7 +446,7 @@ def axes_comparison(results: Mapping[str, SimulationResult] | None = None,
     """
     numbers = [n for n in FIGURES if FIGURES[n].key in FIGURE_AXES]
     if figures is not None:
-        wanted = [int(_spec(n).number) for n in figures]
+        wanted = [int(figure_spec(n).number) for n in figures]
         missing = [n for n in wanted if n not in numbers]
         if missing:
             raise ValueError(f"`figures` {missing} have no surviving ticks; figures with ticks: {numbers}.")
@@ -474,7 +481,7 @@ def angle_window_comparison(result: SimulationResult, windows: Iterable[tuple],
     >>> table[["window", "our limits", "verdict"]].values.tolist()[1]
     ['0 .. 6 s', '-10 .. 70', 'fits']
     """
-    spec = _spec(figure)
+    spec = figure_spec(figure)
     if spec.kind != "angle" or spec.key not in FIGURE_AXES:
         raise ValueError(f"`figure` must be an angle figure with surviving ticks (3, 6, 9), got {figure!r}.")
     rows = []

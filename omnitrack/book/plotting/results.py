@@ -285,7 +285,7 @@ def paper_figure(number: int, results: Mapping[str, object], *, title: bool = Fa
     >>> paper_figure(3, runs, title=True).get_suptitle()
     'Fig. 3. Platform angle q3 against time, controller (3.1)-(3.2)'
     """
-    spec = _figure_runs.FIGURES[_figure_runs._spec(number).number]
+    spec = _figure_runs.figure_spec(number)
     result = _figure_runs.figure_result(number, results)
     text = f"Fig. {spec.number}. {_KIND_TITLE[spec.kind]}, controller {spec.controller}" if title else None
     steps = _figure_runs.TICK_STEPS.get(spec.key)
