@@ -342,7 +342,14 @@ def _run_simulate(args) -> int:
 # --------------------------------------------------------------------------- reproduce
 def _run_reproduce(args) -> int:
     import importlib
+    import importlib.util
 
+    # The book layer's dependencies, checked before any work (export imports some of them lazily).
+    missing = [name for name in ("pandas", "matplotlib") if importlib.util.find_spec(name) is None]
+    if missing:
+        print(f"{PROG}: error: reproduce needs the missing module {missing[0]!r} "
+              f"(install omnitrack[book])", file=sys.stderr)
+        return 1
     try:
         reproduce = importlib.import_module(f"{__package__}.book.export")
     except ModuleNotFoundError as exc:

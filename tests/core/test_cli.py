@@ -150,6 +150,16 @@ def test_reproduce_not_available(capsys, monkeypatch):
     assert err.strip() == "omnitrack: error: reproduce is not available in this installation"
 
 
+def test_reproduce_without_the_book_extra(capsys, monkeypatch):
+    """Without pandas/matplotlib, reproduce says what to install before doing any work."""
+    import importlib.util
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    code, out, err = run(capsys, ["reproduce", "--out", "somewhere"])
+    assert code == 1 and out == ""
+    assert err.strip() == "omnitrack: error: reproduce needs the missing module 'matplotlib' (install omnitrack[book])"
+
+
 @pytest.mark.parametrize("quiet", [False, True])
 def test_reproduce_calls_run(capsys, monkeypatch, tmp_path, quiet):
     calls = []
