@@ -4,8 +4,8 @@ its four tracking controllers, their conditions and a fast closed-loop simulator
 Importing omnitrack loads numpy only; scipy and numba are loaded by the first simulation.
 """
 from .conditions import ConditionReport, theorem1_condition, theorem2_condition
-from .controllers import (CONTROLLERS, BoundedController, BuiltinController, ControlParts,
-                          CylindricalController, PDPlusController, UnboundedController, feedforward_at,
+from .controllers import (CONTROLLERS, BoundedController, BuiltinController, ComputedTorqueController,
+                          ControlParts, CylindricalController, PDPlusController, UnboundedController, feedforward_at,
                           make_controller)
 from .model import (forward_dynamics, gyro_damping_matrix, input_matrix, input_matrix_inverse,
                     kinetic_energy, mass_matrix, wheel_rate_matrix)
@@ -19,6 +19,7 @@ __all__ = [
     "mass_matrix", "gyro_damping_matrix", "input_matrix", "input_matrix_inverse", "wheel_rate_matrix",
     "forward_dynamics", "kinetic_energy", "WheelLevelModel",
     "UnboundedController", "BoundedController", "PDPlusController", "CylindricalController",
+    "ComputedTorqueController",
     "BuiltinController", "ControlParts", "CONTROLLERS", "make_controller", "feedforward_at",
     "ConditionReport", "theorem1_condition", "theorem2_condition",
     "simulate", "SimulationResult", "BatchResult", "SolverStats", "SimulationError",

@@ -267,3 +267,36 @@ def integrate_batch(Y, t0, tf, rtol, atol, max_step, t_eval, Y_eval, PAR, ref, k
     for k in numba.prange(Y.shape[0]):
         integrate_one(Y[k], t0, tf, rtol, atol, max_step, t_eval, Y_eval[k], PAR[k], ref, kind,
                       GAINS[k], settle_tol, max_steps, blowup, STATS[k])
+
+
+def _drop_cache_of_older_kernels() -> None:
+    """Forget the cached machine code when ``_kernels.py`` has changed since it was compiled.
+
+    numba's cache checks the time stamp of the file that defines each compiled function (this
+    one), not of the files it calls into, so an edit of ``_kernels.py`` alone would otherwise
+    keep running the old kernels. The hash of ``_kernels.py`` is kept beside the cache; when it
+    differs, the caches of this module's functions are flushed and they compile afresh.
+    """
+    import hashlib
+    import pathlib
+
+    digest = hashlib.sha256(pathlib.Path(_kernels.__file__).read_bytes()).hexdigest()
+    dispatchers = [f for f in (_rhs, _error_norm, _error_norm_of_e, integrate_one, integrate_batch)
+                   if getattr(f, "_cache", None) is not None and f._cache.cache_path]
+    if not dispatchers:
+        return
+    stamp = pathlib.Path(dispatchers[0]._cache.cache_path) / "omnitrack-kernels.sha256"
+    try:
+        if stamp.read_text() == digest:
+            return
+    except OSError:
+        pass
+    for f in dispatchers:
+        f._cache.flush()
+    try:
+        stamp.write_text(digest)
+    except OSError:
+        pass
+
+
+_drop_cache_of_older_kernels()

@@ -20,6 +20,7 @@ UNBOUNDED = 0
 BOUNDED = 1
 PDPLUS = 2
 CYLINDRICAL = 3
+COMPUTED_TORQUE = 4
 
 # Readings of the garbled third component of (4.10), shared with ``controllers.py``.
 CYL_SIN = 0        # -gamma3 sin(e3)
@@ -142,6 +143,24 @@ def stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains):
             -g3 * third_cylindrical(e3, int(gains[6])))
 
 
+def stabilizing_forces(kind, q3, dq1, dq2, dq3, r1, r2, r3, e1, e2, e3, de1, de2, de3, gains, model):
+    """Velocity terms U1 and position terms U2 of every built-in controller.
+
+    For the paper's four controllers these are :func:`stabilizing_terms`. For computed torque
+    (feedback linearization), ``U0 + U1 + U2 = A(q3) (q0'' - Kd e' - Kp e) + B(q3, q3') q'`` with
+    ``Kp = gains[0:3]``, ``Kd = gains[3:6]`` and the controller's parameters ``model``: with
+    ``U0`` the feedforward (3.2), ``U1 = -A Kd e' + B(q3, q3') q' - B(q3, q30') q0'`` and
+    ``U2 = -A Kp e``, so that ``e'' + Kd e' + Kp e = 0`` when the model is the plant.
+    """
+    if kind == COMPUTED_TORQUE:
+        v1, v2, v3 = mass_matrix_times(q3, -gains[3] * de1, -gains[4] * de2, -gains[5] * de3, model)
+        b1, b2, b3 = gyro_damping_times(q3, dq3, dq1, dq2, dq3, model)
+        f1, f2, f3 = gyro_damping_times(q3, r3[1], r1[1], r2[1], r3[1], model)
+        p1, p2, p3 = mass_matrix_times(q3, -gains[0] * e1, -gains[1] * e2, -gains[2] * e3, model)
+        return v1 + b1 - f1, v2 + b2 - f2, v3 + b3 - f3, p1, p2, p3
+    return stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains)
+
+
 def input_force(q3, u1, u2, u3, a):
     """``P(q3) U``: the generalized force of the wheel inputs, Eq. (2.6)."""
     third = 2.0 * np.pi / 3.0
@@ -162,7 +181,7 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
     ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2``. ``loop`` holds the plant's
     parameters, the controller's and the input bound (see the module docstring); with the
     controller's parameters equal to the plant's and no bound this is exactly (2.6) under
-    (3.1)/(3.16)/(4.7)/(4.9). Under a bound, ISI integrates the applied (saturated) inputs.
+    (3.1)/(3.16)/(4.7)/(4.9) or computed torque. Under a bound, ISI integrates the applied (saturated) inputs.
     Returns the eleven derivatives.
     """
     e1 = q1 - r1[0]
@@ -176,7 +195,8 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
     bound = loop[14]
     a = plant[6]
     f01, f02, f03 = feedforward(q3, r1, r2, r3, model)
-    u11, u12, u13, u21, u22, u23 = stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains)
+    u11, u12, u13, u21, u22, u23 = stabilizing_forces(kind, q3, dq1, dq2, dq3, r1, r2, r3,
+                                                      e1, e2, e3, de1, de2, de3, gains, model)
     s1 = u11 + u21
     s2 = u12 + u22
     s3 = u13 + u23
@@ -203,4 +223,4 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
 
 KERNELS = (displaced_mass_terms, solve_mass_matrix, mass_matrix_times, gyro_damping_times,
            inverse_input, inverse_input_norm2, _harmonic_component, harmonic_reference, feedforward, third_cylindrical,
-           stabilizing_terms, input_force, saturate, closed_loop_derivative)
+           stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative)

@@ -68,7 +68,7 @@ _THIRD_READINGS = tuple(_controllers.THIRD_READINGS)
 _THIRD_DEFAULT = _controllers.CylindricalController.third
 
 # Package argument names (as they appear in backticks in its error messages) -> CLI options.
-_OPTION_OF = {"gamma": "--gamma", "mu": "--mu", "q_initial": "--q-initial", "dq_initial": "--dq-initial",
+_OPTION_OF = {"gamma": "--gamma", "mu": "--mu", "kp": "--gamma", "kd": "--mu", "q_initial": "--q-initial", "dq_initial": "--dq-initial",
               "t_final": "--t-final", "h": "--h", "rtol": "--rtol", "atol": "--atol",
               "third": "--third", "max_steps": "--max-steps"}
 
@@ -196,11 +196,13 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Vectors are three comma-separated numbers, e.g. --q-initial 101,-98,-2.21.")
     sim.add_argument("--controller", required=True, metavar="{" + ",".join(_CONTROLLER_NAMES) + "}",
                      help="the controller: unbounded (3.1)-(3.2), bounded (3.16)-(3.17), "
-                          "pdplus (4.7), cylindrical (4.9)-(4.10)")
+                          "pdplus (4.7), cylindrical (4.9)-(4.10), computed_torque (feedback "
+                          "linearization, --gamma = Kp, --mu = Kd)")
     sim.add_argument("--gamma", required=True, metavar="G1,G2,G3",
                      help="position gains, each > 0")
     sim.add_argument("--mu", metavar="M1,M2,M3",
-                     help="velocity gains, each >= 0 (required by, and only by, unbounded)")
+                     help="velocity gains, each >= 0 (required by, and only by, unbounded and "
+                          "computed_torque)")
     sim.add_argument("--q-initial", required=True, metavar="X,Y,PSI",
                      help="initial configuration q(0): m, m, rad")
     sim.add_argument("--dq-initial", required=True, metavar="VX,VY,W",
@@ -234,9 +236,9 @@ def _simulate_inputs(args) -> dict:
         raise UsageError(f"--controller must be one of {', '.join(_CONTROLLER_NAMES)}, "
                          f"got {args.controller!r}")
     gamma = _triple(args.gamma, "gamma", positive=True)
-    if name == "unbounded":
+    if name in ("unbounded", "computed_torque"):
         if args.mu is None:
-            raise UsageError("--mu is required by --controller unbounded "
+            raise UsageError(f"--mu is required by --controller {name} "
                              "(three comma-separated velocity gains >= 0)")
         mu = _triple(args.mu, "mu", nonnegative=True)
     else:
@@ -285,9 +287,7 @@ def _vector_text(values) -> str:
 
 def _readable_summary(summary: dict, inputs: dict) -> str:
     ctrl = summary["controller"]
-    gains = f"gamma = {_vector_text(ctrl['gamma'])}"
-    if "mu" in ctrl:
-        gains += f", mu = {_vector_text(ctrl['mu'])}"
+    gains = ", ".join(f"{key} = {_vector_text(ctrl[key])}" for key in ("gamma", "mu", "kp", "kd") if key in ctrl)
     if "third" in ctrl:
         gains += f", third = {ctrl['third']}"
     solver = summary["solver"]

@@ -35,7 +35,7 @@ from ._validation import vector3
 from .parameters import RobotParameters
 
 __all__ = ["ControlParts", "BuiltinController", "UnboundedController", "BoundedController",
-           "PDPlusController", "CylindricalController", "CONTROLLERS", "make_controller",
+           "PDPlusController", "CylindricalController", "ComputedTorqueController", "CONTROLLERS", "make_controller",
            "feedforward_at"]
 
 
@@ -145,8 +145,10 @@ class BuiltinController:
         U0 = _kernels.feedforward(q[..., 2], *_kernels.axis_triples(q0, dq0, ddq0), params.kernel_vector())
         e = q - q0
         de = dq - dq0
-        terms = _kernels.stabilizing_terms(self.kind, e[..., 0], e[..., 1], e[..., 2],
-                                           de[..., 0], de[..., 1], de[..., 2], self.gains_vector())
+        terms = _kernels.stabilizing_forces(self.kind, q[..., 2], dq[..., 0], dq[..., 1], dq[..., 2],
+                                            *_kernels.axis_triples(q0, dq0, ddq0),
+                                            e[..., 0], e[..., 1], e[..., 2], de[..., 0], de[..., 1], de[..., 2],
+                                            self.gains_vector(), params.kernel_vector())
         shape = np.broadcast_shapes(q.shape, q0.shape)
 
         def stack(values):
@@ -271,22 +273,67 @@ class CylindricalController(BuiltinController):
         return np.array(self.gamma + (0.0, 0.0, 0.0, float(THIRD_READINGS[self.third])))
 
 
+@dataclasses.dataclass(frozen=True)
+class ComputedTorqueController(BuiltinController):
+    r"""Computed torque (feedback linearization), the textbook baseline:
+    :math:`U = P^{-1}(q_3)\,[A(q_3)(\ddot q^{(0)} - K_d\dot e - K_p e) + B(q_3, \dot q_3)\,\dot q]`.
+
+    It cancels the model (2.6) exactly, so that with the controller's parameters equal to the
+    plant's and no input bound every error component obeys the linear equation
+    :math:`\ddot e_j + K_{d,j}\dot e_j + K_{p,j} e_j = 0`. Unlike the paper's controllers it
+    needs the full state and the model's :math:`B` at the actual angular rate.
+
+    Parameters
+    ----------
+    kp : sequence of 3 positive floats
+        Stiffness of the error equation, 1/s².
+    kd : sequence of 3 non-negative floats
+        Damping of the error equation, 1/s (critical damping: :math:`K_d = 2\sqrt{K_p}`).
+
+    Examples
+    --------
+    >>> from omnitrack import RobotParameters, HarmonicReference
+    >>> ctrl = ComputedTorqueController(kp=(4, 4, 4), kd=(4, 4, 4))
+    >>> ref, p = HarmonicReference.paper(), RobotParameters.paper()
+    >>> q0, dq0, _ = ref.evaluate(0.0)
+    >>> bool(np.allclose(ctrl.parts(0.0, q0, dq0, p, ref).stabilizing, 0.0))  # on the reference
+    True
+    """
+
+    kp: tuple
+    kd: tuple
+    name: ClassVar[str] = "computed_torque"
+    kind: ClassVar[int] = _kernels.COMPUTED_TORQUE
+    equation: ClassVar[str] = "(feedback linearization)"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kp", vector3(self.kp, "kp", positive=True))
+        object.__setattr__(self, "kd", vector3(self.kd, "kd", nonnegative=True))
+
+    def gains_vector(self) -> np.ndarray:
+        return np.array(self.kp + self.kd + (0.0,))
+
+
 CONTROLLERS = {cls.name: cls for cls in (UnboundedController, BoundedController, PDPlusController,
-                                         CylindricalController)}
+                                         CylindricalController, ComputedTorqueController)}
 
 
 def make_controller(name: str, gamma, mu=None, **options):
-    """Build a controller by its name (``unbounded``, ``bounded``, ``pdplus``, ``cylindrical``).
+    """Build a controller by its name (``unbounded``, ``bounded``, ``pdplus``, ``cylindrical``,
+    ``computed_torque``).
 
-    ``mu`` is required by ``unbounded`` and refused by the others.
+    ``gamma`` are the position gains (:math:`K_p` for ``computed_torque``) and ``mu`` the velocity
+    gains (:math:`K_d`), which ``unbounded`` and ``computed_torque`` require and the others refuse.
     """
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}.")
-    if name == "unbounded":
+    if name in ("unbounded", "computed_torque"):
         if mu is None:
-            raise ValueError("the `unbounded` controller needs velocity gains `mu`.")
+            raise ValueError(f"the `{name}` controller needs velocity gains `mu`.")
         if options:
-            raise ValueError(f"the `unbounded` controller takes no options, got {sorted(options)}.")
+            raise ValueError(f"the `{name}` controller takes no options, got {sorted(options)}.")
+        if name == "computed_torque":
+            return ComputedTorqueController(kp=gamma, kd=mu)
         return UnboundedController(gamma=gamma, mu=mu)
     if mu is not None:
         raise ValueError(f"the `{name}` controller has no velocity gains; `mu` must not be given.")

@@ -271,8 +271,22 @@ def _check_limits(input_limit, n, batch):
 
 
 def _check_controllers(controller, n):
-    from .controllers import BuiltinController
+    from .controllers import CONTROLLERS, BuiltinController
     items, many = _as_list(controller, n, "controller", (BuiltinController,))
+    builtin = tuple(CONTROLLERS.values())
+    for c in items:
+        # The integrators run the law that `kind` names, never a subclass's Python methods: a
+        # subclass that changes the law, or names a kind of its own, would be silently replaced.
+        base = next((b for b in type(c).__mro__ if b in builtin), None)
+        changed = [m for m in ("parts", "__call__", "gains_vector")
+                   if base is not None and getattr(type(c), m) is not getattr(base, m)]
+        if base is None or changed or type(c).kind != base.kind:
+            what = (f"overrides {', '.join(changed)} of {base.__name__}" if changed
+                    else f"is not one of the built-in controllers ({', '.join(b.__name__ for b in builtin)})"
+                    if base is None else f"changes the kind of {base.__name__}")
+            raise TypeError(f"`controller` {type(c).__name__} {what}; simulate integrates only the built-in "
+                            "laws, exactly as written, and would not run a changed one. Pass a built-in "
+                            "controller (a subclass may add methods, not change the law).")
     kinds = {type(c) for c in items}
     if len(kinds) > 1:
         raise ValueError("all entries of `controller` must be of one controller type, got "

@@ -145,7 +145,7 @@ def test_callable_reference_gives_same_control(params, reference):
 # ----------------------------------------------------------------------------- make_controller
 def test_make_controller_builds_each():
     """make_controller returns the class of CONTROLLERS for each name."""
-    assert set(CONTROLLERS) == {"unbounded", "bounded", "pdplus", "cylindrical"}
+    assert set(CONTROLLERS) == {"unbounded", "bounded", "pdplus", "cylindrical", "computed_torque"}
     assert make_controller("unbounded", GAMMA, MU) == UnboundedController(GAMMA, MU)
     assert make_controller("bounded", GAMMA) == BoundedController(GAMMA)
     assert make_controller("pdplus", GAMMA) == PDPlusController(GAMMA)
@@ -158,7 +158,7 @@ def test_make_controller_builds_each():
 def test_make_controller_unknown_name(name):
     """An unknown name raises ValueError quoting it and listing the known ones."""
     with pytest.raises(ValueError, match=re.escape(f"unknown controller {name!r}; expected one of unbounded, "
-                                                   "bounded, pdplus, cylindrical.")):
+                                                   "bounded, pdplus, cylindrical, computed_torque.")):
         make_controller(name, GAMMA)
 
 
@@ -215,3 +215,58 @@ def test_cylindrical_default_is_the_ledgers_reading():
     """The default reading of (4.10)'s angle term is the one the reproduction ledger supports."""
     assert CylindricalController((32.0, 32.0, 1.5)).third == "sin_half"
     assert make_controller("cylindrical", (32.0, 32.0, 1.5)).third == "sin_half"
+
+
+# ----------------------------------------------------------------------------- computed torque
+def _linear_error(t, e0, de0, kp, kd):
+    """Closed-form solution of e'' + kd e' + kp e = 0 (under-, critically or over-damped)."""
+    disc = kd * kd - 4.0 * kp
+    if abs(disc) < 1e-12:
+        lam = -kd / 2.0
+        return (e0 + (de0 - lam * e0) * t) * np.exp(lam * t)
+    if disc < 0:
+        sigma, omega = -kd / 2.0, math.sqrt(-disc) / 2.0
+        return np.exp(sigma * t) * (e0 * np.cos(omega * t) + (de0 - sigma * e0) / omega * np.sin(omega * t))
+    l1, l2 = (-kd + math.sqrt(disc)) / 2.0, (-kd - math.sqrt(disc)) / 2.0
+    c1 = (de0 - l2 * e0) / (l1 - l2)
+    return c1 * np.exp(l1 * t) + (e0 - c1) * np.exp(l2 * t)
+
+
+def test_computed_torque_error_obeys_the_linear_error_equation(params, reference):
+    """Computed torque on the plant it models: each error component solves e'' + Kd e' + Kp e = 0.
+    One run covers the three cases: under-damped (x), critically damped (y), over-damped (angle)."""
+    from omnitrack import ComputedTorqueController, simulate
+    kp, kd = (4.0, 4.0, 1.0), (1.0, 4.0, 5.0)
+    q_ref, dq_ref, _ = reference.evaluate(0.0)
+    e0, de0 = np.array([3.0, -2.0, 0.5]), np.array([-1.0, 4.0, 2.0])
+    res = simulate(ComputedTorqueController(kp, kd), q_ref + e0, dq_ref + de0, 8.0, n_points=161,
+                   rtol=1e-12, atol=1e-12)
+    for j in range(3):
+        expected = _linear_error(res.t, e0[j], de0[j], kp[j], kd[j])
+        np.testing.assert_allclose(res.e[:, j], expected, rtol=0, atol=1e-8)
+
+
+def test_computed_torque_force_from_the_model_matrices(params, reference, rng):
+    """Independent computation: P U = A(q3)(q0'' - Kd e' - Kp e) + B(q3, q3') q' from omnitrack.model."""
+    from omnitrack import ComputedTorqueController, gyro_damping_matrix
+    ctrl = ComputedTorqueController(kp=(2.0, 3.0, 5.0), kd=(1.0, 0.5, 2.0))
+    t = 1.3
+    q0, dq0, ddq0 = reference.evaluate(t)
+    q, dq = q0 + rng.normal(size=3), dq0 + rng.normal(size=3)
+    e, de = q - q0, dq - dq0
+    expected = (mass_matrix(q[2], params) @ (ddq0 - np.array(ctrl.kd) * de - np.array(ctrl.kp) * e)
+                + gyro_damping_matrix(q[2], dq[2], params) @ dq)
+    parts = ctrl.parts(t, q, dq, params, reference)
+    np.testing.assert_allclose(parts.force, expected, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(parts.U0, feedforward_by_matrices(t, q[2], params, reference), rtol=1e-12, atol=1e-9)
+
+
+def test_computed_torque_inputs_checked_and_made_by_name():
+    from omnitrack import ComputedTorqueController, make_controller
+    assert make_controller("computed_torque", (1, 2, 3), (4, 5, 6)) == ComputedTorqueController((1, 2, 3), (4, 5, 6))
+    with pytest.raises(ValueError, match="`kp` must be positive"):
+        ComputedTorqueController((1.0, -1.0, 1.0), (1.0, 1.0, 1.0))
+    with pytest.raises(ValueError, match="`kd` must be non-negative"):
+        ComputedTorqueController((1.0, 1.0, 1.0), (1.0, -1.0, 1.0))
+    with pytest.raises(ValueError, match="needs velocity gains `mu`"):
+        make_controller("computed_torque", (1, 1, 1))

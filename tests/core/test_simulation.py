@@ -446,3 +446,49 @@ def test_batch_records_what_it_ran_with():
     assert batch.params == RobotParameters.paper() and batch.reference == HarmonicReference.paper()
     assert np.all(batch.nfev > 0) and np.all(batch.nsteps > 0) and batch.t.shape == (0,)
     assert batch.t_final == 1.0 and batch.t_settle.shape == (2,)
+
+
+def test_compiled_cache_follows_the_kernels_source(monkeypatch):
+    """The compiled integrator's cache remembers the hash of _kernels.py; a stale hash (as after
+    an edit of _kernels.py) flushes the cache of every compiled function and is replaced by the
+    current hash; a current hash flushes nothing."""
+    import hashlib
+    import pathlib
+
+    from omnitrack import _compiled, _kernels
+
+    functions = (_compiled._rhs, _compiled._error_norm, _compiled._error_norm_of_e,
+                 _compiled.integrate_one, _compiled.integrate_batch)
+    flushed = []
+    for f in functions:
+        monkeypatch.setattr(f._cache, "flush", lambda f=f: flushed.append(f))
+    stamp = pathlib.Path(_compiled.integrate_one._cache.cache_path) / "omnitrack-kernels.sha256"
+    digest = hashlib.sha256(pathlib.Path(_kernels.__file__).read_bytes()).hexdigest()
+    stamp.write_text("stale")
+    _compiled._drop_cache_of_older_kernels()
+    assert stamp.read_text() == digest and len(flushed) == len(functions)
+    _compiled._drop_cache_of_older_kernels()
+    assert len(flushed) == len(functions)
+
+
+def test_a_subclass_that_changes_the_law_is_refused_not_replaced():
+    """A BoundedController subclass with a tanh law would be integrated as the arctan law of its
+    kind; simulate refuses it with a TypeError that names what it overrides."""
+    class TanhController(BoundedController):
+        def parts(self, t, q, dq, params, reference):
+            return super().parts(t, np.tanh(q), dq, params, reference)
+
+    class OwnKind(BoundedController):
+        kind = 99
+
+    class Documented(BoundedController):
+        def describe(self):  # adds to the record, does not change the law
+            return dict(super().describe(), note="documented")
+
+    with pytest.raises(TypeError, match=r"`controller` TanhController overrides parts of BoundedController"):
+        simulate(TanhController((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 1.0)
+    with pytest.raises(TypeError, match=r"`controller` OwnKind changes the kind of BoundedController"):
+        simulate(OwnKind((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 1.0)
+    plain = simulate(BoundedController((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 1.0, n_points=2)
+    kept = simulate(Documented((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 1.0, n_points=2)
+    assert kept.isi == plain.isi
