@@ -1,5 +1,6 @@
 """omnitrack: the omnidirectional robot with a displaced mass center of Andreev & Peregudova (2020),
-its four tracking controllers, their conditions and a fast closed-loop simulator.
+its four tracking controllers and a computed-torque baseline, the theorems' conditions and a fast
+closed-loop simulator.
 
 Importing omnitrack loads numpy only; scipy and numba are loaded by the first simulation.
 """
