@@ -105,6 +105,35 @@ class RobotParameters:
         # cv is set through h = 9 so that h comes out as exactly 9.0 in floating point.
         return params.with_damping(9.0 if h is None else h)
 
+    def replace(self, **fields) -> "RobotParameters":
+        """A copy with some physical fields changed, each checked as in the constructor.
+
+        Any field of the class may be given (``m0, m1, r, a, d, alpha, rho0, rho1, rho3, cv,
+        cu``), and also ``h``, the damping, which sets ``cv = 2 r^2 h / 3`` after the other fields
+        (so ``replace(r=0.12, h=9.0)`` keeps h = 9 with the new radius). The derived parameters
+        (``m``, ``m2``, ``Is``, ``h``, ...) follow from the fields; give ``cv`` or ``h``, not both.
+
+        Examples
+        --------
+        >>> p = RobotParameters.paper().replace(d=0.0, m0=30.0)   # a heavier, centered platform
+        >>> p.m0d, p.h
+        (0.0, 9.0)
+        >>> RobotParameters.paper().replace(mass=3.0)
+        Traceback (most recent call last):
+        ...
+        TypeError: `replace` got an unknown field 'mass'; the fields are m0, m1, r, a, d, alpha, rho0, rho1, rho3, cv, cu, and h (the damping).
+        """
+        names = [f.name for f in dataclasses.fields(self)]
+        unknown = [k for k in fields if k not in names and k != "h"]
+        if unknown:
+            raise TypeError(f"`replace` got an unknown field {unknown[0]!r}; the fields are "
+                            f"{', '.join(names)}, and h (the damping).")
+        if "h" in fields and "cv" in fields:
+            raise TypeError("`replace` takes the damping as `cv` or as `h`, not both.")
+        h = fields.pop("h", None)
+        out = dataclasses.replace(self, **fields)
+        return out if h is None else out.with_damping(h)
+
     def with_damping(self, h: float) -> "RobotParameters":
         """A copy whose damping is ``h`` (N·s/m), through ``cv = 2 r^2 h / 3``."""
         h = nonnegative_float(h, "h")

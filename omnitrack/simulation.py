@@ -72,6 +72,15 @@ class SolverStats:
     message: str
 
 
+def _pandas(method: str):
+    """pandas, which ``to_frame`` needs and the core does not depend on."""
+    try:
+        import pandas
+    except ModuleNotFoundError:
+        raise ModuleNotFoundError(f"`{method}` needs pandas (pip install pandas, or omnitrack[book]).") from None
+    return pandas
+
+
 @dataclasses.dataclass(frozen=True)
 class SimulationResult:
     """One closed-loop run, on the output grid ``t`` (dense output of the integrator).
@@ -139,6 +148,28 @@ class SimulationResult:
     def U_applied(self) -> np.ndarray:
         """Wheel inputs the plant receives: ``U`` limited to ``input_limit`` (equal to ``U`` without one)."""
         return np.clip(self.controls.U, -self.input_limit, self.input_limit)
+
+    def to_frame(self):
+        """The run on its output grid as a pandas DataFrame, one row per time.
+
+        Columns: ``t`` (s); ``q1, q2, q3`` (m, m, rad) and their rates ``dq1, dq2, dq3``; the
+        errors ``e1, e2, e3`` and ``de1, de2, de3``; the commanded wheel inputs ``U1, U2, U3``
+        (N) and, under an input bound, the applied ones ``U1_applied, ...``.
+
+        Examples
+        --------
+        >>> from omnitrack import BoundedController, simulate
+        >>> res = simulate(BoundedController((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 1.0, n_points=3)
+        >>> list(res.to_frame().columns[:4]), len(res.to_frame())
+        (['t', 'q1', 'q2', 'q3'], 3)
+        """
+        pd = _pandas("to_frame")
+        columns = {"t": self.t}
+        for name, values in (("q", self.q), ("dq", self.dq), ("e", self.e), ("de", self.de), ("U", self.U)):
+            columns.update({f"{name}{j + 1}": values[:, j] for j in range(3)})
+        if np.isfinite(self.input_limit):
+            columns.update({f"U{j + 1}_applied": self.U_applied[:, j] for j in range(3)})
+        return pd.DataFrame(columns)
 
     def summary(self) -> dict:
         """The final values and indices as plain Python numbers (what the CLI prints)."""
@@ -214,6 +245,33 @@ class BatchResult:
 
     def __len__(self) -> int:
         return self.q_initial.shape[0]
+
+    def to_frame(self):
+        """The batch as a pandas DataFrame, one row per run.
+
+        Columns: the initial state ``q1_initial, q2_initial, q3_initial, dq1_initial, ...``; the
+        indices ``isi, rmse_e, rmse_de, isi_feedforward, isi_stabilizing``; ``t_settle`` (s,
+        ``inf`` if not settled); ``status`` (0 for a run that reached ``t_final``) and ``message``
+        (``"ok"`` or what failed and when). A failed run has NaN indices.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from omnitrack import BoundedController, simulate
+        >>> batch = simulate(BoundedController((32, 32, 1.5)), np.array([[101, -98, -2.21], [50, 50, 0.0]]),
+        ...                  (0, 0, 0), 5.0)
+        >>> frame = batch.to_frame()
+        >>> frame.shape, list(frame["message"])
+        ((2, 14), ['ok', 'ok'])
+        """
+        pd = _pandas("to_frame")
+        columns = {}
+        for name, values in (("q", self.q_initial), ("dq", self.dq_initial)):
+            columns.update({f"{name}{j + 1}_initial": values[:, j] for j in range(3)})
+        for name in ("isi", "rmse_e", "rmse_de", "isi_feedforward", "isi_stabilizing", "t_settle", "status"):
+            columns[name] = getattr(self, name)
+        columns["message"] = self.messages
+        return pd.DataFrame(columns)
 
 
 # --------------------------------------------------------------------------- input checking

@@ -14,7 +14,9 @@ def test_import_loads_numpy_only():
 
 def test_core_modules_import_no_book_layer_and_no_book_dependency():
     """Walk every module of the core (omnitrack/*.py) and the core tests: none imports sympy,
-    pandas, matplotlib, ipywidgets or anything from omnitrack.book, at any level."""
+    pandas, matplotlib, ipywidgets or anything from omnitrack.book, at any level -- except that
+    the results' ``to_frame`` methods import pandas when called (an optional dependency, for
+    pandas users; nothing else in the core needs it)."""
     import ast
     import pathlib
 
@@ -23,8 +25,15 @@ def test_core_modules_import_no_book_layer_and_no_book_dependency():
     files = sorted((root / "omnitrack").glob("*.py")) + sorted((root / "tests" / "core").glob("*.py"))
     assert len(files) > 15
     offending = []
+    allowed = set()  # the nodes of the to_frame methods' lazy "import pandas"
     for path in files:
-        for node in ast.walk(ast.parse(path.read_text())):
+        tree = ast.parse(path.read_text())
+        for fn in ast.walk(tree):
+            if isinstance(fn, ast.FunctionDef) and fn.name == "_pandas" and path.parent.name == "omnitrack":
+                allowed |= {id(n) for n in ast.walk(fn) if isinstance(n, ast.Import)}
+        for node in ast.walk(tree):
+            if id(node) in allowed:
+                continue
             if isinstance(node, ast.Import):
                 names = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom):

@@ -147,3 +147,22 @@ def test_replace_revalidates(params):
     """Variants made with dataclasses.replace (STYLE.md item 2) are validated as well."""
     with pytest.raises(ValueError, match=r"`rho3`"):
         dataclasses.replace(params, rho3=-0.07)
+
+
+def test_replace_checks_each_field_and_keeps_h_when_asked():
+    p = RobotParameters.paper()
+    assert p.replace(d=0.0).m0d == 0.0 and p.replace(d=0.0).Is < p.Is
+    moved = p.replace(r=0.12, h=9.0)
+    assert moved.r == 0.12 and moved.h == pytest.approx(9.0, rel=1e-15)
+    assert p.replace(r=0.12).h != pytest.approx(9.0)        # cv kept, so h changes with r
+    assert p.replace() == p
+    with pytest.raises(ValueError, match="`m0` must be positive"):
+        p.replace(m0=-1.0)
+    with pytest.raises(ValueError, match="`alpha` must be finite"):
+        p.replace(alpha=float("nan"))
+    with pytest.raises(ValueError, match="`h` must be non-negative"):
+        p.replace(h=-2.0)
+    with pytest.raises(TypeError, match="unknown field 'mass'"):
+        p.replace(mass=3.0)
+    with pytest.raises(TypeError, match="as `cv` or as `h`, not both"):
+        p.replace(cv=0.1, h=9.0)

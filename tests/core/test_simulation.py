@@ -492,3 +492,23 @@ def test_a_subclass_that_changes_the_law_is_refused_not_replaced():
     plain = simulate(BoundedController((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 1.0, n_points=2)
     kept = simulate(Documented((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 1.0, n_points=2)
     assert kept.isi == plain.isi
+
+
+def test_to_frame_of_a_run_and_of_a_batch():
+    """Tables for pandas users: a run's time series and a batch's one row per run (pandas is an
+    optional dependency of the core, needed by to_frame only)."""
+    pytest.importorskip("pandas")
+    ctrl = BoundedController((32.0, 32.0, 1.5))
+    res = simulate(ctrl, (101.0, -98.0, -2.21), (25.0, -15.0, 20.0), 2.0, n_points=5, input_limit=50.0)
+    frame = res.to_frame()
+    assert frame.shape == (5, 19)
+    np.testing.assert_array_equal(frame["t"], res.t)
+    np.testing.assert_array_equal(frame[["e1", "e2", "e3"]], res.e)
+    np.testing.assert_array_equal(frame[["U1_applied", "U2_applied", "U3_applied"]], res.U_applied)
+    starts = np.array([[101.0, -98.0, -2.21], [1e6, 0.0, 0.0]])
+    batch = simulate(ctrl, starts, (25.0, -15.0, 20.0), 2.0, blowup=1e5, on_failure="record")
+    table = batch.to_frame()
+    assert list(table["status"]) == [0, 3] and table["message"][0] == "ok"
+    assert table["message"][1].startswith("the state exceeded the blow-up bound")
+    np.testing.assert_array_equal(table[["q1_initial", "q2_initial", "q3_initial"]], starts)
+    assert table["isi"][0] == batch.isi[0] and np.isnan(table["isi"][1])
