@@ -9,7 +9,7 @@ from .controllers import (CONTROLLERS, BoundedController, BuiltinController, Com
                           ControlParts, CylindricalController, PDPlusController, UnboundedController, feedforward_at,
                           make_controller)
 from .model import (forward_dynamics, gyro_damping_matrix, input_matrix, input_matrix_inverse,
-                    kinetic_energy, mass_matrix, wheel_rate_matrix)
+                    kinetic_energy, mass_matrix, rhs, to_iosystem, wheel_rate_matrix)
 from .parameters import RobotParameters
 from .reference import CallableReference, HarmonicReference, ReferenceBounds, estimate_bounds
 from .simulation import (BatchResult, SimulationError, SimulationResult, SolverStats, simulate)
@@ -18,7 +18,7 @@ from .wheels import WheelLevelModel
 __all__ = [
     "RobotParameters", "HarmonicReference", "CallableReference", "ReferenceBounds", "estimate_bounds",
     "mass_matrix", "gyro_damping_matrix", "input_matrix", "input_matrix_inverse", "wheel_rate_matrix",
-    "forward_dynamics", "kinetic_energy", "WheelLevelModel",
+    "forward_dynamics", "kinetic_energy", "rhs", "to_iosystem", "WheelLevelModel",
     "UnboundedController", "BoundedController", "PDPlusController", "CylindricalController",
     "ComputedTorqueController",
     "BuiltinController", "ControlParts", "CONTROLLERS", "make_controller", "feedforward_at",

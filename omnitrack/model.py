@@ -18,7 +18,7 @@ from . import _kernels
 from .parameters import RobotParameters
 
 __all__ = ["mass_matrix", "gyro_damping_matrix", "input_matrix", "input_matrix_inverse",
-           "wheel_rate_matrix", "forward_dynamics", "kinetic_energy"]
+           "wheel_rate_matrix", "forward_dynamics", "kinetic_energy", "rhs", "to_iosystem"]
 
 _THETA = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
 
@@ -131,3 +131,69 @@ def kinetic_energy(q3, dq, params: RobotParameters) -> np.ndarray:
     r"""Kinetic energy :math:`T = \tfrac12 \dot q^T A(q_3) \dot q` of the robot, wheel spin included."""
     dq = _vectors(dq, "dq")
     return 0.5 * np.einsum("...i,...ij,...j->...", dq, mass_matrix(q3, params), dq)
+
+
+def rhs(t, x, u, params: RobotParameters) -> np.ndarray:
+    r"""The plant (2.6) as a first-order system, with python-control's ``updfcn(t, x, u, params)`` signature.
+
+    Parameters
+    ----------
+    t : float
+        Time, s (the plant is autonomous; ``t`` is accepted for the signature).
+    x : array_like, shape (6,)
+        State :math:`(q, \dot q) = (x, y, \psi, \dot x, \dot y, \dot\psi)`.
+    u : array_like, shape (3,)
+        Wheel inputs :math:`U_j = (c_u/r) u_j`, N.
+    params : RobotParameters
+
+    Returns
+    -------
+    numpy.ndarray, shape (6,)
+        :math:`(\dot q, \ddot q)` with :math:`\ddot q = A^{-1}(P U - B \dot q)`.
+
+    Examples
+    --------
+    >>> p = RobotParameters.paper()
+    >>> rhs(0.0, [0, 0, 0, 1, 0, 0], [0, 0, 0], p).round(4).tolist()   # coasting along x
+    [1.0, 0.0, 0.0, -0.3838, 0.0079, -0.2172]
+    """
+    if not isinstance(params, RobotParameters):
+        raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+    x = np.asarray(x, dtype=float)
+    if x.shape != (6,):
+        raise ValueError(f"`x` must have shape (6,): q and its rate, got shape {x.shape}.")
+    return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, params)])
+
+
+def to_iosystem(params: RobotParameters | None = None, *, name: str = "robot"):
+    r"""The plant (2.6) as a python-control ``NonlinearIOSystem``, to interconnect with controllers.
+
+    States ``q1, q2, q3, dq1, dq2, dq3`` (the world-frame pose and its rate), inputs ``U1, U2,
+    U3`` (the wheel inputs, N), outputs the whole state. Needs python-control
+    (``pip install control``, or ``omnitrack[control]``).
+
+    Parameters
+    ----------
+    params : RobotParameters, optional
+        The paper's (4.1) by default.
+    name : str
+        The system's name in an interconnection.
+
+    Examples
+    --------
+    >>> robot = to_iosystem()
+    >>> robot.nstates, robot.ninputs, robot.noutputs
+    (6, 3, 6)
+    """
+    try:
+        import control
+    except ModuleNotFoundError:
+        raise ModuleNotFoundError("`to_iosystem` needs python-control (pip install control, "
+                                  "or omnitrack[control]).") from None
+    params = RobotParameters.paper() if params is None else params
+    if not isinstance(params, RobotParameters):
+        raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+    states = ["q1", "q2", "q3", "dq1", "dq2", "dq3"]
+    return control.nlsys(lambda t, x, u, _: rhs(t, x, u, params), lambda t, x, u, _: x,
+                         inputs=["U1", "U2", "U3"], outputs=states, states=states, name=name)
+
