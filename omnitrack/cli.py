@@ -252,6 +252,12 @@ def _simulate_inputs(args) -> dict:
         if args.third not in _THIRD_READINGS:
             raise UsageError(f"--third must be one of {', '.join(_THIRD_READINGS)}, got {args.third!r}")
         options["third"] = args.third
+    from .simulation import DEFAULT_BLOWUP
+    for option in ("q_initial", "dq_initial"):
+        values = _triple(getattr(args, option), option)
+        if max(abs(v) for v in values) > DEFAULT_BLOWUP:
+            raise UsageError(f"{_OPTION_OF[option]} must lie within +-{DEFAULT_BLOWUP:g} in every component "
+                             f"(the simulator's blow-up bound), got {getattr(args, option)!r}")
     inputs = dict(name=name, gamma=gamma, mu=mu, options=options,
                   q_initial=_triple(args.q_initial, "q_initial"), dq_initial=_triple(args.dq_initial, "dq_initial"),
                   t_final=_number(args.t_final, "t_final", positive_float),

@@ -37,12 +37,14 @@ from .parameters import RobotParameters
 from .reference import CallableReference, HarmonicReference
 
 __all__ = ["simulate", "SimulationResult", "BatchResult", "SolverStats", "SimulationError",
-           "DEFAULT_RTOL", "DEFAULT_ATOL"]
+           "DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_BLOWUP"]
 
 #: Default tolerances. They converge ISI, RMSE(e) and RMSE(e') of the paper's set-ups to about
 #: 9 significant digits (``tests/test_simulation.py`` checks at least 6 against 1e-12).
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-10
+#: Default blow-up bound: a state component past it in magnitude ends the run.
+DEFAULT_BLOWUP = 1e12
 
 _OK, _STEP_TOO_SMALL, _NONFINITE, _BLOWUP, _MAX_STEPS = (_kernels.OK, _kernels.STEP_TOO_SMALL, _kernels.NONFINITE,
                                                         _kernels.BLOWUP, _kernels.MAX_STEPS)
@@ -366,18 +368,23 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
     stats = np.zeros((n, 6))
     if ref_vec is not None:
         from . import _compiled
-        chunk = max(1, -(-n // 20)) if progress else n
-        for start in range(0, n, chunk):
-            part = slice(start, min(n, start + chunk))
+        # A run that starts past the bound has blown up at t = 0 (as on the scipy path); the
+        # integrator would otherwise fail on its first step, or take the step at all.
+        go = np.flatnonzero(np.max(np.abs(y[:, :6]), axis=1) <= blowup)
+        stats[:, 0] = _BLOWUP
+        chunk = max(1, -(-go.size // 20)) if progress else max(go.size, 1)
+        for start in range(0, go.size, chunk):
+            # slices (views, no copy) unless some runs were left out
+            part = slice(start, start + chunk) if go.size == n else go[start:start + chunk]
             y_part, e_part, s_part = y[part], y_eval[part], stats[part]
             _compiled.integrate_batch(y_part, 0.0, t_final, rtol, atol, max_step, t_eval, e_part,
                                       par[part], ref_vec, kind, gains[part], settle_tol, max_steps,
                                       blowup, s_part)
             y[part], y_eval[part], stats[part] = y_part, e_part, s_part
             if progress:
-                done = part.stop
-                print(f"\rsimulate: {done}/{n} runs ({100 * done // n}%)", end="" if done < n else "\n",
-                      file=sys.stderr, flush=True)
+                done = min(start + chunk, go.size)
+                print(f"\rsimulate: {done}/{go.size} runs ({100 * done // go.size}%)",
+                      end="" if done < go.size else "\n", file=sys.stderr, flush=True)
         return y, y_eval, stats, "compiled DOP853"
     return _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
                             settle_tol, max_steps, blowup, y_eval, stats)
@@ -518,7 +525,7 @@ def _bound_crossing(dense, t_old, t_new, k, width, blowup):
 def simulate(controller, q_initial, dq_initial, t_final: float, *, params: RobotParameters | Sequence | None = None,
              reference=None, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, t_eval=None,
              n_points: int | None = None, max_step: float = np.inf, settle_tol: float = 0.01,
-             max_steps: int = 10_000_000, blowup: float = 1e12, on_failure: str = "raise",
+             max_steps: int = 10_000_000, blowup: float = DEFAULT_BLOWUP, on_failure: str = "raise",
              controller_params: RobotParameters | Sequence | None = None,
              input_limit: float | Sequence | None = None, progress: bool = False):
     r"""Simulate the closed loop (2.6) from ``(q_initial, dq_initial)`` at ``t = 0`` until ``t_final``.

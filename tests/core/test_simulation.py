@@ -512,3 +512,16 @@ def test_to_frame_of_a_run_and_of_a_batch():
     assert table["message"][1].startswith("the state exceeded the blow-up bound")
     np.testing.assert_array_equal(table[["q1_initial", "q2_initial", "q3_initial"]], starts)
     assert table["isi"][0] == batch.isi[0] and np.isnan(table["isi"][1])
+
+
+def test_a_run_that_starts_past_the_blowup_bound_fails_at_once_on_both_paths(reference):
+    """Such a run is a blow-up at t = 0 (it used to reach the compiled integrator and fail there on
+    its first step); the other runs of the batch go on."""
+    ctrl = BoundedController((32.0, 32.0, 1.5))
+    starts = np.array([[101.0, -98.0, -2.21], [1e300, 0.0, 0.0]])
+    for ref in (reference, CallableReference(reference.evaluate)):
+        batch = simulate(ctrl, starts, (25.0, -15.0, 20.0), 1.0, reference=ref, on_failure="record")
+        assert batch.status.tolist() == [0, 3] and batch.t_end[1] == 0.0 and batch.nsteps[1] == 0
+    with pytest.raises(SimulationError, match="blow-up bound `blowup` in magnitude at t = 0 s"):
+        simulate(ctrl, (1e300, 0.0, 0.0), (0.0, 0.0, 0.0), 1.0)
+
