@@ -64,7 +64,7 @@ def check_identity(name: str, lhs, rhs=0, *, simplify=None) -> Check:
 
     The difference is simplified (``sympy.simplify`` after ``trigsimp``/``expand``, or the given
     ``simplify`` function) and must be exactly zero; sampling is never used. For large
-    trigonometric expressions pass ``simplify=omnitrack.book.symbolic.trig_reduce``: ``simplify`` and
+    trigonometric expressions pass ``simplify=omnitrack.book.trig.trig_reduce``: ``simplify`` and
     ``trigsimp`` on a large sum can take minutes under one Python hash seed and a second under
     another.
     """

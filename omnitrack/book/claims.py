@@ -44,11 +44,11 @@ def _identity(lhs, rhs) -> bool:
 
 
 def _model_claim() -> Claim:
-    from . import symbolic
+    from . import derivation
     from ..parameters import RobotParameters
 
-    derived = symbolic.derive_world_frame()
-    implemented = symbolic.world_frame_matrices()
+    derived = derivation.derive_world_frame()
+    implemented = derivation.world_frame_matrices()
     same = all(_identity(getattr(derived, k), implemented[k]) for k in ("A", "B", "P"))
     p = RobotParameters.paper()
     return Claim("The world-frame equations (2.6) follow from the kinematics (2.1)-(2.3) and the motor law (2.5).",

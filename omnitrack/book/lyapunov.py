@@ -10,7 +10,7 @@ fixed time the reference enters only through its values, which are free symbols 
 ``e1, e2, e3``, ``de1, de2, de3`` and ``dde1, dde2, dde3``. The robot's angle is
 :math:`q_3 = q^{(0)}_3 + e_3`. Time derivatives are taken by sympy on functions of ``t``
 (:func:`time_derivative`) and written back in these symbols. The matrices A, B of (2.6) are
-those of :func:`omnitrack.book.symbolic.world_frame_matrices`.
+those of :func:`omnitrack.book.derivation.world_frame_matrices`.
 
 - :func:`error_dynamics`: the error equations (3.5) and (3.18);
 - :func:`lyapunov_function`: (3.7) and (3.20), with :func:`arctan_integral`;
@@ -24,7 +24,7 @@ those of :func:`omnitrack.book.symbolic.world_frame_matrices`.
   :func:`condition_expression`, :func:`theorem2_damping_set`: the forms (3.13), (3.15), (3.22) and
   (3.24) as printed, and the conditions (3.3) and (3.19) they give.
 
-Identities between these expressions are decided by :func:`omnitrack.book.symbolic.trig_reduce` (an
+Identities between these expressions are decided by :func:`omnitrack.book.trig.trig_reduce` (an
 exact normal form), never by ``simplify``.
 
 **Numeric part.** :func:`lyapunov_values` evaluates (3.7) or (3.20) and the exact derivative
@@ -39,8 +39,8 @@ import functools
 import numpy as np
 import sympy as sp
 
-from .symbolic import SYMBOLS as _MODEL_SYMBOLS
-from .symbolic import derived_parameters, world_frame_matrices
+from .derivation import SYMBOLS as _MODEL_SYMBOLS
+from .derivation import derived_parameters, world_frame_matrices
 
 __all__ = ["KINDS", "SYMBOLS", "ErrorDynamics", "error_dynamics", "arctan_integral",
            "lyapunov_function", "time_derivative", "printed_matrices", "lyapunov_derivative_steps",
@@ -69,7 +69,8 @@ _xyz = sp.symbols("x y z", nonnegative=True)
 _a123 = sp.symbols("a1:4", real=True)
 _a = _MODEL_SYMBOLS["a"]
 
-#: Every symbol of this module by name (the model's symbols are in :data:`omnitrack.book.symbolic.SYMBOLS`).
+#: Every symbol of this module by name (the model's symbols are in
+#: :data:`omnitrack.book.derivation.SYMBOLS`).
 SYMBOLS = {s.name: s for s in (_t, *_e, *_de, *_dde, *_q0, *_dq0, *_ddq0, *_gamma, *_mu, _eps, _h, _K,
                                _eta1, _eta2, *_xyz, *_a123)}
 
@@ -342,7 +343,7 @@ def lyapunov_derivative_steps(kind: str = "unbounded") -> dict:
 
     The proof's steps are then: ``"dV/dt"`` = ``"3.8"``; ``"3.8 with (3.5)"`` = ``"3.9"``;
     ``"3.10"`` = 0; ``"3.9"`` - ``"3.10"`` = ``"3.11"``; ``"3.11"`` = ``"3.12"``. The book and
-    ``tests/test_lyapunov.py`` verify them with :func:`omnitrack.book.symbolic.trig_reduce`.
+    ``tests/test_lyapunov.py`` verify them with :func:`omnitrack.book.trig.trig_reduce`.
 
     Examples
     --------
@@ -501,7 +502,7 @@ def derivative_bound(expr) -> sp.Expr:
 def form_symbol_values() -> dict:
     r"""The values of the symbols ``h`` and ``K`` of the forms in the model's symbols.
 
-    :math:`h = 3c_v/(2r^2)` (:func:`omnitrack.book.symbolic.derived_parameters`) and
+    :math:`h = 3c_v/(2r^2)` (:func:`omnitrack.book.derivation.derived_parameters`) and
     :math:`K = m_0 d\,\eta_2 + m_2\eta_1` as (3.3) and (3.13) print it.
     """
     p = derived_parameters()

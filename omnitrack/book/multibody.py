@@ -4,7 +4,7 @@ Serves chapter 02 ("The model"), section "A second derivation: Kane's method in
 sympy.physics.mechanics", and equations (2.6). It is a book-layer module: importing it imports
 sympy, and ``import omnitrack`` does not import it.
 
-:mod:`omnitrack.book.symbolic` derives (2.6) by hand: it writes the kinetic energy, the rolling matrix
+:mod:`omnitrack.book.derivation` derives (2.6) by hand: it writes the kinetic energy, the rolling matrix
 :math:`J(q_3)` and the Lagrange-d'Alembert equations itself. This module builds the same robot as a
 multibody system instead, in the way pydy's tests compare a ``KanesMethod`` mass matrix with a
 hand-derived one, and lets :class:`sympy.physics.mechanics.KanesMethod` do every kinematic and
@@ -47,11 +47,12 @@ constraints). Solving the constraint rows for :math:`\ddot\varphi` and the const
 
 with :math:`A` and :math:`P` the coefficients of :math:`\ddot q` and :math:`-U` and :math:`B` the
 matrix that depends on :math:`q_3, \dot q_3` only (:func:`velocity_matrix`). The result is written
-in the symbols of :mod:`omnitrack.book.symbolic` (``q1..3, dq1..3, ddq1..3, U1..3`` and the
+in the symbols of :mod:`omnitrack.book.derivation` (``q1..3, dq1..3, ddq1..3, U1..3`` and the
 parameters), so it can be compared, entry by entry, with
-:func:`omnitrack.book.symbolic.world_frame_matrices` and :func:`omnitrack.book.symbolic.derive_world_frame`;
-none of the derivation functions of :mod:`omnitrack.book.symbolic` is called here, only its symbols and
-its exact trigonometric normal form :func:`omnitrack.book.symbolic.trig_reduce`.
+:func:`omnitrack.book.derivation.world_frame_matrices` and
+:func:`omnitrack.book.derivation.derive_world_frame`; none of the derivation functions of
+:mod:`omnitrack.book.derivation` is called here, only its symbols and the exact trigonometric
+normal form :func:`omnitrack.book.trig.trig_reduce`.
 """
 from __future__ import annotations
 
@@ -62,7 +63,8 @@ from types import MappingProxyType
 import sympy as sp
 from sympy.physics import mechanics as me
 
-from .symbolic import DERIVATION_SYMBOLS, SYMBOLS, VECTORS, trig_reduce
+from .derivation import DERIVATION_SYMBOLS, SYMBOLS, VECTORS
+from .trig import trig_reduce
 
 __all__ = ["KaneDerivation", "kane_derivation", "velocity_matrix", "PARAMETER_ENTRIES",
            "read_off_parameters", "parameter_agreement"]
@@ -79,8 +81,8 @@ _t = me.dynamicsymbols._t
 class KaneDerivation:
     r"""The world-frame model (2.6) as Kane's method gives it (:func:`kane_derivation`).
 
-    Every expression is in the symbols of :mod:`omnitrack.book.symbolic` and brought to the exact
-    normal form of :func:`omnitrack.book.symbolic.trig_reduce`.
+    Every expression is in the symbols of :mod:`omnitrack.book.derivation` and brought to the exact
+    normal form of :func:`omnitrack.book.trig.trig_reduce`.
 
     Attributes
     ----------
@@ -114,7 +116,7 @@ class KaneDerivation:
 
     @property
     def matrices(self) -> MappingProxyType:
-        """``{"A": A, "B": B, "P": P}``, keyed like :func:`omnitrack.book.symbolic.world_frame_matrices`."""
+        """``{"A": A, "B": B, "P": P}``, keyed like :func:`omnitrack.book.derivation.world_frame_matrices`."""
         return MappingProxyType({"A": self.A, "B": self.B, "P": self.P})
 
 
@@ -315,7 +317,7 @@ def read_off_parameters(matrices) -> dict:
     dict
         Name (``"m", "m2", "Is", "h", "s", "c"``) -> tuple of the readings of
         :data:`PARAMETER_ENTRIES`, each brought to the normal form of
-        :func:`omnitrack.book.symbolic.trig_reduce`.
+        :func:`omnitrack.book.trig.trig_reduce`.
     """
     return {name: tuple(trig_reduce(sp.cancel(sign * matrices[matrix][row, column] / _DIVISORS[divisor]))
                         for matrix, row, column, sign, divisor in readings)
@@ -326,14 +328,14 @@ def parameter_agreement(derivation: KaneDerivation, expected: dict, *, variant: 
     r"""For each parameter of (2.6): where it is read, its value, and whether it equals ``expected``.
 
     Every reading of :data:`PARAMETER_ENTRIES` must equal the expected expression exactly (their
-    difference reduces to 0 by :func:`omnitrack.book.symbolic.trig_reduce`).
+    difference reduces to 0 by :func:`omnitrack.book.trig.trig_reduce`).
 
     Parameters
     ----------
     derivation : KaneDerivation
         The matrices to read.
     expected : dict
-        Name -> sympy expression, e.g. :func:`omnitrack.book.symbolic.derived_parameters`.
+        Name -> sympy expression, e.g. :func:`omnitrack.book.derivation.derived_parameters`.
     variant : KaneDerivation, optional
         A second derivation (e.g. ``kane_derivation(wheel_spin=False)``) whose readings are
         compared with ``expected`` as well.

@@ -19,7 +19,8 @@ from omnitrack.book import lyapunov as ly
 from omnitrack.book.checks import CheckFailed, check_identity
 from omnitrack.model import kinetic_energy
 from omnitrack.book.plotting import theory
-from omnitrack.book.symbolic import SYMBOLS as MODEL, derived_parameters, substitute_parameters, trig_reduce
+from omnitrack.book.derivation import SYMBOLS as MODEL, derived_parameters, substitute_parameters
+from omnitrack.book.trig import trig_reduce
 
 S = ly.SYMBOLS
 e = [S[f"e{i}"] for i in (1, 2, 3)]

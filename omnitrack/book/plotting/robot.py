@@ -1,6 +1,6 @@
 r"""A schematic of the robot: platform, wheels, center C and mass center C0 (the book's Fig. 1).
 
-The geometry is the one of :func:`omnitrack.book.symbolic.geometry` and :mod:`omnitrack.model`:
+The geometry is the one of :func:`omnitrack.book.derivation.geometry` and :mod:`omnitrack.model`:
 wheel :math:`j` sits at body angle :math:`\theta_j = 2\pi(j-1)/3`, distance :math:`a` from C,
 its axle radial with the outward unit vector :math:`n_j`; a positive wheel rate
 :math:`\dot\varphi_j > 0` alone moves the wheel center along :math:`n_j \times e_z =

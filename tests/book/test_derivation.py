@@ -10,17 +10,18 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import omnitrack.book.symbolic as S
 from omnitrack import RobotParameters, WheelLevelModel, model
+from omnitrack.book import derivation
+from omnitrack.book.trig import trig_compact, trig_reduce
 
-m0, m1, r, a, d, rho0, rho1, rho3, cv, alpha = (S.SYMBOLS[n] for n in
-                                                ("m0", "m1", "r", "a", "d", "rho0", "rho1", "rho3", "cv", "alpha"))
-q3, dq1, dq2, dq3 = (S.SYMBOLS[n] for n in ("q3", "dq1", "dq2", "dq3"))
-dq = sp.Matrix(S.VECTORS["dq"])
-dphi = sp.Matrix(S.VECTORS["dphi"])
-M = sp.Matrix(S.VECTORS["M"])
-U = sp.Matrix(S.VECTORS["U"])
-Vx, Vy, Om = (S.DERIVATION_SYMBOLS[n] for n in ("V_x", "V_y", "Omega"))
+m0, m1, r, a, d, rho0, rho1, rho3, cv, alpha = (
+    derivation.SYMBOLS[n] for n in ("m0", "m1", "r", "a", "d", "rho0", "rho1", "rho3", "cv", "alpha"))
+q3, dq1, dq2, dq3 = (derivation.SYMBOLS[n] for n in ("q3", "dq1", "dq2", "dq3"))
+dq = sp.Matrix(derivation.VECTORS["dq"])
+dphi = sp.Matrix(derivation.VECTORS["dphi"])
+M = sp.Matrix(derivation.VECTORS["M"])
+U = sp.Matrix(derivation.VECTORS["U"])
+Vx, Vy, Om = (derivation.DERIVATION_SYMBOLS[n] for n in ("V_x", "V_y", "Omega"))
 
 # ---- hand-written expectations (the paper's Sect. 2, its formulas written out here by hand)
 ms = m0 + 3 * m1
@@ -39,36 +40,36 @@ J_expected = sp.Matrix([[sp.sin(t) / r, -sp.cos(t) / r, -a / r] for t in th])
 
 def is_zero_matrix(expr) -> bool:
     """pydy's test: ``simplify(M - M_expected) == zeros``, after the cheap exact reduction."""
-    return sp.simplify(S.trig_reduce(expr)) == sp.zeros(*expr.shape)
+    return sp.simplify(trig_reduce(expr)) == sp.zeros(*expr.shape)
 
 
 @pytest.fixture(scope="module")
 def world():
-    return S.derive_world_frame()
+    return derivation.derive_world_frame()
 
 
 @pytest.fixture(scope="module")
 def numeric(world):
-    return S.lambdify_model(world)
+    return derivation.lambdify_model(world)
 
 
 # ------------------------------------------------------------------------- kinematics
 def test_kinematic_matrix():
     """(2.1)-(2.3): phi' = J q' with rows (1/r)(sin(q3+theta_j), -cos(q3+theta_j), -a)."""
-    assert sp.simplify(S.kinematic_matrix() - J_expected) == sp.zeros(3, 3)
+    assert sp.simplify(derivation.kinematic_matrix() - J_expected) == sp.zeros(3, 3)
 
 
 def test_kinematic_matrix_symbolic_angles():
     t1, t2, t3 = sp.symbols("theta1:4", real=True)
-    J = S.kinematic_matrix(theta=(t1, t2, t3))
+    J = derivation.kinematic_matrix(theta=(t1, t2, t3))
     assert J[1, :] == sp.Matrix([[sp.sin(q3 + t2) / r, -sp.cos(q3 + t2) / r, -a / r]])
 
 
 def test_stated_kinematics():
     """(2.1) is the inverse of J; (2.2) the wheel rates in the body velocities; (2.3) the inverse rotation."""
-    stated = S.stated_kinematics()
-    assert is_zero_matrix(S.world_velocity_from_wheel_rates() - stated["2.1"])
-    assert is_zero_matrix(S.wheel_rates_from_body_velocity() - stated["2.2 wheels"])
+    stated = derivation.stated_kinematics()
+    assert is_zero_matrix(derivation.world_velocity_from_wheel_rates() - stated["2.1"])
+    assert is_zero_matrix(derivation.wheel_rates_from_body_velocity() - stated["2.2 wheels"])
     assert is_zero_matrix(stated["2.1"].subs(dict(zip(dphi, J_expected * dq))) - dq)
     R = sp.Matrix([[sp.cos(q3), -sp.sin(q3), 0], [sp.sin(q3), sp.cos(q3), 0], [0, 0, 1]])
     assert is_zero_matrix(stated["2.2 pose"] - R * sp.Matrix([Vx, Vy, Om]))
@@ -77,7 +78,7 @@ def test_stated_kinematics():
 
 def test_sign_conventions():
     """Only outward axles with counterclockwise numbering reproduce the legible P and (2.4)."""
-    rows = S.sign_conventions()
+    rows = derivation.sign_conventions()
     matching = [(row["numbering"], row["axle"]) for row in rows
                 if row["P rows 1-2 as printed"] and row["(2.4) as printed"]]
     assert matching == [("counterclockwise", "outward")]
@@ -87,37 +88,37 @@ def test_sign_conventions():
 def test_alternative_third_row_changes_nothing_the_closed_loop_sees():
     w = sp.Matrix(sp.symbols("w1:4", real=True))
     P = P_expected
-    P_alt = S.alternative_input_matrix()
-    inv = lambda Q: Q.T * sp.diag(*[1 / e for e in S.trig_reduce(Q * Q.T).diagonal()])  # noqa: E731
+    P_alt = derivation.alternative_input_matrix()
+    inv = lambda Q: Q.T * sp.diag(*[1 / e for e in trig_reduce(Q * Q.T).diagonal()])  # noqa: E731
     assert is_zero_matrix(P * inv(P) - sp.eye(3)) and is_zero_matrix(P_alt * inv(P_alt) - sp.eye(3))
-    norm2 = lambda Q: S.trig_reduce((w.T * inv(Q).T * inv(Q) * w)[0, 0])  # noqa: E731
+    norm2 = lambda Q: trig_reduce((w.T * inv(Q).T * inv(Q) * w)[0, 0])  # noqa: E731
     assert sp.simplify(norm2(P) - norm2(P_alt)) == 0
     assert sp.simplify(norm2(P) - (sp.Rational(2, 3) * (w[0]**2 + w[1]**2) + w[2]**2 / (3 * a**2))) == 0
 
 
 def test_geometry_rejects_bad_choices():
     with pytest.raises(ValueError, match="`numbering`"):
-        S.geometry(numbering="random")
+        derivation.geometry(numbering="random")
     with pytest.raises(ValueError, match="`axle`"):
-        S.kinematic_matrix(axle="sideways")
+        derivation.kinematic_matrix(axle="sideways")
     with pytest.raises(ValueError, match="`theta`"):
-        S.geometry(theta=(0, 1))
+        derivation.geometry(theta=(0, 1))
 
 
 # ------------------------------------------------------------------------- energy and nonholonomy
 def test_kinetic_energy():
-    T = S.kinetic_energy()
+    T = derivation.kinetic_energy()
     expected = (ms * (dq1**2 + dq2**2) / 2 + (m0 * (d**2 + rho0**2) + 3 * m1 * (rho1**2 + a**2)) * dq3**2 / 2
                 - s * dq1 * dq3 + c * dq2 * dq3 + m1 * rho3**2 * sum(v**2 for v in dphi) / 2)
-    assert sp.simplify(S.trig_reduce(T["total"] - expected)) == 0
+    assert sp.simplify(trig_reduce(T["total"] - expected)) == 0
     assert len(T["wheels"]) == 3
     # with the constraints, T = 1/2 q'^T A q'
     Tc = T["total"].subs(dict(zip(dphi, J_expected * dq)))
-    assert S.trig_reduce(Tc - (dq.T * A_expected * dq)[0, 0] / 2) == 0
+    assert trig_reduce(Tc - (dq.T * A_expected * dq)[0, 0] / 2) == 0
 
 
 def test_constraints_are_nonholonomic_with_one_integral():
-    check = S.integrability_check()
+    check = derivation.integrability_check()
     assert not check.holonomic
     assert (check.rank_constraints, check.rank_with_brackets) == (3, 5)
     assert any(v != sp.zeros(6, 1) for v in check.brackets.values())
@@ -134,10 +135,10 @@ def test_world_frame_matrices_derived(world):
 
 
 def test_world_frame_is_the_package_form(world):
-    implemented = S.world_frame_matrices()
+    implemented = derivation.world_frame_matrices()
     for key in "ABP":
         assert is_zero_matrix(getattr(world, key) - implemented[key])
-    compact = S.paper_notation()
+    compact = derivation.paper_notation()
     for key in "ABP":
         assert is_zero_matrix(compact[key].subs(compact["expand"]) - implemented[key])
 
@@ -146,7 +147,7 @@ def test_derived_parameters(world):
     expected = {"ms": ms, "m2": m2, "m": m, "Is": Is, "h": h}
     for name, value in expected.items():
         assert sp.simplify(world.parameters[name] - value) == 0, name
-        assert sp.simplify(S.derived_parameters()[name] - value) == 0, name
+        assert sp.simplify(derivation.derived_parameters()[name] - value) == 0, name
 
 
 def test_B_terms(world):
@@ -158,25 +159,25 @@ def test_B_terms(world):
 
 
 def test_equations_are_residual_of_2_6(world):
-    ddq = sp.Matrix(S.VECTORS["ddq"])
+    ddq = sp.Matrix(derivation.VECTORS["ddq"])
     assert is_zero_matrix(world.equations - (A_expected * ddq + B_expected * dq - P_expected * U))
 
 
 def test_substituting_constraints_first_loses_the_spin_terms(world):
-    lda = S.lagrange_dalembert_equations()
-    naive = S.substituted_lagrangian_equations()
+    lda = derivation.lagrange_dalembert_equations()
+    naive = derivation.substituted_lagrangian_equations()
     assert is_zero_matrix(lda.equations - naive - world.B_terms["wheel_spin"] * dq)
 
 
 def test_velocity_matrix_rejects_non_factorizable():
     with pytest.raises(ValueError, match="`b`"):
-        S.velocity_matrix(sp.Matrix([dq1**2, 0, 0]))
+        derivation.velocity_matrix(sp.Matrix([dq1**2, 0, 0]))
 
 
 def test_body_frame_equations():
     """(2.4): the derived body-frame equations are the wheel-level model's; Coriolis coefficient ms."""
-    derived = S.body_frame_equations()
-    stated = S.wheel_level_model_form()
+    derived = derivation.body_frame_equations()
+    stated = derivation.wheel_level_model_form()
     assert is_zero_matrix(derived.equations() - stated.equations())
     assert is_zero_matrix(derived.wheel_rates - stated.wheel_rates)
     assert sp.expand(derived.velocity_terms[0].coeff(Om * Vy)) == -ms
@@ -187,53 +188,54 @@ def test_body_frame_equations():
 
 # ------------------------------------------------------------------------- structure
 def test_mass_matrix_minors_and_pivot():
-    minors = S.mass_matrix_minors()
+    minors = derivation.mass_matrix_minors()
     assert sp.simplify(minors[0] - m) == 0
     assert sp.simplify(minors[1] - m**2) == 0
     assert sp.simplify(minors[2] - m * (m * Is - (m0 * d)**2)) == 0
-    assert sp.simplify(S.mass_matrix_pivot() - (Is - (m0 * d)**2 / m)) == 0
+    assert sp.simplify(derivation.mass_matrix_pivot() - (Is - (m0 * d)**2 / m)) == 0
     for expr in (m, m * Is - (m0 * d)**2, Is - m0 * d**2, m - m0):
-        assert S.positive_polynomial(expr)
+        assert derivation.positive_polynomial(expr)
 
 
 def test_positive_polynomial_certificate():
-    assert not S.positive_polynomial(m0 * d)          # zero at d = 0
-    assert not S.positive_polynomial(m0 - m1)
+    assert not derivation.positive_polynomial(m0 * d)          # zero at d = 0
+    assert not derivation.positive_polynomial(m0 - m1)
     with pytest.raises(ValueError, match="`expr`"):
-        S.positive_polynomial(alpha + m0)
+        derivation.positive_polynomial(alpha + m0)
 
 
 def test_power_balance():
-    terms = S.power_balance_terms()
+    terms = derivation.power_balance_terms()
     for key in ("gyroscopic_power", "spin_power", "displaced_power", "balance"):
-        assert S.trig_reduce(terms[key]) == 0, key
-    D, G = S.dissipation_and_gyroscopic()
+        assert trig_reduce(terms[key]) == 0, key
+    D, G = derivation.dissipation_and_gyroscopic()
     assert D == sp.diag(h, h, 2 * a**2 * h)
 
 
 def test_trig_reduce():
-    assert S.trig_reduce(sp.sin(alpha + q3)**2 + sp.cos(alpha + q3)**2) == 1
-    assert S.trig_reduce(sp.sin(q3 + 2 * sp.pi / 3) - (sp.sqrt(3) * sp.cos(q3) - sp.sin(q3)) / 2) == 0
+    assert trig_reduce(sp.sin(alpha + q3)**2 + sp.cos(alpha + q3)**2) == 1
+    assert trig_reduce(sp.sin(q3 + 2 * sp.pi / 3) - (sp.sqrt(3) * sp.cos(q3) - sp.sin(q3)) / 2) == 0
     with pytest.raises(ValueError, match="`expr`"):
-        S.trig_reduce(sp.sin(q3**2))
+        trig_reduce(sp.sin(q3**2))
 
 
 def test_trig_compact_folds_sums_of_angles_and_keeps_the_value(world):
-    folded = S.trig_compact(world.A)
+    folded = trig_compact(world.A)
     assert folded[0, 2] == -m0 * d * sp.sin(alpha + q3)
     assert folded[1, 2] == m0 * d * sp.cos(alpha + q3)
-    assert S.trig_reduce(folded - world.A) == sp.zeros(3, 3)
-    body = S.body_frame_equations().equations()
-    assert S.trig_reduce(S.trig_compact(body) - body) == sp.zeros(3, 1)
+    assert trig_reduce(folded - world.A) == sp.zeros(3, 3)
+    body = derivation.body_frame_equations().equations()
+    assert trig_reduce(trig_compact(body) - body) == sp.zeros(3, 1)
 
 
 _COMPACT_SCRIPT = """
 import sympy
-import omnitrack.book.symbolic as S
-world, body = S.derive_world_frame(), S.body_frame_equations()
-T = S.kinetic_energy()
+from omnitrack.book import derivation
+from omnitrack.book.trig import trig_compact
+world, body = derivation.derive_world_frame(), derivation.body_frame_equations()
+T = derivation.kinetic_energy()
 for expr in (T["platform"], T["wheels"][0], world.A, world.B, body.equations()):
-    print(sympy.srepr(S.trig_compact(expr)))
+    print(sympy.srepr(trig_compact(expr)))
 """
 
 
@@ -273,7 +275,7 @@ def test_lambdified_model_matches_package_paper_parameters(numeric, params, rng)
 
 
 def test_compare_with_package_random_parameters(numeric):
-    worst = S.compare_with_package(numeric, n_parameters=6, n_states=4, seed=7)
+    worst = derivation.compare_with_package(numeric, n_parameters=6, n_states=4, seed=7)
     assert set(worst) == {"mass_matrix", "gyro_damping_matrix", "input_matrix", "input_matrix_inverse",
                           "wheel_rate_matrix", "forward_dynamics", "kinetic_energy", "WheelLevelModel.derivative"}
     assert all(count == 24 for _, count in worst.values())
@@ -282,13 +284,13 @@ def test_compare_with_package_random_parameters(numeric):
 
 def test_compare_with_package_arguments(numeric):
     with pytest.raises(ValueError, match="`n_parameters`"):
-        S.compare_with_package(numeric, n_parameters=0)
+        derivation.compare_with_package(numeric, n_parameters=0)
     with pytest.raises(TypeError, match="`rng`"):
-        S.random_parameters(42)
+        derivation.random_parameters(42)
 
 
 def test_substitute_parameters(params):
-    value = S.substitute_parameters(S.derived_parameters()["Is"], params)
+    value = derivation.substitute_parameters(derivation.derived_parameters()["Is"], params)
     assert math.isclose(float(value), params.Is, rel_tol=1e-14)
 
 
