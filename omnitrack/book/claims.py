@@ -165,19 +165,19 @@ def _global_claim(n: int = 200, seed: int = 2020) -> Claim:
 
 
 def _table_claims() -> list:
-    from . import reproduction
+    from . import tables
 
-    t1 = reproduction.table1()
+    t1 = tables.table1()
     b = t1.loc[t1.controller == "bounded"].iloc[0]
     p = t1.loc[t1.controller == "pdplus"].iloc[0]
     ours = (p.ours - b.ours) / p.ours
     theirs = (p.paper - b.paper) / p.paper
-    t2 = reproduction.table2()
+    t2 = tables.table2()
     worst = float(np.abs(t2.relative_deviation).max())
     deviation1 = float(np.abs(t1.relative_deviation).max())
-    convergence = reproduction.convergence_study()
+    convergence = tables.convergence_study()
     digits = int(convergence.loc[convergence.table == "Table 1", "agreeing_digits"].min())
-    split = reproduction.energy_split()
+    split = tables.energy_split()
     ff_share = float((split.feedforward / split.isi).min())
 
     def entry(controller, quantity):

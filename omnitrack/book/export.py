@@ -3,7 +3,7 @@
 :func:`run` simulates each set-up of ``omnitrack.book.paper.SETUPS`` behind the figures once,
 writes every figure as PNG and SVG (``fig02.png``, ``fig02.svg``, ..., ``fig12.svg``) and both
 tables as CSV with the paper's values beside ours (``table1.csv``, ``table2.csv``, from
-:func:`omnitrack.book.reproduction.table1` and :func:`omnitrack.book.reproduction.table2`).
+:func:`omnitrack.book.tables.table1` and :func:`omnitrack.book.tables.table2`).
 
 The figures are :class:`matplotlib.figure.Figure` objects saved with ``savefig``: no pyplot
 state and no backend switch, so calling :func:`run` from a notebook leaves its inline backend
@@ -20,7 +20,7 @@ __all__ = ["run", "FIGURE_NUMBERS", "figure_filenames", "TABLE_FILES"]
 #: The paper's figures written by :func:`run`.
 FIGURE_NUMBERS = tuple(range(2, 13))
 
-#: The tables written by :func:`run`: file name -> function of :mod:`omnitrack.book.reproduction`.
+#: The tables written by :func:`run`: file name -> function of :mod:`omnitrack.book.tables`.
 TABLE_FILES = {"table1.csv": "table1", "table2.csv": "table2"}
 
 _PNG_DPI = 150
@@ -47,7 +47,7 @@ def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
     progress : bool
         Print one line per item written to stderr.
     tables : bool
-        Also write the tables (needs :mod:`omnitrack.book.reproduction`).
+        Also write the tables (needs :mod:`omnitrack.book.tables`).
 
     Returns
     -------
@@ -76,10 +76,10 @@ def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
 
     import matplotlib
 
-    reproduction = None
+    table_functions = None
     if tables:
         # Imported first so a missing module fails before any work is done.
-        from . import reproduction
+        from . import tables as table_functions
     from . import figure_runs
     from .plotting import results as plots
 
@@ -103,9 +103,9 @@ def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
         say(f"wrote {', '.join(names)} (Fig. {number}: {figure_runs.FIGURES[number].kind}, "
             f"{figure_runs.FIGURES[number].controller})")
 
-    if reproduction is not None:
+    if table_functions is not None:
         for name, function in TABLE_FILES.items():
-            table = getattr(reproduction, function)()
+            table = getattr(table_functions, function)()
             path = os.path.join(out_dir, name)
             table.to_csv(path, index=False)
             written.append(path)

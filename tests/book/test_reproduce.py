@@ -69,7 +69,7 @@ def test_progress_lines(output):
 
 
 def test_tables_have_the_papers_values(output):
-    pytest.importorskip("omnitrack.book.reproduction")
+    pytest.importorskip("omnitrack.book.tables")
     import pandas as pd
 
     out, paths, _ = output
