@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from ._search import least_holding
 from ._validation import positive_float, vector3
 from .parameters import RobotParameters
 from .reference import HarmonicReference, ReferenceBounds
@@ -93,19 +94,6 @@ def _theorem1_sides(h, mu, a, K, eps):
     return lhs, rhs, lhs >= rhs
 
 
-def _least(fun, lo, hi):
-    """Least x in [lo, hi] with fun(x) >= 0 for a fun increasing in x; ``inf`` if none."""
-    from scipy.optimize import brentq
-
-    if fun(lo) >= 0:
-        return lo
-    while fun(hi) < 0:
-        hi *= 2.0
-        if hi > 1e12:
-            return math.inf
-    return brentq(fun, lo, hi, xtol=1e-14, rtol=1e-14)
-
-
 def theorem1_condition(mu, *, params: RobotParameters | None = None,
                        bounds: ReferenceBounds | None = None, eps: float = 1e-3) -> ConditionReport:
     r"""Evaluate condition (3.3) of Theorem 1 (the unbounded controller (3.1)-(3.2)).
@@ -145,7 +133,9 @@ def theorem1_condition(mu, *, params: RobotParameters | None = None,
         return l - r if math.isfinite(r) else -1.0
 
     h_lo = max(0.0, eps - min(mu[0], mu[1]) + 1e-12)
-    h_min = _least(gap_h, h_lo, max(1.0, 2 * h_lo))
+    # least h with gap_h(h) >= 0, to float resolution (gap_h increases with h); inf beyond 1e12
+    h_min = least_holding(lambda hh: gap_h(hh) >= 0, h_lo, max(1.0, 2 * h_lo), expand=2.0,
+                          expand_limit=1e12)
     a1, a2 = h + mu[0] - eps, h + mu[1] - eps
     mu3_min = (max(0.0, K * K * (1 / a1 + 1 / a2) / 4.0 - 2 * a * a * (h - eps))
                if a1 > 0 and a2 > 0 else math.inf)
