@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from .. import paper
+from ..._search import bisect_brackets, least_holding
 from ..._validation import integer, nonnegative_float, positive_float
 from ...conditions import ConditionReport, theorem1_condition, theorem2_condition
 from ...controllers import BoundedController, PDPlusController, UnboundedController
@@ -324,15 +325,8 @@ def least_condition_scale(h: float, *, gamma=None, mu=None, params: RobotParamet
         return condition_report("unbounded", h, s, gamma=gamma, mu=mu, params=params,
                                 bounds=bounds, eps=eps).margin
 
-    if margin(0.0) >= 0:
-        return 0.0
-    hi = 1.0
-    while margin(hi) < 0:
-        hi *= 2.0
-        if hi > 1e9:
-            return math.inf
-    from scipy.optimize import brentq
-    return float(brentq(margin, 0.0, hi, xtol=1e-12, rtol=1e-12))
+    # to float resolution; the bracket [0, 1] is doubled until (3.3) holds, up to 1e9
+    return least_holding(lambda s: margin(s) >= 0, 0.0, 1.0, expand=2.0, expand_limit=1e9)
 
 
 # --------------------------------------------------------------------------- simulation
@@ -575,34 +569,26 @@ def bisect_threshold(holds: Callable[[np.ndarray], np.ndarray], lo: float, hi: f
     xtol = positive_float(xtol, "xtol")
     points_per_round = integer(points_per_round, "points_per_round", 1)
     xs, verdicts = [], []
+    ends = [lo, hi] if check_ends else []   # evaluated with the first round, in the same call
 
-    def evaluate(x):
-        out = np.asarray(holds(np.asarray(x, dtype=float)), dtype=bool)
-        if out.shape != np.shape(x):
-            raise ValueError(f"`holds` returned shape {out.shape} for {np.shape(x)} points.")
-        xs.extend(np.asarray(x, dtype=float).tolist())
+    def evaluate(x, index):
+        x = np.concatenate([ends[:1], x, ends[1:]])
+        out = np.asarray(holds(x), dtype=bool)
+        if out.shape != x.shape:
+            raise ValueError(f"`holds` returned shape {out.shape} for {x.shape} points.")
+        xs.extend(x.tolist())
         verdicts.extend(out.tolist())
-        return out
-
-    first = True
-    for _ in range(max_rounds):
-        if hi - lo <= xtol:
-            break
-        inner = np.linspace(lo, hi, points_per_round + 2)[1:-1]
-        x = np.concatenate([[lo], inner, [hi]]) if (first and check_ends) else inner
-        out = evaluate(x)
-        if first and check_ends:
+        if ends:
             if out[0] or not out[-1]:
                 raise ValueError(f"the predicate must fail at `lo` = {lo:g} and hold at `hi` = {hi:g}; "
                                  f"it gives {bool(out[0])} and {bool(out[-1])}.")
             out = out[1:-1]
-        first = False
-        points = np.concatenate([[lo], inner, [hi]])
-        verdict = np.concatenate([[False], out, [True]])
-        k = int(np.argmax(verdict))           # least point where it holds
-        lo, hi = float(points[k - 1]), float(points[k])
+            ends.clear()
+        return out
+
+    found = bisect_brackets(evaluate, lo, hi, xtol=xtol, points=points_per_round, max_rounds=max_rounds)
     table = pd.DataFrame({"x": xs, "holds": verdicts}).sort_values("x", kind="stable")
-    return Threshold(lo=lo, hi=hi, evaluations=table.reset_index(drop=True))
+    return Threshold(lo=float(found.lo[0]), hi=float(found.hi[0]), evaluations=table.reset_index(drop=True))
 
 
 def damping_threshold(kind: str, scale: float, initial: InitialConditions, t_final: float,
