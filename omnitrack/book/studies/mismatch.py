@@ -36,7 +36,7 @@ from ...parameters import RobotParameters
 from ...reference import HarmonicReference
 from ...simulation import simulate
 
-__all__ = ["section4_controllers", "centered_design", "load_parameters", "offset_grid",
+__all__ = ["section4_controllers", "robot_parameters", "centered_design", "load_parameters", "offset_grid",
            "first_moment_mismatch", "missing_feedforward", "spectrum", "dominant_frequency",
            "harmonic_amplitude", "linear_angle_amplitude", "residual_grid", "residual_measures", "residual_errors",
            "offset_summary", "ToleranceResult", "tolerated_offset", "tolerance_summary",
@@ -76,7 +76,18 @@ def section4_controllers() -> dict:
             "cylindrical": CylindricalController(paper.GAMMA_BOUNDED, third="sin")}
 
 
-def _params(value, name: str) -> RobotParameters:
+def robot_parameters(value, name: str = "params") -> RobotParameters:
+    """``value`` if it is a RobotParameters, the paper's (4.1) if it is None; else TypeError naming ``name``.
+
+    Examples
+    --------
+    >>> robot_parameters(None) == RobotParameters.paper()
+    True
+    >>> robot_parameters("(4.1)", "plant")
+    Traceback (most recent call last):
+    ...
+    TypeError: `plant` must be a RobotParameters, got '(4.1)'.
+    """
     if value is None:
         return RobotParameters.paper()
     if not isinstance(value, RobotParameters):
@@ -96,7 +107,7 @@ def centered_design(params: RobotParameters | None = None) -> RobotParameters:
     >>> centered_design().d, centered_design().alpha
     (0.0, 0.5235987755982988)
     """
-    return dataclasses.replace(_params(params, "params"), d=0.0)
+    return dataclasses.replace(robot_parameters(params, "params"), d=0.0)
 
 
 def load_parameters(params: RobotParameters | None = None, *, d: float, alpha: float,
@@ -123,7 +134,7 @@ def load_parameters(params: RobotParameters | None = None, *, d: float, alpha: f
     >>> p.d, p.alpha, p.m0
     (0.1, 0.0, 20.0)
     """
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     changes = {"d": nonnegative_float(d, "d"), "alpha": finite_float(alpha, "alpha")}
     if m0 is not None:
         changes["m0"] = positive_float(m0, "m0")
@@ -182,8 +193,8 @@ def first_moment_mismatch(plant: RobotParameters, model: RobotParameters) -> flo
     >>> round(first_moment_mismatch(p, centered_design(p)), 12)
     1.0
     """
-    plant = _params(plant, "plant")
-    model = _params(model, "model")
+    plant = robot_parameters(plant, "plant")
+    model = robot_parameters(model, "model")
     diff = plant.m0d * np.exp(1j * plant.alpha) - model.m0d * np.exp(1j * model.alpha)
     return float(abs(diff))
 
@@ -227,8 +238,8 @@ def missing_feedforward(t, plant: RobotParameters, model: RobotParameters, refer
     >>> bool(np.allclose(np.hypot(dU[:, 0], dU[:, 1]), p.m0d * 10.0**2))
     True
     """
-    plant = _params(plant, "plant")
-    model = _params(model, "model")
+    plant = robot_parameters(plant, "plant")
+    model = robot_parameters(model, "model")
     reference = HarmonicReference.paper() if reference is None else reference
     q3 = reference.evaluate(np.asarray(t, dtype=float))[0][..., 2]
     return feedforward_at(t, q3, plant, reference) - feedforward_at(t, q3, model, reference)
@@ -356,7 +367,7 @@ def linear_angle_amplitude(controller, params: RobotParameters | None = None, *,
     >>> round(linear_angle_amplitude(ctrl, torque=25.0, omega=9.0), 4)
     0.1271
     """
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     if not isinstance(controller, BuiltinController):
         raise TypeError(f"`controller` must be a controller, got {controller!r}.")
     torque = nonnegative_float(torque, "torque")
@@ -589,7 +600,7 @@ def offset_summary(table: pd.DataFrame, model: RobotParameters | None = None) ->
     needed = {"controller", "d", "alpha", "max_e", "bounded"}
     if not isinstance(table, pd.DataFrame) or not needed <= set(table.columns):
         raise TypeError(f"`table` must be a DataFrame with the columns {sorted(needed)}.")
-    model = _params(model, "model")
+    model = robot_parameters(model, "model")
     target = model.d * np.exp(1j * model.alpha)
     delta = np.abs(table["d"].to_numpy() * np.exp(1j * table["alpha"].to_numpy()) - target)
     frame = table.assign(delta=delta)
@@ -680,8 +691,8 @@ def tolerated_offset(controller, *, thresholds: Sequence[float] = (0.01, 0.1), b
     -------
     ToleranceResult
     """
-    params = _params(params, "params")
-    model = centered_design(params) if model is None else _params(model, "model")
+    params = robot_parameters(params, "params")
+    model = centered_design(params) if model is None else robot_parameters(model, "model")
     criteria = [(f"max_e <= {float(th):g}", positive_float(th, "thresholds")) for th in thresholds]
     if bounded:
         criteria.append(("bounded", math.nan))

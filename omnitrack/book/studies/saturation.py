@@ -29,7 +29,7 @@ from ...model import input_matrix_inverse
 from ...parameters import RobotParameters
 from ...reference import HarmonicReference
 from ...simulation import simulate
-from .mismatch import DEFAULT_TOLERANCES, _params, residual_errors
+from .mismatch import DEFAULT_TOLERANCES, residual_errors, robot_parameters
 
 __all__ = ["feedforward_inputs", "FeedforwardPeak", "feedforward_peak", "FeedforwardBound",
            "feedforward_bound", "stabilizing_bound", "offset_starts",
@@ -68,7 +68,7 @@ def feedforward_inputs(t, params: RobotParameters | None = None, reference=None)
     >>> U.shape, bool(abs(U).max() < 500)
     ((3,), True)
     """
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     reference = HarmonicReference.paper() if reference is None else reference
     t = np.asarray(t, dtype=float)
     return _feedforward_inputs_at(t, reference.evaluate(t)[0][..., 2], params, reference)
@@ -139,7 +139,7 @@ def feedforward_peak(params: RobotParameters | None = None, reference=None, *,
     """
     from scipy.optimize import minimize_scalar
 
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     period = positive_float(period, "period")
     n = integer(n, "n", 16)
     t = period * np.arange(int(n)) / int(n)
@@ -216,7 +216,7 @@ def feedforward_bound(params: RobotParameters | None = None, reference=None, *,
     """
     from scipy.optimize import minimize
 
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     reference = HarmonicReference.paper() if reference is None else reference
     period = positive_float(period, "period")
     for name, value in (("n_t", n_t), ("n_angle", n_angle)):
@@ -262,7 +262,7 @@ def stabilizing_bound(controller, params: RobotParameters | None = None) -> floa
     >>> round(stabilizing_bound(BoundedController((32, 32, 1.5))), 4)
     50.5323
     """
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     if isinstance(controller, BoundedController):
         third = controller.gamma[2] * math.pi / 2
     elif isinstance(controller, CylindricalController):
@@ -346,7 +346,7 @@ def saturated_runs(controllers: dict, limits, q_initial, dq_initial, t_final: fl
     dq_initial = np.asarray(dq_initial, dtype=float)
     if q_initial.shape != (3,) or dq_initial.shape != (3,):
         raise ValueError(f"`q_initial` and `dq_initial` must have shape (3,), got {q_initial.shape} and {dq_initial.shape}.")
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     frames = []
     for name, controller in controllers.items():
         if not isinstance(controller, BuiltinController):
@@ -416,7 +416,7 @@ def least_limit(controller, threshold: float, *, lo: float, hi: float, rel_tol: 
     rel_tol = positive_float(rel_tol, "rel_tol")
     if hi <= lo:
         raise ValueError(f"`hi` must exceed `lo` ({lo!r}), got {hi!r}.")
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     ends = residual_errors(controller, params, input_limit=[lo, hi], **options)
     if ends["ok"][0] and ends["max_e"][0] <= threshold:
         raise ValueError(f"`lo` = {lo!r} already keeps the error below the threshold; lower it.")
@@ -485,7 +485,7 @@ def reach(controller, limits, directions=DEFAULT_DIRECTIONS, *, t_final: float =
     if r_max <= r_min:
         raise ValueError(f"`r_max` must exceed `r_min` ({r_min!r}), got {r_max!r}.")
     rel_tol = positive_float(rel_tol, "rel_tol")
-    params = _params(params, "params")
+    params = robot_parameters(params, "params")
     reference = HarmonicReference.paper() if reference is None else reference
     lim, ang = (g.ravel() for g in np.meshgrid(limits, directions, indexing="ij"))
     m = lim.size
