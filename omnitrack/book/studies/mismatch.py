@@ -29,6 +29,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from ..._search import bisect_brackets
 from ..._validation import finite_float, integer, nonnegative_float, positive_float, states
 from ...controllers import (BoundedController, CylindricalController, PDPlusController,
                            UnboundedController, BuiltinController, feedforward_at)
@@ -744,23 +745,25 @@ def tolerated_offset(controller, *, thresholds: Sequence[float] = (0.01, 0.1), b
             i = passes.index(False)
             state.append({"lo": 0.0 if i == 0 else scan_d[i - 1], "hi": scan_d[i],
                           "alpha": worst_alpha(scan_frames[i], name), "n": 0})
-    while True:
-        active = [k for k, s in enumerate(state)
-                  if s["lo"] > 0 and math.isfinite(s["hi"]) and s["hi"] / s["lo"] > 1 + rel_tol]
-        if not active:
-            break
-        mids = [math.sqrt(state[k]["lo"] * state[k]["hi"]) for k in active]
+    inside = [k for k, s in enumerate(state) if s["lo"] > 0 and math.isfinite(s["hi"])]
+
+    def fails(mids, index):
+        mids = mids.tolist()
         distinct = list(dict.fromkeys(mids))  # criteria that share a bracket share its runs
         frames = dict(zip(distinct, evaluate(distinct)))
-        for k, mid in zip(active, mids):
-            frame = frames[mid]
+        out = np.zeros(len(mids), dtype=bool)
+        for row, (k, mid) in enumerate(zip((inside[j] for j in index), mids)):
             name, threshold = criteria[k]
             state[k]["n"] += len(alphas)
-            if _criterion_passes(name, threshold, frame):
-                state[k]["lo"] = mid
-            else:
-                state[k]["hi"] = mid
-                state[k]["alpha"] = worst_alpha(frame, name)
+            out[row] = not _criterion_passes(name, threshold, frames[mid])
+            if out[row]:
+                state[k]["alpha"] = worst_alpha(frames[mid], name)
+        return out
+
+    found = bisect_brackets(fails, [state[k]["lo"] for k in inside], [state[k]["hi"] for k in inside],
+                            midpoint="geometric", rel_tol=rel_tol)
+    for j, k in enumerate(inside):
+        state[k]["lo"], state[k]["hi"] = float(found.lo[j]), float(found.hi[j])
     table = pd.DataFrame({"criterion": [c[0] for c in criteria],
                           "tolerated": [s["lo"] for s in state],
                           "fails_at": [s["hi"] for s in state],

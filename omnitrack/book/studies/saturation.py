@@ -23,6 +23,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from ..._search import bisect_brackets
 from ..._validation import integer, positive_float
 from ...controllers import BoundedController, BuiltinController, CylindricalController, feedforward_at
 from ...model import input_matrix_inverse
@@ -422,18 +423,17 @@ def least_limit(controller, threshold: float, *, lo: float, hi: float, rel_tol: 
         raise ValueError(f"`lo` = {lo!r} already keeps the error below the threshold; lower it.")
     if not (ends["ok"][1] and ends["max_e"][1] <= threshold):
         raise ValueError(f"`hi` = {hi!r} does not keep the error below the threshold; raise it.")
-    runs = 2
-    max_lo, max_hi = float(ends["max_e"][0]), float(ends["max_e"][1])
-    while hi / lo > 1 + rel_tol:
-        mid = math.sqrt(lo * hi)
-        row = residual_errors(controller, params, input_limit=[mid], **options).iloc[0]
-        runs += 1
-        if row["ok"] and row["max_e"] <= threshold:
-            hi, max_hi = mid, float(row["max_e"])
-        else:
-            lo, max_lo = mid, float(row["max_e"])
-    return {"limit": hi, "fails_at": lo, "max_e_at_limit": max_hi, "max_e_at_fail": max_lo,
-            "runs": runs}
+    max_e = {lo: float(ends["max_e"][0]), hi: float(ends["max_e"][1])}
+
+    def passes(limits, index):
+        table = residual_errors(controller, params, input_limit=limits.tolist(), **options)
+        max_e.update(zip(limits.tolist(), table["max_e"].astype(float)))
+        return table["ok"].to_numpy(dtype=bool) & (table["max_e"].to_numpy() <= threshold)
+
+    found = bisect_brackets(passes, lo, hi, midpoint="geometric", rel_tol=rel_tol)
+    lo, hi = float(found.lo[0]), float(found.hi[0])
+    return {"limit": hi, "fails_at": lo, "max_e_at_limit": max_e[hi], "max_e_at_fail": max_e[lo],
+            "runs": 2 + int(found.evaluations[0])}
 
 
 def reach(controller, limits, directions=DEFAULT_DIRECTIONS, *, t_final: float = 120.0,
@@ -508,15 +508,17 @@ def reach(controller, limits, directions=DEFAULT_DIRECTIONS, *, t_final: float =
     lo = np.where(ok_max[:m], r_max, np.where(ok_max[m:], r_min, 0.0))
     hi = np.where(ok_max[:m], np.nan, np.where(ok_max[m:], r_max, r_min))
     t_lo = np.where(ok_max[:m], ts_max[:m], np.where(ok_max[m:], ts_max[m:], np.nan))
-    while True:
-        active = np.flatnonzero((lo > 0) & np.isfinite(hi) & (hi / np.where(lo > 0, lo, 1.0) > 1 + rel_tol))
-        if active.size == 0:
-            break
-        mid = np.sqrt(lo[active] * hi[active])
-        ok, ts = settles(active, mid)
-        lo[active] = np.where(ok, mid, lo[active])
-        t_lo[active] = np.where(ok, ts, t_lo[active])
-        hi[active] = np.where(ok, hi[active], mid)
+    inside = np.flatnonzero((lo > 0) & np.isfinite(hi))
+
+    def fails(dist, index):
+        k = inside[index]
+        ok, ts = settles(k, dist)
+        ok = np.asarray(ok, dtype=bool)
+        t_lo[k] = np.where(ok, ts, t_lo[k])
+        return ~ok
+
+    found = bisect_brackets(fails, lo[inside], hi[inside], midpoint="geometric", rel_tol=rel_tol)
+    lo[inside], hi[inside] = found.lo, found.hi
     return pd.DataFrame({"limit": lim, "direction": ang, "reach": lo, "fails_at": hi,
                          "t_settle_at_reach": t_lo, "runs": runs})
 
