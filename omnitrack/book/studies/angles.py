@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from ..._search import bisect_brackets
 from ..._validation import integer, positive_float
 from ...controllers import CylindricalController
 from . import atlas
@@ -320,18 +321,18 @@ def basin_edges(controller, family: AngleFamily, angle_errors, ks, t_final: floa
     where = np.flatnonzero(ks[1:] != ks[:-1])
     lo, hi = x[where].copy(), x[where + 1].copy()
     k_lo, k_hi = ks[where].copy(), ks[where + 1].copy()
-    for _ in range(int(iterations)):
-        if lo.size == 0:
-            break
-        mid = 0.5 * (lo + hi)
+
+    def differs_from_below(mid, index):
         k_mid = atlas.run_batch(controller, family.initial(mid), t_final, wrap=False,
                                 rtol=rtol, atol=atol)["k"].to_numpy()
         # keep the half whose two ends still differ (the lower one if both do)
-        lower = k_mid != k_lo
-        hi = np.where(lower, mid, hi)
-        k_hi = np.where(lower, k_mid, k_hi)
-        lo = np.where(lower, lo, mid)
-        k_lo = np.where(lower, k_lo, k_mid)
+        lower = k_mid != k_lo[index]
+        k_hi[index] = np.where(lower, k_mid, k_hi[index])
+        k_lo[index] = np.where(lower, k_lo[index], k_mid)
+        return lower
+
+    found = bisect_brackets(differs_from_below, lo, hi, iterations=iterations)
+    lo, hi = found.lo, found.hi
     edge = 0.5 * (lo + hi)
     return pd.DataFrame({"edge": edge, "edge / pi": edge / math.pi, "k below": k_lo.astype(int),
                          "k above": k_hi.astype(int), "half width": 0.5 * (hi - lo)})
