@@ -3,7 +3,7 @@ r"""Symbolic (sympy) derivation of the robot's model: chapter 02, equations (2.1
 The model chapter and its checks derive the kinematics (2.1)-(2.3), the body-frame equations
 (2.4), the motor law (2.5) and the world-frame equations (2.6) here; the proofs of chapters 03
 and 04 (:mod:`omnitrack.book.lyapunov`) and the second derivation by Kane's method
-(:mod:`omnitrack.book.multibody`) use its symbols and :func:`world_frame_matrices`.
+(``omnitrack.book.multibody``) use its symbols and :func:`world_frame_matrices`.
 Importing this module imports sympy; ``import omnitrack`` does not.
 
 The symbols follow the paper: ``m0, m1, r, a, d, alpha, rho0, rho1, rho3, cv`` and the derived

@@ -1,7 +1,7 @@
 r"""Exact trigonometric normal forms for the book's symbolic computations.
 
 The derivation of the model (chapter 02, equations (2.1)-(2.6), :mod:`omnitrack.book.derivation`),
-the second derivation by Kane's method (:mod:`omnitrack.book.multibody`) and the proof steps of
+the second derivation by Kane's method (``omnitrack.book.multibody``) and the proof steps of
 Theorems 1 and 2 (chapters 03 and 04, :mod:`omnitrack.book.lyapunov`) decide every identity with
 :func:`trig_reduce` and show their results with :func:`trig_compact`.
 
