@@ -40,7 +40,7 @@ __all__ = ["simulate", "SimulationResult", "BatchResult", "SolverStats", "Simula
            "DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_BLOWUP"]
 
 #: Default tolerances. They converge ISI, RMSE(e) and RMSE(e') of the paper's set-ups to about
-#: 9 significant digits (``tests/test_simulation.py`` checks at least 6 against 1e-12).
+#: 9 significant digits (``tests/core/test_simulation.py`` checks at least 6 against 1e-12).
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-10
 #: Default blow-up bound: a state component past it in magnitude ends the run.

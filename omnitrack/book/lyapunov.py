@@ -343,7 +343,7 @@ def lyapunov_derivative_steps(kind: str = "unbounded") -> dict:
 
     The proof's steps are then: ``"dV/dt"`` = ``"3.8"``; ``"3.8 with (3.5)"`` = ``"3.9"``;
     ``"3.10"`` = 0; ``"3.9"`` - ``"3.10"`` = ``"3.11"``; ``"3.11"`` = ``"3.12"``. The book and
-    ``tests/test_lyapunov.py`` verify them with :func:`omnitrack.book.trig.trig_reduce`.
+    ``tests/book/test_lyapunov.py`` verify them with :func:`omnitrack.book.trig.trig_reduce`.
 
     Examples
     --------
