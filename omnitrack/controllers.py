@@ -1,4 +1,4 @@
-r"""The four tracking controllers compared in the paper.
+r"""The four tracking controllers compared in the paper, and computed torque as the textbook baseline.
 
 All four share the structure :math:`U = P^{-1}(q_3)\,(U^{(0)} + U^{(1)} + U^{(2)})` with the
 feedforward of (3.2)
@@ -21,7 +21,9 @@ controller                         :math:`U^{(1)}_j`           :math:`U^{(2)}_j`
 =================================  ==========================  ======================================
 
 The argument of the sine in (4.10) is garbled in the only copy of the paper; ``third`` selects
-the reading (see :class:`CylindricalController`).
+the reading (see :class:`CylindricalController`). :class:`ComputedTorqueController` is not in the
+paper: it cancels the model instead of relying on its structure, and serves as the baseline a
+control engineer would try first.
 """
 from __future__ import annotations
 
