@@ -36,7 +36,6 @@ BLOWUP = 3
 MAX_STEPS = 4
 
 N_AUG = 11  # q (3), q' (3), and five running integrals, see ``closed_loop_derivative``
-N_LOOP = 15  # the closed-loop vector: plant parameters (7), controller parameters (7), input bound (1)
 
 
 def displaced_mass_terms(q3, m0d, alpha):
