@@ -17,7 +17,7 @@ import math
 from ._search import least_holding
 from ._validation import positive_float, vector3
 from .parameters import RobotParameters
-from .reference import HarmonicReference, ReferenceBounds
+from .reference import CallableReference, HarmonicReference, ReferenceBounds
 
 __all__ = ["ConditionReport", "theorem1_condition", "theorem2_condition", "cross_term_bound"]
 
@@ -48,6 +48,9 @@ class ConditionReport:
         Largest epsilon for which the condition holds (0 if none does).
     K : float
         The cross-term bound :math:`m_0 d \\eta_2 + m_2 \\eta_1`.
+    bounds_from : str
+        Where the bounds (2.7) behind ``K`` came from: ``"bounds"`` or ``"reference"`` (given by
+        the caller), or ``"the paper's ellipse (4.2), assumed"`` when neither was given.
     """
 
     theorem: str
@@ -61,13 +64,15 @@ class ConditionReport:
     eps: float
     eps_max: float
     K: float
+    bounds_from: str = "bounds"
 
     def __str__(self) -> str:
         verdict = "holds" if self.holds else "does not hold"
         extra = f", least mu3 {self.mu3_min:.6g}" if self.mu3_min is not None else ""
+        assumed = f"; bounds (2.7) of {self.bounds_from}" if self.bounds_from == PAPER_ELLIPSE else ""
         return (f"{self.theorem} {verdict}: {self.lhs:.6g} vs {self.rhs:.6g} (margin {self.margin:.6g}, "
                 f"ratio {self.ratio:.4g}); least h {self.h_min:.6g}{extra}; eps = {self.eps:g}, "
-                f"largest eps {self.eps_max:.6g}")
+                f"largest eps {self.eps_max:.6g}{assumed}")
 
 
 def cross_term_bound(params: RobotParameters, bounds: ReferenceBounds) -> float:
@@ -75,14 +80,27 @@ def cross_term_bound(params: RobotParameters, bounds: ReferenceBounds) -> float:
     return params.m0d * bounds.eta2 + params.m2 * bounds.eta1
 
 
-def _defaults(params, bounds, eps):
+#: What a condition check says it assumed when given neither ``bounds`` nor ``reference``.
+PAPER_ELLIPSE = "the paper's ellipse (4.2), assumed"
+
+
+def _defaults(params, bounds, reference, eps):
     params = RobotParameters.paper() if params is None else params
-    bounds = HarmonicReference.paper().bounds() if bounds is None else bounds
     if not isinstance(params, RobotParameters):
         raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+    if bounds is not None and reference is not None:
+        raise TypeError("give the bounds (2.7) as `bounds` or through `reference`, not both.")
+    if reference is not None:
+        if not isinstance(reference, (HarmonicReference, CallableReference)):
+            raise TypeError(f"`reference` must be a HarmonicReference or a CallableReference, got {reference!r}.")
+        bounds, source = reference.bounds(), "reference"
+    elif bounds is None:
+        bounds, source = HarmonicReference.paper().bounds(), PAPER_ELLIPSE
+    else:
+        source = "bounds"
     if not isinstance(bounds, ReferenceBounds):
         raise TypeError(f"`bounds` must be a ReferenceBounds, got {bounds!r}.")
-    return params, bounds, positive_float(eps, "eps")
+    return params, bounds, source, positive_float(eps, "eps")
 
 
 def _theorem1_sides(h, mu, a, K, eps):
@@ -95,7 +113,8 @@ def _theorem1_sides(h, mu, a, K, eps):
 
 
 def theorem1_condition(mu, *, params: RobotParameters | None = None,
-                       bounds: ReferenceBounds | None = None, eps: float = 1e-3) -> ConditionReport:
+                       bounds: ReferenceBounds | None = None, reference=None,
+                       eps: float = 1e-3) -> ConditionReport:
     r"""Evaluate condition (3.3) of Theorem 1 (the unbounded controller (3.1)-(3.2)).
 
     .. math::
@@ -113,7 +132,11 @@ def theorem1_condition(mu, *, params: RobotParameters | None = None,
     params : RobotParameters, optional
         The paper's (4.1) by default.
     bounds : ReferenceBounds, optional
-        Bounds (2.7) of the reference; the ellipse (4.2)'s by default.
+        Bounds (2.7) of the reference.
+    reference : HarmonicReference or CallableReference, optional
+        The reference, whose bounds (2.7) are used instead (``reference.bounds()``). With neither
+        ``bounds`` nor ``reference`` the check assumes the paper's ellipse (4.2) and says so
+        (``bounds_from``, and the report's text).
     eps : float
         The epsilon of (3.3), > 0.
 
@@ -123,7 +146,7 @@ def theorem1_condition(mu, *, params: RobotParameters | None = None,
     >>> report.holds, round(report.ratio, 3)
     (True, 1.81)
     """
-    params, bounds, eps = _defaults(params, bounds, eps)
+    params, bounds, source, eps = _defaults(params, bounds, reference, eps)
     mu = vector3(mu, "mu")
     a, K, h = params.a, cross_term_bound(params, bounds), params.h
     lhs, rhs, holds = _theorem1_sides(h, mu, a, K, eps)
@@ -146,7 +169,7 @@ def theorem1_condition(mu, *, params: RobotParameters | None = None,
 
     eps_max = _largest(gap_eps, min(h + min(mu[0], mu[1]), h + mu[2] / (2 * a * a)))
     return ConditionReport("Theorem 1, (3.3)", bool(holds), lhs, rhs, lhs - rhs,
-                           lhs / rhs if rhs else math.inf, h_min, mu3_min, eps, eps_max, K)
+                           lhs / rhs if rhs else math.inf, h_min, mu3_min, eps, eps_max, K, source)
 
 
 def _largest(fun, hi):
@@ -163,7 +186,7 @@ def _largest(fun, hi):
 
 
 def theorem2_condition(*, params: RobotParameters | None = None, bounds: ReferenceBounds | None = None,
-                       eps: float = 1e-3) -> ConditionReport:
+                       reference=None, eps: float = 1e-3) -> ConditionReport:
     r"""Evaluate condition (3.19) of Theorem 2 (the bounded controller (3.16)-(3.17)).
 
     .. math::
@@ -171,7 +194,9 @@ def theorem2_condition(*, params: RobotParameters | None = None, bounds: Referen
         h > \varepsilon + \frac{m_0 d\,\eta_2 + m_2 \eta_1}{2a}
 
     It is exactly the condition for the quadratic form (3.24) to be negative semidefinite; it
-    does not involve the gains gamma.
+    does not involve the gains gamma. ``params``, ``bounds``, ``reference`` and ``eps`` are as in
+    :func:`theorem1_condition`: with neither ``bounds`` nor ``reference`` it assumes the paper's
+    ellipse (4.2), and says so.
 
     Examples
     --------
@@ -179,9 +204,9 @@ def theorem2_condition(*, params: RobotParameters | None = None, bounds: Referen
     >>> report.holds, round(report.h_min, 3)
     (False, 64.101)
     """
-    params, bounds, eps = _defaults(params, bounds, eps)
+    params, bounds, source, eps = _defaults(params, bounds, reference, eps)
     K = cross_term_bound(params, bounds)
     h = params.h
     rhs = eps + K / (2.0 * params.a)
     return ConditionReport("Theorem 2, (3.19)", bool(h > rhs), h, rhs, h - rhs, h / rhs, rhs, None,
-                           eps, max(0.0, h - K / (2.0 * params.a)), K)
+                           eps, max(0.0, h - K / (2.0 * params.a)), K, source)

@@ -250,3 +250,26 @@ def test_312_below_minus_eps_when_33_holds(params, reference, t, q3, de):
     mu = (35.0, 35.0, 20.0)
     value = derivative_312(t, q3, de, params, reference, mu)
     assert value + EPS * (de[0]**2 + de[1]**2 + 2 * A_PAPER**2 * de[2]**2) <= 1e-10 * (de @ de)
+
+
+def test_conditions_take_the_bounds_from_a_reference_and_say_when_they_assume_the_ellipse():
+    """A slow ellipse (1 m/s, 1 rad/s) has eta1 = 1, eta2 = 1; (3.19) then needs
+    h > eps + (m0 d + m2)/(2 a), which the paper's h = 9 N s/m meets."""
+    from omnitrack import CallableReference, HarmonicReference, RobotParameters, theorem1_condition, theorem2_condition
+    from omnitrack.conditions import PAPER_ELLIPSE
+    p = RobotParameters.paper()
+    slow = HarmonicReference.ellipse(semi_axes=(1.0, 1.0), angular_rate=1.0)
+    report = theorem2_condition(reference=slow)
+    assert report.bounds_from == "reference" and report.holds
+    assert report.K == pytest.approx(p.m0d * 1.0 + p.m2 * 1.0, rel=1e-14)
+    assert report.rhs == pytest.approx(1e-3 + (p.m0d + p.m2) / (2 * p.a), rel=1e-14)
+    assert theorem1_condition((35, 35, 20), reference=slow).K == report.K
+    assumed = theorem2_condition()
+    assert assumed.bounds_from == PAPER_ELLIPSE and "bounds (2.7) of the paper's ellipse (4.2), assumed" in str(assumed)
+    assert "assumed" not in str(report) and "assumed" not in str(theorem2_condition(bounds=slow.bounds()))
+    with pytest.raises(TypeError, match="as `bounds` or through `reference`, not both"):
+        theorem2_condition(bounds=slow.bounds(), reference=slow)
+    with pytest.raises(TypeError, match="`reference` must be a HarmonicReference or a CallableReference"):
+        theorem1_condition((35, 35, 20), reference="ellipse")
+    with pytest.raises(ValueError, match="no `known_bounds`"):
+        theorem2_condition(reference=CallableReference(slow.evaluate))
