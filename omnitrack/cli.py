@@ -3,30 +3,61 @@
 Commands
 --------
 ``simulate``
-    One closed-loop run of the robot with the paper's parameters (4.1) (damping changed with
-    ``--h``) tracking the ellipse (4.2), under one of the four controllers::
+    One closed-loop run of the robot (2.6) with the paper's parameters (4.1) (changed with
+    ``--param`` or ``--h``) tracking the ellipse (4.2) or another reference (``--reference``),
+    under one of the controllers::
 
-        python -m omnitrack simulate --controller {unbounded,bounded,pdplus,cylindrical}
+        python -m omnitrack simulate --controller {unbounded,bounded,pdplus,cylindrical,computed_torque}
             --gamma G1,G2,G3 [--mu M1,M2,M3] --q-initial X,Y,PSI --dq-initial VX,VY,W --t-final T
-            [--h H] [--third {sin,sin_half,two_sin_half}] [--rtol R] [--atol A]
-            [--max-steps N] [--json]
+            [--h H] [--param NAME=VALUE ...] [--reference SPEC] [--input-limit L]
+            [--third {sin,sin_half,two_sin_half}] [--rtol R] [--atol A] [--max-steps N]
+            [--csv FILE [--n-points N]] [--json]
 
-    ``--mu`` is required by ``unbounded`` and refused by the others; ``--third`` (the reading
-    of the garbled angle term of (4.10)) applies to ``cylindrical`` only. Without ``--json`` a
-    short readable summary is printed; with it, one JSON object: the dict of
-    :meth:`omnitrack.simulation.SimulationResult.summary` (``q_final``, ``dq_final``, ``e_final``,
-    ``de_final``, ``isi``, ``rmse_e``, ``rmse_de``, ...) plus the initial state as
-    ``q_initial`` and ``dq_initial``. A settling time that was never reached is ``null``.
+    ``--mu`` is required by ``unbounded`` and ``computed_torque`` and refused by the others;
+    ``--third`` (the reading of the garbled angle term of (4.10)) applies to ``cylindrical``
+    only. Without ``--json`` a short readable summary is printed; with it, one JSON object: the
+    dict of :meth:`omnitrack.simulation.SimulationResult.summary` (``q_final``, ``dq_final``,
+    ``e_final``, ``de_final``, ``isi``, ``rmse_e``, ``rmse_de``, ``input_limit``, ...) plus the
+    inputs: ``q_initial``, ``dq_initial``, ``param_changes`` (the ``--param``/``--h`` values,
+    ``{}`` for none), ``params`` (every parameter of the run, :meth:`RobotParameters.as_dict`),
+    ``reference`` (``spec`` as given, and what it describes) and, with ``--csv``, ``csv`` and
+    ``n_points``. A settling time that was never reached, and an absent input limit, are ``null``.
 
 ``reproduce``
     Regenerate the paper's figures and tables into a directory (``--out DIR``, ``--quiet``);
     provided by :mod:`omnitrack.book.export`, which needs the ``book`` extra.
 
+Options of the runs
+-------------------
+``--param NAME=VALUE`` (repeatable)
+    Change one field of the parameters (4.1), through
+    :meth:`RobotParameters.paper().replace(NAME=VALUE, ...) <omnitrack.parameters.RobotParameters.replace>`:
+    NAME is one of ``m0, m1, r, a, d, alpha, rho0, rho1, rho3, cv, cu, h``. ``--h H`` is the
+    same as ``--param h=H``. The damping ``h = 3 cv / (2 r^2)`` follows ``cv`` (``6e-2``): a
+    changed ``r`` changes ``h`` unless ``h`` is given too; ``cv`` and ``h`` exclude each other.
+    ``cu`` scales only the voltages, not the motion.
+``--reference SPEC``
+    ``paper`` (default): the ellipse (4.2), :meth:`HarmonicReference.paper`.
+    ``ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ]``: :meth:`HarmonicReference.ellipse` with
+    ``center=(CX, CY)``, ``semi_axes=(AX, AY)``, ``angle0=PSI0``, ``angular_rate=RATE`` and
+    ``frequency=FREQ`` (default 1 rad/s, must be > 0); the paper's is
+    ``ellipse=1,2,20,30,0.7853981633974483,10``.
+``--input-limit L``
+    Saturate every wheel input, ``|U_j| <= L`` N (L > 0); ISI then integrates the applied inputs.
+``--csv FILE``, ``--n-points N`` (``simulate``)
+    Also write the run on ``N`` (default 2001, at least 2) equally spaced times in ``[0, T]`` as
+    CSV: ``t, q1, q2, q3, dq1, dq2, dq3, e1, e2, e3, de1, de2, de3, U1, U2, U3`` and, with
+    ``--input-limit``, ``U1_applied, U2_applied, U3_applied`` (the columns of
+    :meth:`omnitrack.simulation.SimulationResult.to_frame`). Numbers are written in full
+    precision (they read back as the same floats).
+
 Errors
 ------
 A bad argument prints one line ``omnitrack: error: <what was wrong and what was expected>``
-on stderr and exits with status 2; a failed simulation (:class:`omnitrack.simulation.SimulationError`)
-prints one such line and exits with status 1.
+naming the option on stderr and exits with status 2. Every input is checked before any
+simulation runs. A failed simulation (:class:`omnitrack.simulation.SimulationError`), and an
+output file (``--csv``) that cannot be written, print one such line and exit with status 1; the
+output's directory is checked before the simulation runs.
 
 Examples
 --------
@@ -34,6 +65,13 @@ The Table 1 run of the bounded controller (4.5) from (4.6)::
 
     $ python -m omnitrack simulate --controller bounded --gamma 32,32,1.5 \\
           --q-initial 101,-98,-2.21 --dq-initial 25,-15,20 --t-final 120 --json
+
+The same with the mass center at C (``d = 0``), wheel inputs limited to 450 N and the time series
+written to ``run.csv``::
+
+    $ python -m omnitrack simulate --controller bounded --gamma 32,32,1.5 \\
+          --q-initial 101,-98,-2.21 --dq-initial 25,-15,20 --t-final 120 \\
+          --param d=0 --input-limit 450 --csv run.csv
 
 Numbers that begin with a minus sign may follow their option directly
 (``--dq-initial -25,15,20``) or be attached with ``=`` (``--dq-initial=-25,15,20``).
@@ -45,18 +83,28 @@ Numbers that begin with a minus sign may follow their option directly
 omnitrack: error: --gamma must be three comma-separated numbers, got '1,2'
 >>> status
 2
+>>> with contextlib.redirect_stderr(sys.stdout):
+...     status = main(["simulate", "--controller", "bounded", "--gamma", "32,32,1.5", "--q-initial", "0,0,0",
+...                        "--dq-initial", "0,0,0", "--t-final", "10", "--param", "mass=3"])
+omnitrack: error: --param got the unknown name 'mass'; expected NAME=VALUE with NAME one of m0, m1, r, a, d, alpha, rho0, rho1, rho3, cv, cu, h
 """
 from __future__ import annotations
 
 import argparse
+import csv
+import dataclasses
 import json
 import math
+import os
 import re
 import sys
 from typing import Sequence
 
+import numpy as np
+
 from . import controllers as _controllers
 from ._validation import finite_float, integer, nonnegative_float, positive_float, vector3
+from .parameters import RobotParameters
 
 __all__ = ["main", "build_parser", "UsageError"]
 
@@ -67,19 +115,32 @@ _CONTROLLER_NAMES = tuple(_controllers.CONTROLLERS)
 _THIRD_READINGS = tuple(_controllers.THIRD_READINGS)
 _THIRD_DEFAULT = _controllers.CylindricalController.third
 
+# The names --param takes: the fields of RobotParameters, and h (the damping), as `replace` takes them.
+_PARAM_NAMES = tuple(f.name for f in dataclasses.fields(RobotParameters)) + ("h",)
+
 # Package argument names (as they appear in backticks in its error messages) -> CLI options.
 _OPTION_OF = {"gamma": "--gamma", "mu": "--mu", "kp": "--gamma", "kd": "--mu", "q_initial": "--q-initial", "dq_initial": "--dq-initial",
               "t_final": "--t-final", "h": "--h", "rtol": "--rtol", "atol": "--atol",
-              "third": "--third", "max_steps": "--max-steps"}
+              "third": "--third", "max_steps": "--max-steps", "input_limit": "--input-limit",
+              "n_points": "--n-points"}
 
 # Options that take a value; a value that starts with a minus sign is attached to them
 # before argparse sees it (argparse would take "-25,15,20" or "-1e-3" for an option).
 _VALUE_OPTIONS = ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initial", "--t-final", "--h",
-                  "--third", "--rtol", "--atol", "--max-steps", "--out")
+                  "--param", "--reference", "--input-limit", "--third", "--rtol", "--atol", "--max-steps",
+                  "--csv", "--n-points", "--out")
+
+# Columns of the --csv time series.
+_SERIES_COLUMNS = ("t",) + tuple(f"{name}{j}" for name in ("q", "dq", "e", "de", "U") for j in (1, 2, 3))
+_APPLIED_COLUMNS = ("U1_applied", "U2_applied", "U3_applied")
 
 
 class UsageError(Exception):
     """A bad command line; its message is the one-line explanation that :func:`main` prints."""
+
+
+class _OutputError(Exception):
+    """An output file that cannot be written; :func:`main` prints its message and exits with 1."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -138,13 +199,14 @@ def _triple(text: str, name: str, **kwargs) -> tuple[float, float, float]:
     return _checked(vector3, values, name, **kwargs)
 
 
-def _count(text: str, name: str) -> int:
-    """Parse the positive integer given to the option of argument ``name``."""
+def _count(text: str, name: str, minimum: int = 1) -> int:
+    """Parse the integer ``>= minimum`` given to the option of argument ``name``."""
+    expected = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
     try:
         value = int(text)
     except (TypeError, ValueError):
-        raise UsageError(f"{_OPTION_OF[name]} must be a positive integer, got {text!r}") from None
-    return _checked(integer, value, name)
+        raise UsageError(f"{_OPTION_OF[name]} must be {expected}, got {text!r}") from None
+    return _checked(integer, value, name, minimum=minimum)
 
 
 def _attach_negative_values(argv: Sequence[str]) -> list[str]:
@@ -168,7 +230,73 @@ def _attach_negative_values(argv: Sequence[str]) -> list[str]:
     return out
 
 
+# --------------------------------------------------------------------------- output files
+def _check_output(path: str, option: str) -> None:
+    """Refuse, before any work, an output file that cannot be created or overwritten.
+
+    Raises :class:`_OutputError` (status 1) for a path that is a directory, in a directory that
+    does not exist, or not writable.
+    """
+    if path == "" or path.endswith(("/", os.sep)) or os.path.isdir(path):
+        raise _OutputError(f"cannot write {option} {path!r}: it is a directory, expected a file name")
+    directory = os.path.dirname(path) or "."
+    if not os.path.isdir(directory):
+        raise _OutputError(f"cannot write {option} {path!r}: the directory {directory!r} does not exist")
+    if not os.access(directory, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise _OutputError(f"cannot write {option} {path!r}: permission denied")
+
+
+def _cell(value) -> str:
+    """A number as a CSV cell: the shortest text that reads back as the same float."""
+    return repr(float(value))
+
+
+def _write_csv(path: str, option: str, header: Sequence[str], rows) -> None:
+    try:
+        with open(path, "w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle, lineterminator="\n")
+            writer.writerow(header)
+            writer.writerows(rows)
+    except OSError as exc:
+        raise _OutputError(f"cannot write {option} {path!r}: {exc.strerror or exc}") from None
+
+
 # --------------------------------------------------------------------------- the parser
+def _add_controller_options(parser) -> None:
+    parser.add_argument("--controller", required=True, metavar="{" + ",".join(_CONTROLLER_NAMES) + "}",
+                        help="the controller: unbounded (3.1)-(3.2), bounded (3.16)-(3.17), "
+                             "pdplus (4.7), cylindrical (4.9)-(4.10), computed_torque (feedback "
+                             "linearization, --gamma = Kp, --mu = Kd)")
+    parser.add_argument("--gamma", required=True, metavar="G1,G2,G3",
+                        help="position gains, each > 0")
+    parser.add_argument("--mu", metavar="M1,M2,M3",
+                        help="velocity gains, each >= 0 (required by, and only by, unbounded and "
+                             "computed_torque)")
+    parser.add_argument("--third", metavar="{" + ",".join(_THIRD_READINGS) + "}",
+                        help=f"reading of the angle term of (4.10), cylindrical only (default: {_THIRD_DEFAULT})")
+
+
+def _add_run_options(parser) -> None:
+    parser.add_argument("--t-final", required=True, metavar="T", dest="t_final",
+                        help="horizon T > 0, s")
+    parser.add_argument("--h", metavar="H", help="damping h >= 0, N s/m (default: 9, as in (4.1)); "
+                                                 "the same as --param h=H")
+    parser.add_argument("--param", action="append", metavar="NAME=VALUE",
+                        help="change one parameter of (4.1), repeatable; NAME is one of "
+                             + ", ".join(_PARAM_NAMES) + " (h follows cv unless given; cv and h "
+                             "exclude each other)")
+    parser.add_argument("--reference", metavar="SPEC",
+                        help="the reference: paper (default, the ellipse (4.2)), "
+                             "ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ] (center, semi-axes, initial angle, "
+                             "angular rate, frequency > 0, default 1)")
+    parser.add_argument("--input-limit", metavar="L", dest="input_limit",
+                        help="saturate every wheel input, |U_j| <= L N, L > 0 (default: no limit)")
+    parser.add_argument("--rtol", metavar="R", help="relative tolerance (default: 1e-10)")
+    parser.add_argument("--atol", metavar="A", help="absolute tolerance (default: 1e-10)")
+    parser.add_argument("--max-steps", metavar="N", dest="max_steps",
+                        help="step limit of the integrator, per run (default: 10000000)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``python -m omnitrack``, with its subcommands.
 
@@ -177,8 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
     argparse.ArgumentParser
         A parser whose ``error`` raises :class:`UsageError` (rather than printing a usage block
         and exiting); :func:`main` turns that into one line on stderr and status 2. The values
-        of the ``simulate`` options are kept as strings and checked by :func:`main`, which
-        names the offending option in its message.
+        of the ``simulate`` options are kept as strings and checked by
+        :func:`main`, which names the offending option in its message.
     """
     from . import __version__
 
@@ -192,30 +320,20 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser(
         "simulate", allow_abbrev=False, help="run one closed-loop simulation",
         description="Simulate the robot (2.6) with the parameters (4.1) tracking the ellipse (4.2) "
-                    "under one controller, and print the final errors and the indices of Sect. 4.",
+                    "(or the --reference) under one controller, and print the final errors and the "
+                    "indices of Sect. 4.",
         epilog="Vectors are three comma-separated numbers, e.g. --q-initial 101,-98,-2.21.")
-    sim.add_argument("--controller", required=True, metavar="{" + ",".join(_CONTROLLER_NAMES) + "}",
-                     help="the controller: unbounded (3.1)-(3.2), bounded (3.16)-(3.17), "
-                          "pdplus (4.7), cylindrical (4.9)-(4.10), computed_torque (feedback "
-                          "linearization, --gamma = Kp, --mu = Kd)")
-    sim.add_argument("--gamma", required=True, metavar="G1,G2,G3",
-                     help="position gains, each > 0")
-    sim.add_argument("--mu", metavar="M1,M2,M3",
-                     help="velocity gains, each >= 0 (required by, and only by, unbounded and "
-                          "computed_torque)")
+    _add_controller_options(sim)
     sim.add_argument("--q-initial", required=True, metavar="X,Y,PSI",
                      help="initial configuration q(0): m, m, rad")
     sim.add_argument("--dq-initial", required=True, metavar="VX,VY,W",
                      help="initial rate q'(0): m/s, m/s, rad/s")
-    sim.add_argument("--t-final", required=True, metavar="T", dest="t_final",
-                     help="horizon T > 0, s")
-    sim.add_argument("--h", metavar="H", help="damping h >= 0, N s/m (default: 9, as in (4.1))")
-    sim.add_argument("--third", metavar="{" + ",".join(_THIRD_READINGS) + "}",
-                     help=f"reading of the angle term of (4.10), cylindrical only (default: {_THIRD_DEFAULT})")
-    sim.add_argument("--rtol", metavar="R", help="relative tolerance (default: 1e-10)")
-    sim.add_argument("--atol", metavar="A", help="absolute tolerance (default: 1e-10)")
-    sim.add_argument("--max-steps", metavar="N", dest="max_steps",
-                     help="step limit of the integrator (default: 10000000)")
+    _add_run_options(sim)
+    sim.add_argument("--csv", metavar="FILE",
+                     help="also write the time series t, q, dq, e, de, U (and U_applied under "
+                          "--input-limit) to FILE")
+    sim.add_argument("--n-points", metavar="N", dest="n_points",
+                     help="number of equally spaced times of --csv, >= 2 (default: 2001)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(handler=_run_simulate)
 
@@ -228,9 +346,82 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-# --------------------------------------------------------------------------- simulate
-def _simulate_inputs(args) -> dict:
-    """Check the ``simulate`` options and turn them into keyword arguments of the run."""
+# --------------------------------------------------------------------------- the run's inputs
+def _params_inputs(args):
+    """The robot parameters of ``--param`` and ``--h``: ``(RobotParameters, {name: value})``."""
+    changes = {}
+    syntax = f"expected NAME=VALUE with NAME one of {', '.join(_PARAM_NAMES)}"
+    for text in args.param or ():
+        name, sep, value_text = text.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise UsageError(f"--param must be NAME=VALUE, got {text!r}; {syntax}")
+        if name not in _PARAM_NAMES:
+            raise UsageError(f"--param got the unknown name {name!r}; {syntax}")
+        if name in changes:
+            raise UsageError(f"--param {name} is given twice; give each NAME once")
+        try:
+            changes[name] = float(value_text)
+        except ValueError:
+            raise UsageError(f"--param {name} must be a number, got {value_text!r}") from None
+    if args.h is not None:
+        h = _number(args.h, "h", nonnegative_float)
+        if "h" in changes:
+            raise UsageError("--h and --param h both set the damping; give one of them")
+        changes["h"] = h
+    if "h" in changes and "cv" in changes:
+        by = "--h" if args.h is not None else "--param h"
+        raise UsageError(f"--param cv and {by} both set the damping h = 3 cv / (2 r^2); give one of them")
+    try:
+        params = RobotParameters.paper().replace(**changes)
+    except (TypeError, ValueError) as exc:
+        message = _one_line(str(exc))
+        for name in changes:
+            message = message.replace(f"`{name}`", "--h" if name == "h" and args.h is not None else f"--param {name}")
+        raise UsageError(message) from None
+    return params, changes
+
+
+def _ellipse_reference(text: str, spec: str):
+    from .reference import HarmonicReference
+
+    try:
+        values = [float(part) for part in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (6, 7):
+        raise UsageError(f"--reference ellipse= takes six or seven comma-separated numbers "
+                         f"CX,CY,AX,AY,PSI0,RATE[,FREQ], got {spec!r}")
+    if not all(math.isfinite(v) for v in values):
+        raise UsageError(f"--reference ellipse= numbers must be finite, got {spec!r}")
+    if len(values) == 7 and not values[6] > 0:
+        raise UsageError(f"--reference ellipse= FREQ must be positive (rad/s), got {values[6]!r}")
+    cx, cy, ax, ay, psi0, rate, *freq = values
+    return HarmonicReference.ellipse(center=(cx, cy), semi_axes=(ax, ay), angle0=psi0, angular_rate=rate,
+                                     frequency=freq[0] if freq else 1.0)
+
+
+def _reference_inputs(args):
+    """The reference of ``--reference`` and its record for the JSON output."""
+    from .reference import HarmonicReference
+
+    spec = "paper" if args.reference is None else args.reference.strip()
+    kind, sep, value = spec.partition("=")
+    kind = kind.strip()
+    if spec == "paper":
+        reference = HarmonicReference.paper()
+    elif kind == "ellipse" and sep:
+        reference = _ellipse_reference(value, spec)
+    else:
+        raise UsageError(f"--reference must be paper or ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ], "
+                         f"got {args.reference!r}")
+    return reference, dict({"spec": spec}, **dataclasses.asdict(reference))
+
+
+def _run_inputs(args) -> dict:
+    """Check the options of a run (all but its initial state and output) and turn them into the run's objects."""
+    from .controllers import make_controller
+
     name = args.controller.strip()
     if name not in _CONTROLLER_NAMES:
         raise UsageError(f"--controller must be one of {', '.join(_CONTROLLER_NAMES)}, "
@@ -252,23 +443,61 @@ def _simulate_inputs(args) -> dict:
         if args.third not in _THIRD_READINGS:
             raise UsageError(f"--third must be one of {', '.join(_THIRD_READINGS)}, got {args.third!r}")
         options["third"] = args.third
-    from .simulation import DEFAULT_BLOWUP
-    for option in ("q_initial", "dq_initial"):
-        values = _triple(getattr(args, option), option)
-        if max(abs(v) for v in values) > DEFAULT_BLOWUP:
-            raise UsageError(f"{_OPTION_OF[option]} must lie within +-{DEFAULT_BLOWUP:g} in every component "
-                             f"(the simulator's blow-up bound), got {getattr(args, option)!r}")
-    inputs = dict(name=name, gamma=gamma, mu=mu, options=options,
-                  q_initial=_triple(args.q_initial, "q_initial"), dq_initial=_triple(args.dq_initial, "dq_initial"),
-                  t_final=_number(args.t_final, "t_final", positive_float),
-                  h=None if args.h is None else _number(args.h, "h", nonnegative_float),
-                  solver={})
+    try:
+        controller = make_controller(name, gamma, mu, **options)
+    except (TypeError, ValueError) as exc:
+        raise UsageError(_cli_message(exc)) from None
+    t_final = _number(args.t_final, "t_final", positive_float)
+    params, changes = _params_inputs(args)
+    solver = {}
     for option in ("rtol", "atol"):
         text = getattr(args, option)
         if text is not None:
-            inputs["solver"][option] = _number(text, option, positive_float)
+            solver[option] = _number(text, option, positive_float)
+    if "rtol" in solver and solver["rtol"] < 100 * np.finfo(float).eps:
+        raise UsageError(f"--rtol must be at least 100 * machine epsilon (2.2e-14), got {solver['rtol']!r}")
     if args.max_steps is not None:
-        inputs["solver"]["max_steps"] = _count(args.max_steps, "max_steps")
+        solver["max_steps"] = _count(args.max_steps, "max_steps")
+    input_limit = None
+    if args.input_limit is not None:
+        if args.input_limit.strip().lstrip("+").lower() in ("inf", "infinity"):
+            raise UsageError(f"--input-limit must be a finite number > 0 (leave it out for no limit), "
+                             f"got {args.input_limit!r}")
+        input_limit = _number(args.input_limit, "input_limit", positive_float)
+    reference, reference_record = _reference_inputs(args)
+    return dict(name=name, gamma=gamma, mu=mu, controller=controller, t_final=t_final, params=params,
+                param_changes=changes, reference=reference, reference_record=reference_record,
+                input_limit=input_limit, solver=solver)
+
+
+def _simulate_keywords(inputs: dict) -> dict:
+    """Keyword arguments of :func:`omnitrack.simulate` for the checked ``inputs``."""
+    return dict(params=inputs["params"], reference=inputs["reference"], input_limit=inputs["input_limit"],
+                **inputs["solver"])
+
+
+def _state_option(args, option: str):
+    from .simulation import DEFAULT_BLOWUP
+
+    values = _triple(getattr(args, option), option)
+    if max(abs(v) for v in values) > DEFAULT_BLOWUP:
+        raise UsageError(f"{_OPTION_OF[option]} must lie within +-{DEFAULT_BLOWUP:g} in every component "
+                         f"(the simulator's blow-up bound), got {getattr(args, option)!r}")
+    return values
+
+
+# --------------------------------------------------------------------------- simulate
+def _simulate_inputs(args) -> dict:
+    """Check the ``simulate`` options and turn them into the arguments of the run."""
+    q_initial, dq_initial = _state_option(args, "q_initial"), _state_option(args, "dq_initial")
+    inputs = _run_inputs(args)
+    inputs.update(q_initial=q_initial, dq_initial=dq_initial, n_points=None)
+    if args.n_points is not None:
+        if args.csv is None:
+            raise UsageError("--n-points sets the times of --csv; give --csv FILE too")
+        inputs["n_points"] = _count(args.n_points, "n_points", minimum=2)
+    elif args.csv is not None:
+        inputs["n_points"] = 2001
     return inputs
 
 
@@ -291,6 +520,13 @@ def _vector_text(values) -> str:
     return "(" + ", ".join(f"{v:.6g}" for v in values) + ")"
 
 
+def _reference_text(record: dict) -> str:
+    spec = record["spec"]
+    if spec == "paper":
+        return "the ellipse (4.2)"
+    return f"ellipse {spec.partition('=')[2]} (CX,CY,AX,AY,PSI0,RATE[,FREQ])"
+
+
 def _readable_summary(summary: dict, inputs: dict) -> str:
     ctrl = summary["controller"]
     gains = ", ".join(f"{key} = {_vector_text(ctrl[key])}" for key in ("gamma", "mu", "kp", "kd") if key in ctrl)
@@ -304,6 +540,14 @@ def _readable_summary(summary: dict, inputs: dict) -> str:
         ("controller", f"{ctrl['controller']} {ctrl['equation']}, {gains}"),
         ("horizon", f"T = {summary['t_final']:g} s, h = {summary['h']:.6g} N s/m, "
                     f"q(0) = {_vector_text(inputs['q_initial'])}, q'(0) = {_vector_text(inputs['dq_initial'])}"),
+        ("reference", _reference_text(inputs["reference_record"])),
+    ]
+    changes = {k: v for k, v in inputs["param_changes"].items() if k != "h"}
+    if changes:
+        rows.append(("parameters", "(4.1) with " + ", ".join(f"{k} = {v:g}" for k, v in changes.items())))
+    if inputs["input_limit"] is not None:
+        rows.append(("input limit", f"|U_j| <= {inputs['input_limit']:g} N"))
+    rows += [
         ("e(T)", _vector_text(summary["e_final"])),
         ("e'(T)", _vector_text(summary["de_final"])),
         ("ISI", f"{summary['isi']:.7e}"),
@@ -313,32 +557,48 @@ def _readable_summary(summary: dict, inputs: dict) -> str:
         ("solver", f"{solver['backend']}, {solver['nsteps']} steps ({solver['nrejected']} rejected), "
                    f"{solver['nfev']} evaluations, rtol = {solver['rtol']:g}, atol = {solver['atol']:g}"),
     ]
+    if inputs["n_points"] is not None:
+        rows.append(("time series", f"{inputs['n_points']} times written to {inputs['csv']}"))
     width = max(len(label) for label, _ in rows)
     return "\n".join(f"{label:<{width}}  {text}" for label, text in rows)
 
 
+def _series_rows(result):
+    """The rows of the ``--csv`` time series of ``result``, and its header."""
+    blocks = [result.t[:, None], result.q, result.dq, result.e, result.de, result.U]
+    header = list(_SERIES_COLUMNS)
+    if np.isfinite(result.input_limit):
+        blocks.append(result.U_applied)
+        header += _APPLIED_COLUMNS
+    table = np.concatenate(blocks, axis=1)
+    return header, ([_cell(v) for v in row] for row in table)
+
+
 def _run_simulate(args) -> int:
-    from .controllers import make_controller
-    from .parameters import RobotParameters
-    from .reference import HarmonicReference
     from .simulation import SimulationError, simulate
 
     inputs = _simulate_inputs(args)
+    inputs["csv"] = args.csv
+    if args.csv is not None:
+        _check_output(args.csv, "--csv")
     try:
-        controller = make_controller(inputs["name"], inputs["gamma"], inputs["mu"], **inputs["options"])
-        params = RobotParameters.paper()
-        if inputs["h"] is not None:
-            params = params.with_damping(inputs["h"])
-        result = simulate(controller, inputs["q_initial"], inputs["dq_initial"], inputs["t_final"], params=params,
-                          reference=HarmonicReference.paper(), **inputs["solver"])
+        result = simulate(inputs["controller"], inputs["q_initial"], inputs["dq_initial"], inputs["t_final"],
+                          n_points=inputs["n_points"], **_simulate_keywords(inputs))
     except SimulationError as exc:
         print(f"{PROG}: error: {_cli_message(exc)}", file=sys.stderr)
         return 1
     except (ValueError, TypeError) as exc:
         raise UsageError(_cli_message(exc)) from None
+    if args.csv is not None:
+        header, rows = _series_rows(result)
+        _write_csv(args.csv, "--csv", header, rows)
     summary = result.summary()
     if args.json:
-        record = dict(summary, q_initial=list(inputs["q_initial"]), dq_initial=list(inputs["dq_initial"]))
+        record = dict(summary, q_initial=list(inputs["q_initial"]), dq_initial=list(inputs["dq_initial"]),
+                      param_changes=inputs["param_changes"], params=result.params.as_dict(),
+                      reference=inputs["reference_record"])
+        if args.csv is not None:
+            record.update(csv=args.csv, n_points=inputs["n_points"])
         print(json.dumps(_json_safe(record), allow_nan=False))
     else:
         print(_readable_summary(summary, inputs))
@@ -392,8 +652,8 @@ def main(argv: list[str] | None = None) -> int:
     -------
     int
         The exit status: 0 on success (and for ``--help``/``--version``), 1 when a simulation
-        or a reproduction fails, 2 for a bad command line. Errors are reported as one line
-        ``omnitrack: error: ...`` on stderr.
+        or a reproduction fails or an output file cannot be written, 2 for a bad command line.
+        Errors are reported as one line ``omnitrack: error: ...`` on stderr.
 
     Examples
     --------
@@ -409,6 +669,13 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except _OutputError as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except MemoryError:
+        print(f"{PROG}: error: not enough memory for this run (fewer --n-points would need less)",
+              file=sys.stderr)
+        return 1
     except SystemExit as exc:  # --help, --version
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 1)

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import types
 
+import numpy as np
 import pytest
 
 import omnitrack
@@ -128,7 +129,8 @@ def test_help(capsys):
     assert code == 0 and "simulate" in out and "reproduce" in out
     code, out, _ = run(capsys, ["simulate", "--help"])
     assert code == 0
-    for option in ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initial", "--t-final", "--h", "--json"):
+    for option in ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initial", "--t-final", "--h", "--json",
+                   "--param", "--reference", "--input-limit", "--csv", "--n-points"):
         assert option in out
     # the help's default for --third is the one CylindricalController uses (it once said "sin")
     assert f"(default: {CylindricalController.third})" in " ".join(out.split())
@@ -181,6 +183,190 @@ def test_subprocess_json():
                                 (-25, 15, 20), 3.0)
     assert record["isi"] == result.isi
     assert record["e_final"] == result.e_final.tolist()
+
+
+# --------------------------------------------------------------------------- parameters, reference, input limit
+def api_result(args, **keywords):
+    """``omnitrack.simulate`` on the controller, state and horizon of the ``simulate`` ``args``."""
+    opts = dict(zip(args[1::2], args[2::2]))
+    mu = triple(opts["--mu"]) if "--mu" in opts else None
+    controller = omnitrack.make_controller(opts["--controller"], triple(opts["--gamma"]), mu)
+    return omnitrack.simulate(controller, triple(opts["--q-initial"]), triple(opts["--dq-initial"]),
+                              float(opts["--t-final"]), **keywords)
+
+
+def assert_same(record, result):
+    for key in VECTOR_KEYS:
+        assert record[key] == getattr(result, key).tolist(), key
+    for key in SCALAR_KEYS + ("isi_feedforward", "isi_stabilizing"):
+        assert record[key] == getattr(result, key), key
+    assert record["solver"]["nsteps"] == result.stats.nsteps
+
+
+def test_param_equals_replace(capsys):
+    args = argv(UNBOUNDED, "--param", "d=0", "--param", "m0=30", "--param", "rho3=0.08")
+    record = run_json(capsys, args)
+    params = omnitrack.RobotParameters.paper().replace(d=0.0, m0=30.0, rho3=0.08)
+    assert_same(record, api_result(args, params=params))
+    assert record["param_changes"] == {"d": 0.0, "m0": 30.0, "rho3": 0.08}
+    assert record["params"] == params.as_dict()
+    # and the change is real: the paper's parameters give other numbers
+    assert record["isi"] != run_json(capsys, argv(UNBOUNDED))["isi"]
+
+
+def test_param_radius_keeps_cv_unless_h_is_given(capsys):
+    """As in ``RobotParameters.replace``: h = 3 cv / (2 r^2) follows a changed r unless h is given."""
+    moved = run_json(capsys, argv(BASE, "--param", "r=0.12"))
+    assert moved["h"] == omnitrack.RobotParameters.paper().replace(r=0.12).h != 9.0
+    kept = run_json(capsys, argv(BASE, "--param", "r=0.12", "--param", "h=9"))
+    assert kept["h"] == 9.0
+    assert_same(kept, api_result(argv(), params=omnitrack.RobotParameters.paper().replace(r=0.12, h=9.0)))
+
+
+def test_param_h_is_the_same_as_h(capsys):
+    by_param = run_json(capsys, argv(BASE, "--param", "h=30"))
+    by_h = run_json(capsys, argv(h="30"))
+    assert by_param == by_h
+    assert by_param["param_changes"] == {"h": 30.0} and by_param["h"] == 30.0
+
+
+def test_param_cu_changes_the_record_only(capsys):
+    """cu scales the voltages only: the motion is the paper's, the record says cu = 2."""
+    record = run_json(capsys, argv(BASE, "--param", "cu=2"))
+    default = run_json(capsys, argv())
+    assert record["params"]["cu"] == 2.0 and default["params"]["cu"] == 1.0
+    assert record["isi"] == default["isi"] and record["q_final"] == default["q_final"]
+
+
+def test_reference_paper_and_its_ellipse(capsys):
+    default = run_json(capsys, argv())
+    paper = run_json(capsys, argv(BASE, "--reference", "paper"))
+    spelled = run_json(capsys, argv(BASE, "--reference", "ellipse=1,2,20,30,0.7853981633974483,10"))
+    with_freq = run_json(capsys, argv(BASE, "--reference", "ellipse=1,2,20,30,0.7853981633974483,10,1"))
+    for record in (paper, spelled, with_freq):
+        assert {k: v for k, v in record.items() if k != "reference"} == \
+               {k: v for k, v in default.items() if k != "reference"}
+    assert default["reference"]["spec"] == "paper"
+    expected = omnitrack.HarmonicReference.paper()
+    for record in (default, spelled):
+        assert record["reference"]["offset"] == list(expected.offset)
+        assert record["reference"]["frequency"] == list(expected.frequency)
+    assert spelled["reference"]["spec"] == "ellipse=1,2,20,30,0.7853981633974483,10"
+
+
+def test_reference_ellipse_equals_api(capsys):
+    args = argv(BASE, "--reference", "ellipse=-3,4,10,5,0.5,-1,0.5")
+    record = run_json(capsys, args)
+    reference = omnitrack.HarmonicReference.ellipse(center=(-3, 4), semi_axes=(10, 5), angle0=0.5,
+                                                    angular_rate=-1.0, frequency=0.5)
+    assert_same(record, api_result(args, reference=reference))
+    assert record["reference"]["rate"] == [0.0, 0.0, -1.0]
+    assert record["reference"]["amplitude"][:2] == [10.0, 5.0]
+
+
+def test_input_limit_equals_api(capsys):
+    args = argv(BASE, "--input-limit", "300")
+    record = run_json(capsys, args)
+    result = api_result(args, input_limit=300.0)
+    assert_same(record, result)
+    assert record["input_limit"] == 300.0
+    assert run_json(capsys, argv())["input_limit"] is None
+    assert record["isi"] != run_json(capsys, argv())["isi"]  # the limit is active on this run
+
+
+def test_readable_summary_names_the_new_inputs(capsys):
+    code, out, err = run(capsys, argv(BASE, "--param", "d=0", "--reference", "ellipse=0,0,10,10,0,1",
+                                      "--input-limit", "250"))
+    assert code == 0 and err == ""
+    text = " ".join(out.split())
+    assert "parameters (4.1) with d = 0" in text
+    assert "reference ellipse 0,0,10,10,0,1" in text
+    assert "input limit |U_j| <= 250 N" in text
+    code, out, _ = run(capsys, argv())
+    assert "reference the ellipse (4.2)" in " ".join(out.split())
+    assert "parameters" not in out and "input limit" not in out
+
+
+# --------------------------------------------------------------------------- --csv
+def read_series(path):
+    import csv
+    with open(path, newline="") as handle:
+        rows = list(csv.reader(handle))
+    return rows[0], [[float(v) for v in row] for row in rows[1:]]
+
+
+def series_of(result):
+    blocks = [result.t[:, None], result.q, result.dq, result.e, result.de, result.U]
+    if np.isfinite(result.input_limit):
+        blocks.append(result.U_applied)
+    return np.concatenate(blocks, axis=1).tolist()
+
+
+SERIES = ["t", "q1", "q2", "q3", "dq1", "dq2", "dq3", "e1", "e2", "e3", "de1", "de2", "de3", "U1", "U2", "U3"]
+
+
+def test_csv_equals_api(capsys, tmp_path):
+    path = tmp_path / "run.csv"
+    args = argv(UNBOUNDED, "--csv", str(path), "--n-points", "7")
+    record = run_json(capsys, args)
+    result = api_result(args, n_points=7)
+    assert_same(record, result)
+    header, rows = read_series(path)
+    assert header == SERIES
+    assert rows == series_of(result)  # every value read back as the same float
+    assert [row[0] for row in rows] == np.linspace(0.0, 2.0, 7).tolist()
+    assert record["csv"] == str(path) and record["n_points"] == 7
+
+
+def test_csv_under_input_limit_has_the_applied_inputs(capsys, tmp_path):
+    path = tmp_path / "run.csv"
+    args = argv(BASE, "--csv", str(path), "--n-points", "4", "--input-limit", "300")
+    code, out, err = run(capsys, args)
+    assert code == 0 and err == ""
+    assert f"4 times written to {path}" in out
+    header, rows = read_series(path)
+    assert header == SERIES + ["U1_applied", "U2_applied", "U3_applied"]
+    result = api_result(args, n_points=4, input_limit=300.0)
+    assert rows == series_of(result)
+    applied = [row[16:] for row in rows]
+    assert max(abs(v) for row in applied for v in row) == 300.0  # the limit is reached, and held
+    assert rows[0][13] > 300.0  # U1 commanded at t = 0 is past it
+
+
+def test_csv_default_grid(capsys, tmp_path):
+    path = tmp_path / "run.csv"
+    record = run_json(capsys, argv(BASE, "--csv", str(path)))
+    header, rows = read_series(path)
+    assert len(rows) == 2001 == record["n_points"]
+    assert rows[0][0] == 0.0 and rows[-1][0] == 3.0
+    assert rows[-1][1:4] == record["q_final"]
+
+
+def test_csv_not_writable_is_refused_before_the_run(capsys, monkeypatch, tmp_path):
+    import omnitrack.simulation
+    monkeypatch.setattr(omnitrack.simulation, "simulate", lambda *a, **k: pytest.fail("the run started"))
+    for path, reason in ((tmp_path / "missing" / "run.csv", "does not exist"), (tmp_path, "is a directory")):
+        code, out, err = run(capsys, argv(BASE, "--csv", str(path)))
+        assert code == 1 and out == ""
+        assert len(err.splitlines()) == 1 and err.startswith("omnitrack: error: cannot write --csv")
+        assert reason in err
+
+
+def test_csv_write_failure_gives_status_1(capsys):
+    code, out, err = run(capsys, argv(BASE, "--csv", "/dev/full", "--n-points", "3"))
+    assert code == 1 and out == ""
+    assert err.strip() == "omnitrack: error: cannot write --csv '/dev/full': No space left on device"
+
+
+def test_out_of_memory_gives_status_1(capsys, monkeypatch):
+    import omnitrack.simulation
+
+    def no_memory(*args, **kwargs):
+        raise MemoryError
+    monkeypatch.setattr(omnitrack.simulation, "simulate", no_memory)
+    code, out, err = run(capsys, argv(BASE, "--csv", "/dev/null", "--n-points", "100000000000"))
+    assert code == 1 and out == ""
+    assert len(err.splitlines()) == 1 and "not enough memory" in err and "--n-points" in err
 
 
 # --------------------------------------------------------------------------- bad input
@@ -238,6 +424,54 @@ BAD = [
     (["reproduce"], "--out"),
     ([], "COMMAND"),
     (["bogus"], "bogus"),
+    # --param
+    (argv(BASE, "--param", "mass=3"), "--param"),
+    (argv(BASE, "--param", "=3"), "--param"),
+    (argv(BASE, "--param", "H=3"), "--param"),
+    (argv(BASE, "--param", "m0"), "--param"),
+    (argv(BASE, "--param", "m0:30"), "--param"),
+    (argv(BASE, "--param", "m0="), "--param m0"),
+    (argv(BASE, "--param", "m0=heavy"), "--param m0"),
+    (argv(BASE, "--param", "m0=1,2"), "--param m0"),
+    (argv(BASE, "--param", "m0=nan"), "--param m0"),
+    (argv(BASE, "--param", "alpha=inf"), "--param alpha"),
+    (argv(BASE, "--param", "m0=-1"), "--param m0"),
+    (argv(BASE, "--param", "r=0"), "--param r"),
+    (argv(BASE, "--param", "d=-0.1"), "--param d"),
+    (argv(BASE, "--param", "cv=-1"), "--param cv"),
+    (argv(BASE, "--param", "h=-1"), "--param h"),
+    (argv(BASE, "--param", "h=1e400"), "--param h"),
+    (argv(BASE, "--param", "m0=30", "--param", "m0=31"), "--param m0"),
+    (argv(BASE, "--param", "h=30", h="30"), "--param h"),
+    (argv(BASE, "--param", "cv=0.1", "--param", "h=3"), "--param cv"),
+    (argv(BASE, "--param", "cv=0.1", h="3"), "--h"),
+    (argv(BASE, "--param"), "--param"),
+    # --reference
+    (argv(BASE, "--reference", "circle"), "--reference"),
+    (argv(BASE, "--reference", ""), "--reference"),
+    (argv(BASE, "--reference", "ellipse"), "--reference"),
+    (argv(BASE, "--reference", "paper=1"), "--reference"),
+    (argv(BASE, "--reference", "ellipse=1,2,3"), "--reference"),
+    (argv(BASE, "--reference", "ellipse=1,2,20,30,0,10,1,5"), "--reference"),
+    (argv(BASE, "--reference", "ellipse=1,2,20,30,x,10"), "--reference"),
+    (argv(BASE, "--reference", "ellipse=1,2,20,nan,0,10"), "--reference"),
+    (argv(BASE, "--reference", "ellipse=1,2,20,30,0,inf"), "--reference"),
+    (argv(BASE, "--reference", "ellipse=1,2,20,30,0,10,0"), "--reference"),
+    (argv(BASE, "--reference", "ellipse=1,2,20,30,0,10,-1"), "--reference"),
+    (argv(BASE, "--reference"), "--reference"),
+    # --input-limit
+    (argv(BASE, "--input-limit", "0"), "--input-limit"),
+    (argv(BASE, "--input-limit", "-5"), "--input-limit"),
+    (argv(BASE, "--input-limit", "nan"), "--input-limit"),
+    (argv(BASE, "--input-limit", "inf"), "--input-limit"),
+    (argv(BASE, "--input-limit", "lots"), "--input-limit"),
+    # --csv, --n-points
+    (argv(BASE, "--n-points", "10"), "--n-points"),
+    (argv(BASE, "--csv", "/dev/null", "--n-points", "1"), "--n-points"),
+    (argv(BASE, "--csv", "/dev/null", "--n-points", "0"), "--n-points"),
+    (argv(BASE, "--csv", "/dev/null", "--n-points", "-3"), "--n-points"),
+    (argv(BASE, "--csv", "/dev/null", "--n-points", "2.5"), "--n-points"),
+    (argv(BASE, "--csv"), "--csv"),
 ]
 
 
