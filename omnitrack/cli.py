@@ -23,6 +23,29 @@ Commands
     ``reference`` (``spec`` as given, and what it describes) and, with ``--csv``, ``csv`` and
     ``n_points``. A settling time that was never reached, and an absent input limit, are ``null``.
 
+``batch``
+    One run per row of a CSV file of initial states, the results written to a CSV file::
+
+        python -m omnitrack batch --controller ... --gamma ... [--mu ...] --initial-states FILE.csv
+            --t-final T --out FILE.csv [--h H] [--param NAME=VALUE ...] [--reference SPEC]
+            [--input-limit L] [--third ...] [--rtol R] [--atol A] [--max-steps N]
+            [--on-failure {record,raise}] [--progress | --no-progress]
+
+    The controller, gain, parameter, reference, input-limit and solver options are those of
+    ``simulate``. ``--initial-states`` has a header row naming the columns ``q1,q2,q3,dq1,dq2,dq3``
+    (in any order, no others) and one run per row. ``--out`` gets a header and one row per run,
+    in the order of the input: ``q1_initial, q2_initial, q3_initial, dq1_initial, dq2_initial,
+    dq3_initial, isi, rmse_e, rmse_de, isi_feedforward, isi_stabilizing, t_settle, status,
+    message`` (the columns of :meth:`omnitrack.simulation.BatchResult.to_frame`); ``t_settle`` is
+    empty for a run that did not settle, the indices are empty for a failed run, ``status`` is 0
+    for a run that reached T and ``message`` is ``ok`` or what failed and when. With
+    ``--on-failure record`` (the default) a failed run is such a row and the exit status is 0;
+    with ``--on-failure raise`` the first failed run ends the command with status 1 and no file
+    is written. The runs are integrated in about 20 chunks; a progress bar
+    ``[#####...] 512/1000 runs`` on stderr follows them when stderr is a terminal or with
+    ``--progress`` (never with ``--no-progress``). On success one line on stdout says how many
+    runs were written and how many failed.
+
 ``reproduce``
     Regenerate the paper's figures and tables into a directory (``--out DIR``, ``--quiet``);
     provided by :mod:`omnitrack.book.export`, which needs the ``book`` extra.
@@ -54,10 +77,12 @@ Options of the runs
 Errors
 ------
 A bad argument prints one line ``omnitrack: error: <what was wrong and what was expected>``
-naming the option on stderr and exits with status 2. Every input is checked before any
-simulation runs. A failed simulation (:class:`omnitrack.simulation.SimulationError`), and an
-output file (``--csv``) that cannot be written, print one such line and exit with status 1; the
-output's directory is checked before the simulation runs.
+naming the option on stderr and exits with status 2; this includes a CSV input file that is
+missing, lacks a column or holds a value that is not a finite number (the message names the row,
+its line and the column). Every input is checked before any simulation runs. A failed
+simulation (:class:`omnitrack.simulation.SimulationError`), and an output file (``--csv``,
+``--out``) that cannot be written, print one such line and exit with status 1; the output's
+directory is checked before the simulation runs.
 
 Examples
 --------
@@ -72,6 +97,12 @@ written to ``run.csv``::
     $ python -m omnitrack simulate --controller bounded --gamma 32,32,1.5 \\
           --q-initial 101,-98,-2.21 --dq-initial 25,-15,20 --t-final 120 \\
           --param d=0 --input-limit 450 --csv run.csv
+
+A circle of radius 10 m about the origin, traversed at 0.5 rad/s while the robot turns at 1 rad/s,
+from the initial states in ``starts.csv``::
+
+    $ python -m omnitrack batch --controller pdplus --gamma 1,1,0.4 --t-final 60 \\
+          --reference ellipse=0,0,10,10,0,1,0.5 --initial-states starts.csv --out results.csv
 
 Numbers that begin with a minus sign may follow their option directly
 (``--dq-initial -25,15,20``) or be attached with ``=`` (``--dq-initial=-25,15,20``).
@@ -128,11 +159,18 @@ _OPTION_OF = {"gamma": "--gamma", "mu": "--mu", "kp": "--gamma", "kd": "--mu", "
 # before argparse sees it (argparse would take "-25,15,20" or "-1e-3" for an option).
 _VALUE_OPTIONS = ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initial", "--t-final", "--h",
                   "--param", "--reference", "--input-limit", "--third", "--rtol", "--atol", "--max-steps",
-                  "--csv", "--n-points", "--out")
+                  "--csv", "--n-points", "--initial-states", "--on-failure", "--out")
 
-# Columns of the --csv time series.
+# Columns of the CSV files: the initial states of a batch and the outputs.
+_STATE_COLUMNS = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
 _SERIES_COLUMNS = ("t",) + tuple(f"{name}{j}" for name in ("q", "dq", "e", "de", "U") for j in (1, 2, 3))
 _APPLIED_COLUMNS = ("U1_applied", "U2_applied", "U3_applied")
+_INDEX_COLUMNS = ("isi", "rmse_e", "rmse_de", "isi_feedforward", "isi_stabilizing")
+_BATCH_COLUMNS = (tuple(f"{c}_initial" for c in _STATE_COLUMNS) + _INDEX_COLUMNS
+                  + ("t_settle", "status", "message"))
+
+# The batch is integrated in about this many chunks, so a progress bar can follow it.
+_BATCH_CHUNKS = 20
 
 
 class UsageError(Exception):
@@ -230,13 +268,77 @@ def _attach_negative_values(argv: Sequence[str]) -> list[str]:
     return out
 
 
-# --------------------------------------------------------------------------- output files
-def _check_output(path: str, option: str) -> None:
+# --------------------------------------------------------------------------- CSV files
+def _read_table(path: str, columns: tuple, label: str, bound: float | None = None):
+    """Read a CSV file with a header naming exactly ``columns`` (in any order) into an array.
+
+    Returns the array (one row per data row, the columns in the order of ``columns``) and the
+    file's line number of each row. Every problem is a :class:`UsageError` that starts with
+    ``label`` (the option and the file) and names the row and column at fault. Empty lines are
+    skipped; ``bound`` (if given) is the largest magnitude a value may have.
+    """
+    expected = ",".join(columns)
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as handle:
+            reader = csv.reader(handle, strict=True)
+            header = next(reader, None)
+            if header is None:
+                raise UsageError(f"{label} is empty; expected a header row {expected} and one row per run")
+            names = [name.strip() for name in header]
+            for name in names:
+                if names.count(name) > 1:
+                    raise UsageError(f"{label} has the column {name!r} twice; expected the columns {expected}")
+            unknown = [name for name in names if name not in columns]
+            if unknown:
+                raise UsageError(f"{label} has the unknown column {unknown[0]!r}; expected the columns {expected}")
+            missing = [name for name in columns if name not in names]
+            if missing:
+                raise UsageError(f"{label} lacks the column {missing[0]!r}; expected the columns {expected}")
+            order = [names.index(name) for name in columns]
+            rows, lines = [], []
+            for fields in reader:
+                if not fields:
+                    continue
+                where = f"{label} row {len(rows) + 1} (line {reader.line_num})"
+                if len(fields) != len(names):
+                    raise UsageError(f"{where} has {len(fields)} fields; expected {len(names)}, one per column of "
+                                     f"the header {','.join(names)}")
+                values = []
+                for name, index in zip(columns, order):
+                    text = fields[index].strip()
+                    try:
+                        value = float(text)
+                    except ValueError:
+                        raise UsageError(f"{where}, column {name}: expected a number, got {text!r}") from None
+                    if not math.isfinite(value):
+                        raise UsageError(f"{where}, column {name}: expected a finite number, got {text!r}")
+                    if bound is not None and abs(value) > bound:
+                        raise UsageError(f"{where}, column {name}: must lie within +-{bound:g} (the simulator's "
+                                         f"blow-up bound), got {text!r}")
+                    values.append(value)
+                rows.append(values)
+                lines.append(reader.line_num)
+    except OSError as exc:
+        raise UsageError(f"{label} cannot be read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise UsageError(f"{label} is not a text (UTF-8) CSV file") from None
+    except csv.Error as exc:
+        raise UsageError(f"{label} is not a valid CSV file: {exc}") from None
+    if not rows:
+        raise UsageError(f"{label} has a header but no rows")
+    return np.array(rows, dtype=float), lines
+
+
+def _check_output(path: str, option: str, inputs: Sequence[str] = ()) -> None:
     """Refuse, before any work, an output file that cannot be created or overwritten.
 
-    Raises :class:`_OutputError` (status 1) for a path that is a directory, in a directory that
-    does not exist, or not writable.
+    Raises :class:`UsageError` for an output that is one of the ``inputs`` files, and
+    :class:`_OutputError` (status 1) for a path that is a directory, in a directory that does not
+    exist, or not writable.
     """
+    for source in inputs:
+        if os.path.exists(path) and os.path.exists(source) and os.path.samefile(path, source):
+            raise UsageError(f"{option} {path!r} is an input file of this command; write the output elsewhere")
     if path == "" or path.endswith(("/", os.sep)) or os.path.isdir(path):
         raise _OutputError(f"cannot write {option} {path!r}: it is a directory, expected a file name")
     directory = os.path.dirname(path) or "."
@@ -305,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     argparse.ArgumentParser
         A parser whose ``error`` raises :class:`UsageError` (rather than printing a usage block
         and exiting); :func:`main` turns that into one line on stderr and status 2. The values
-        of the ``simulate`` options are kept as strings and checked by
+        of the ``simulate`` and ``batch`` options are kept as strings and checked by
         :func:`main`, which names the offending option in its message.
     """
     from . import __version__
@@ -336,6 +438,28 @@ def build_parser() -> argparse.ArgumentParser:
                      help="number of equally spaced times of --csv, >= 2 (default: 2001)")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(handler=_run_simulate)
+
+    bat = sub.add_parser(
+        "batch", allow_abbrev=False, help="run one simulation per row of a CSV file of initial states",
+        description="Simulate the robot from every initial state of a CSV file under one controller "
+                    "and write the indices of Sect. 4 of each run to a CSV file.",
+        epilog="The controller, gain, parameter, reference and solver options are those of simulate.")
+    _add_controller_options(bat)
+    bat.add_argument("--initial-states", required=True, metavar="FILE.csv", dest="initial_states",
+                     help="CSV file with the header q1,q2,q3,dq1,dq2,dq3 and one run per row")
+    _add_run_options(bat)
+    bat.add_argument("--out", required=True, metavar="FILE.csv",
+                     help="CSV file for the results, one row per run: the initial state, "
+                          + ", ".join(_INDEX_COLUMNS) + ", t_settle (empty if not settled), status, message")
+    bat.add_argument("--on-failure", metavar="{record,raise}", dest="on_failure", default="record",
+                     help="record a failed run as a row with its status and message and exit 0 "
+                          "(default), or stop at the first failed run and exit 1")
+    shown = bat.add_mutually_exclusive_group()
+    shown.add_argument("--progress", dest="progress", action="store_true", default=None,
+                       help="show a progress bar on stderr (default: when stderr is a terminal)")
+    shown.add_argument("--no-progress", dest="progress", action="store_false",
+                       help="show no progress bar")
+    bat.set_defaults(handler=_run_batch)
 
     rep = sub.add_parser("reproduce", allow_abbrev=False,
                          help="regenerate the paper's figures and tables",
@@ -419,7 +543,7 @@ def _reference_inputs(args):
 
 
 def _run_inputs(args) -> dict:
-    """Check the options of a run (all but its initial state and output) and turn them into the run's objects."""
+    """Check the options ``simulate`` and ``batch`` share and turn them into the run's objects."""
     from .controllers import make_controller
 
     name = args.controller.strip()
@@ -605,6 +729,80 @@ def _run_simulate(args) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- batch
+def _progress_bar(done: int, total: int, width: int = 30) -> str:
+    """``[#####.....] done/total runs``."""
+    filled = width * done // total
+    return f"[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs"
+
+
+def _batch_rows(states, results, messages):
+    """The rows of the ``--out`` file: the initial state, the indices (empty for a failed run),
+    ``t_settle`` (empty when not settled), the status and the message."""
+    for state, (isi, rmse_e, rmse_de, isi_ff, isi_stab, t_settle, status), message in zip(states, results, messages):
+        row = [_cell(v) for v in state]
+        failed = status != 0
+        row += ["" if failed else _cell(v) for v in (isi, rmse_e, rmse_de, isi_ff, isi_stab)]
+        row.append("" if failed or not math.isfinite(t_settle) else _cell(t_settle))
+        row += [str(int(status)), message]
+        yield row
+
+
+def _run_batch(args) -> int:
+    from .simulation import DEFAULT_BLOWUP, simulate
+
+    inputs = _run_inputs(args)
+    on_failure = args.on_failure.strip()
+    if on_failure not in ("record", "raise"):
+        raise UsageError(f"--on-failure must be record or raise, got {args.on_failure!r}")
+    label = f"--initial-states {args.initial_states}"
+    states, lines = _read_table(args.initial_states, _STATE_COLUMNS, label, bound=DEFAULT_BLOWUP)
+    _check_output(args.out, "--out", [args.initial_states])
+    stream = sys.stderr
+    progress = args.progress
+    if progress is None:
+        progress = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
+
+    n = states.shape[0]
+    chunk = max(1, -(-n // _BATCH_CHUNKS))
+    keywords = _simulate_keywords(inputs)
+    results, messages = [], []
+    if progress:
+        print("\r" + _progress_bar(0, n), end="", file=stream, flush=True)
+    try:
+        for start in range(0, n, chunk):
+            part = states[start:start + chunk]
+            try:
+                batch = simulate(inputs["controller"], part[:, :3], part[:, 3:], inputs["t_final"],
+                                 on_failure="record", **keywords)
+            except (ValueError, TypeError) as exc:
+                raise UsageError(_cli_message(exc)) from None
+            chunk_messages = [_cli_message(m) for m in batch.messages]
+            if on_failure == "raise" and not batch.ok.all():
+                k = int(np.flatnonzero(~batch.ok)[0])
+                row = start + k
+                if progress:
+                    print(file=stream)
+                    progress = False
+                print(f"{PROG}: error: simulation failed: {label} row {row + 1} (line {lines[row]}; "
+                      f"q_initial={part[k, :3].tolist()}, dq_initial={part[k, 3:].tolist()}): "
+                      f"{chunk_messages[k]} (--on-failure raise: no --out written)", file=sys.stderr)
+                return 1
+            results += zip(batch.isi, batch.rmse_e, batch.rmse_de, batch.isi_feedforward,
+                           batch.isi_stabilizing, batch.t_settle, batch.status)
+            messages += chunk_messages
+            if progress:
+                done = start + part.shape[0]
+                print("\r" + _progress_bar(done, n), end="\n" if done == n else "", file=stream, flush=True)
+    finally:
+        if progress and len(messages) < n:  # interrupted: end the bar's line
+            print(file=stream)
+    _write_csv(args.out, "--out", _BATCH_COLUMNS, _batch_rows(states, results, messages))
+    failed = sum(1 for m in messages if m != "ok")
+    print(f"{PROG}: wrote {n} run(s) to {args.out} ({n - failed} ok, {failed} failed)")
+    return 0
+
+
 # --------------------------------------------------------------------------- reproduce
 def _run_reproduce(args) -> int:
     import importlib
@@ -673,7 +871,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return 1
     except MemoryError:
-        print(f"{PROG}: error: not enough memory for this run (fewer --n-points would need less)",
+        print(f"{PROG}: error: not enough memory for this run (fewer --n-points or rows would need less)",
               file=sys.stderr)
         return 1
     except SystemExit as exc:  # --help, --version

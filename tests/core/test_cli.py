@@ -126,7 +126,7 @@ def test_readable_summary(capsys):
 
 def test_help(capsys):
     code, out, _ = run(capsys, ["--help"])
-    assert code == 0 and "simulate" in out and "reproduce" in out
+    assert code == 0 and "simulate" in out and "batch" in out and "reproduce" in out
     code, out, _ = run(capsys, ["simulate", "--help"])
     assert code == 0
     for option in ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initial", "--t-final", "--h", "--json",
