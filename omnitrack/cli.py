@@ -19,7 +19,7 @@ Commands
     dict of :meth:`omnitrack.simulation.SimulationResult.summary` (``q_final``, ``dq_final``,
     ``e_final``, ``de_final``, ``isi``, ``rmse_e``, ``rmse_de``, ``input_limit``, ...) plus the
     inputs: ``q_initial``, ``dq_initial``, ``param_changes`` (the ``--param``/``--h`` values,
-    ``{}`` for none), ``params`` (every parameter of the run, :meth:`RobotParameters.as_dict`),
+    ``{}`` for none), ``params`` (every parameter of the run, :meth:`RobotParameters.as_dict <omnitrack.parameters.RobotParameters.as_dict>`),
     ``reference`` (``spec`` as given, and what it describes) and, with ``--csv``, ``csv`` and
     ``n_points``. A settling time that was never reached, and an absent input limit, are ``null``.
 
@@ -60,8 +60,8 @@ Options of the runs
     changed ``r`` changes ``h`` unless ``h`` is given too; ``cv`` and ``h`` exclude each other.
     ``cu`` scales only the voltages, not the motion.
 ``--reference SPEC``
-    ``paper`` (default): the ellipse (4.2), :meth:`HarmonicReference.paper`.
-    ``ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ]``: :meth:`HarmonicReference.ellipse` with
+    ``paper`` (default): the ellipse (4.2), :meth:`HarmonicReference.paper <omnitrack.reference.HarmonicReference.paper>`.
+    ``ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ]``: :meth:`HarmonicReference.ellipse <omnitrack.reference.HarmonicReference.ellipse>` with
     ``center=(CX, CY)``, ``semi_axes=(AX, AY)``, ``angle0=PSI0``, ``angular_rate=RATE`` and
     ``frequency=FREQ`` (default 1 rad/s, must be > 0); the paper's is
     ``ellipse=1,2,20,30,0.7853981633974483,10``.
