@@ -343,3 +343,39 @@ def test_out_without_permission(capsys, files, monkeypatch):
     code, out, err = run(capsys, batch_args(files))
     assert code == 1 and out == ""
     assert err.strip() == f"omnitrack: error: cannot write --out {files[1]!r}: permission denied"
+
+
+def test_subprocess_progress_on_a_terminal_not_on_a_pipe(tmp_path):
+    """The real ``python -m omnitrack batch``: a bar on a terminal's stderr (a pty), nothing on a pipe."""
+    import pty
+    import subprocess
+    import sys
+
+    states = write_states(tmp_path / "s.csv")
+    out = tmp_path / "o.csv"
+    args = [sys.executable, "-m", "omnitrack", "batch", *BOUNDED, "--initial-states", states, "--out", str(out)]
+    piped = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert piped.returncode == 0 and piped.stderr == ""
+    assert_rows_equal(read_out(out)[1], api_batch(STATES))
+    out.unlink()
+    leader, follower = pty.openpty()
+    try:
+        done = subprocess.run(args, stdout=subprocess.PIPE, stderr=follower, text=True, timeout=300)
+        os.close(follower)
+        follower = None
+        seen = b""
+        while True:
+            try:
+                chunk = os.read(leader, 4096)
+            except OSError:  # the terminal is closed once everything is read
+                break
+            if not chunk:
+                break
+            seen += chunk
+    finally:
+        if follower is not None:
+            os.close(follower)
+        os.close(leader)
+    assert done.returncode == 0
+    assert seen.decode().replace("\r\n", "\n").endswith("[" + "#" * 30 + "] 3/3 runs\n")
+    assert_rows_equal(read_out(out)[1], api_batch(STATES))
