@@ -4,13 +4,15 @@ This module imports numba and is imported only when a simulation first needs it,
 ``import omnitrack`` stays light. The method, its coefficients (the public class attributes
 of :class:`scipy.integrate.DOP853`), the error norm and the step-size control are scipy's, and the dense output
 is its 7th-order interpolant; the right-hand side is ``_kernels.closed_loop_derivative`` with a
-harmonic reference. In the batch entry point every trajectory has its own adaptive step, so each
+harmonic or sampled reference (``_kernels.reference_at``). In the batch entry point every trajectory has its own adaptive step, so each
 one meets ``rtol``/``atol`` on its own, exactly as if integrated alone.
 
 Every function compiles with ``error_model="numpy"``: a division by zero gives inf or NaN, which
 the step control turns into a failure status, instead of raising inside a parallel loop.
 """
 from __future__ import annotations
+
+import inspect
 
 import numba
 import numpy as np
@@ -47,7 +49,7 @@ N_STATS = 6
 
 @numba.njit(cache=True, error_model="numpy")
 def _rhs(t, y, loop, ref, kind, gains, out):
-    r1, r2, r3 = _kernels.harmonic_reference(t, ref)
+    r1, r2, r3 = _kernels.reference_at(t, ref)
     d = _kernels.closed_loop_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
                                         loop, kind, gains)
     for i in range(_kernels.N_AUG):
@@ -76,7 +78,7 @@ def _error_norm(K, h, scale):
 
 @numba.njit(cache=True, error_model="numpy")
 def _error_norm_of_e(y, t, ref):
-    r1, r2, r3 = _kernels.harmonic_reference(t, ref)
+    r1, r2, r3 = _kernels.reference_at(t, ref)
     e1 = y[0] - r1[0]
     e2 = y[1] - r2[0]
     e3 = y[2] - r3[0]
@@ -267,6 +269,63 @@ def integrate_batch(Y, t0, tf, rtol, atol, max_step, t_eval, Y_eval, PAR, ref, k
     for k in numba.prange(Y.shape[0]):
         integrate_one(Y[k], t0, tf, rtol, atol, max_step, t_eval, Y_eval[k], PAR[k], ref, kind,
                       GAINS[k], settle_tol, max_steps, blowup, STATS[k])
+
+
+# --------------------------------------------------------------------------- a user's law
+_LAW_INTEGRATORS: dict = {}
+
+
+def law_integrators(law):
+    """``(integrate_one, integrate_batch, on_grid)`` with the right-hand side driven by ``law``, a
+    numba dispatcher ``law(t, q, dq, (q0, dq0, ddq0)) -> U``; ``on_grid(t, q, dq, q0, dq0, ddq0, out)``
+    evaluates the law at every row into ``out`` (n, 3).
+
+    They are :func:`integrate_one` and :func:`integrate_batch` themselves (the same source, read
+    back with :mod:`inspect`) with ``_rhs`` replaced by one that calls ``law`` and
+    ``_kernels.driven_derivative``, compiled once per law and process (numba cannot cache code
+    that calls a function passed at run time). Their ``gains`` rows are 9 floats of scratch space
+    that hold the reference handed to the law.
+    """
+    key = id(law)
+    found = _LAW_INTEGRATORS.get(key)
+    if found is not None and found[0] is law:
+        return found[1]
+
+    @numba.njit(error_model="numpy")
+    def rhs(t, y, loop, ref, kind, gains, out):
+        r1, r2, r3 = _kernels.reference_at(t, ref)
+        gains[0] = r1[0]
+        gains[1] = r2[0]
+        gains[2] = r3[0]
+        gains[3] = r1[1]
+        gains[4] = r2[1]
+        gains[5] = r3[1]
+        gains[6] = r1[2]
+        gains[7] = r2[2]
+        gains[8] = r3[2]
+        u = law(t, y[0:3], y[3:6], (gains[0:3], gains[3:6], gains[6:9]))
+        d = _kernels.driven_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
+                                       u[0], u[1], u[2], loop)
+        for i in range(_kernels.N_AUG):
+            out[i] = d[i]
+
+    namespace = dict(globals(), _rhs=rhs)
+    functions = {}
+    for name, options in (("integrate_one", {}), ("integrate_batch", {"parallel": True})):
+        source = inspect.getsource(globals()[name].py_func)
+        source = source[source.index("def "):]  # without the decorator
+        exec(compile(source, f"<omnitrack law integrator: {name}>", "exec"), namespace)
+        namespace[name] = functions[name] = numba.njit(error_model="numpy", **options)(namespace[name])
+    @numba.njit(error_model="numpy")
+    def on_grid(t, q, dq, q0, dq0, ddq0, out):
+        for k in range(t.size):
+            u = law(t[k], q[k], dq[k], (q0[k], dq0[k], ddq0[k]))
+            for i in range(3):
+                out[k, i] = u[i]
+
+    triple = (functions["integrate_one"], functions["integrate_batch"], on_grid)
+    _LAW_INTEGRATORS[key] = (law, triple)
+    return triple
 
 
 def _drop_cache_of_older_kernels() -> None:

@@ -7,8 +7,9 @@ integrator (``_compiled.py``) registers them with numba, so both paths run the s
 Parameter vector ``par`` (see ``RobotParameters.kernel_vector``): ``m, m2, Is, m0d, alpha, h, a``.
 Closed-loop vector ``loop`` (15 floats): the plant's ``par`` (7), the ``par`` the
 controller's feedforward uses (7), and the bound on each wheel input ``|U_j|`` (``inf``: none).
-Harmonic reference vector ``ref`` (15 floats): offsets, rates, amplitudes, frequencies, phases,
-three of each; component i is ``off_i + rate_i t + amp_i cos(freq_i t + phase_i)``.
+Reference vector ``ref``: its kind (``HARMONIC`` or ``SAMPLED``) and its data, see
+:func:`harmonic_reference` (component i is ``off_i + rate_i t + sum_k amp_ik cos(freq_ik t + phase_ik)``)
+and :func:`sampled_reference` (a quintic per axis on each interval of a uniform grid).
 Controller gains ``gains`` (7 floats): ``gamma1..3, mu1..3, variant``.
 """
 from __future__ import annotations
@@ -21,6 +22,7 @@ BOUNDED = 1
 PDPLUS = 2
 CYLINDRICAL = 3
 COMPUTED_TORQUE = 4
+LAW = 5  # a user's law U = law(t, q, q', reference), see ``driven_derivative``
 
 # Readings of the garbled third component of (4.10), shared with ``controllers.py``.
 CYL_SIN = 0        # -gamma3 sin(e3)
@@ -91,17 +93,81 @@ def inverse_input_norm2(v1, v2, v3, a):
     return (2.0 / 3.0) * (v1 * v1 + v2 * v2) + v3 * v3 / (3.0 * a * a)
 
 
-def _harmonic_component(t, off, rate, amp, freq, phase):
-    arg = freq * t + phase
+# Reference kinds: the first entry of a reference vector.
+HARMONIC = 0
+SAMPLED = 1
+
+
+def _harmonic_axis(t, ref, i):
+    """Value, first and second derivative of component ``i`` of a harmonic reference vector."""
+    k_count = int(ref[1])
+    j = 8 + i * k_count
+    off = ref[2 + i]
+    rate = ref[5 + i]
+    arg = ref[j + 3 * k_count] * t + ref[j + 6 * k_count]
     cs = np.cos(arg)
-    return off + rate * t + amp * cs, rate - amp * freq * np.sin(arg), -amp * freq * freq * cs
+    amp = ref[j]
+    freq = ref[j + 3 * k_count]
+    q = off + rate * t + amp * cs
+    dq = rate - amp * freq * np.sin(arg)
+    ddq = -amp * freq * freq * cs
+    for k in range(1, k_count):
+        amp = ref[j + k]
+        freq = ref[j + 3 * k_count + k]
+        arg = freq * t + ref[j + 6 * k_count + k]
+        cs = np.cos(arg)
+        q = q + amp * cs
+        dq = dq - amp * freq * np.sin(arg)
+        ddq = ddq - amp * freq * freq * cs
+    return q, dq, ddq
 
 
 def harmonic_reference(t, ref):
-    """Values, first and second derivatives of a harmonic reference at time ``t``."""
-    return (_harmonic_component(t, ref[0], ref[3], ref[6], ref[9], ref[12]),
-            _harmonic_component(t, ref[1], ref[4], ref[7], ref[10], ref[13]),
-            _harmonic_component(t, ref[2], ref[5], ref[8], ref[11], ref[14]))
+    """Values, first and second derivatives of a harmonic reference at time ``t``.
+
+    ``ref = [HARMONIC, K, offsets (3), rates (3), amplitudes (3 K), frequencies (3 K), phases (3 K)]``,
+    the harmonics of axis i at ``[i K, (i + 1) K)`` of each block of 3 K.
+    """
+    return _harmonic_axis(t, ref, 0), _harmonic_axis(t, ref, 1), _harmonic_axis(t, ref, 2)
+
+
+def quintic_segment(c, b, s):
+    """``p(s), p'(s), p''(s)`` of the quintic ``sum_j c[b + j] s^j`` (``b`` an index or an index array)."""
+    c0 = c[b]
+    c1 = c[b + 1]
+    c2 = c[b + 2]
+    c3 = c[b + 3]
+    c4 = c[b + 4]
+    c5 = c[b + 5]
+    p = ((((c5 * s + c4) * s + c3) * s + c2) * s + c1) * s + c0
+    dp = (((5.0 * c5 * s + 4.0 * c4) * s + 3.0 * c3) * s + 2.0 * c2) * s + c1
+    ddp = ((20.0 * c5 * s + 12.0 * c4) * s + 6.0 * c3) * s + 2.0 * c2
+    return p, dp, ddp
+
+
+def sampled_reference(t, ref):
+    """Values, first and second derivatives of a sampled reference at a time ``t`` (a float).
+
+    ``ref = [SAMPLED, n, t0, step, coefficients]``: ``n`` intervals of length ``step`` from ``t0``;
+    on interval k each axis i is the quintic in ``s = t - (t0 + k step)`` whose coefficients start
+    at ``4 + 18 k + 6 i``. Times outside the grid use the first or last interval.
+    """
+    n = int(ref[1])
+    k = int(np.floor((t - ref[2]) / ref[3]))
+    if k < 0:
+        k = 0
+    elif k > n - 1:
+        k = n - 1
+    s = t - (ref[2] + k * ref[3])
+    b = 4 + 18 * k
+    return quintic_segment(ref, b, s), quintic_segment(ref, b + 6, s), quintic_segment(ref, b + 12, s)
+
+
+def reference_at(t, ref):
+    """The reference of vector ``ref`` (harmonic or sampled) at a time ``t`` (a float)."""
+    if ref[0] == SAMPLED:
+        return sampled_reference(t, ref)
+    return harmonic_reference(t, ref)
 
 
 def axis_triples(q0, dq0, ddq0):
@@ -220,6 +286,45 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
             inverse_input_norm2(s1, s2, s3, a))
 
 
+def driven_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, u1, u2, u3, loop):
+    """Time derivative of the augmented closed-loop state under given wheel inputs ``u``.
+
+    The state and ``loop`` are those of :func:`closed_loop_derivative`; the inputs come from a
+    user's law instead of a built-in one. The running integrals split ``U`` as the built-in laws
+    do: the feedforward (3.2) of the plant's parameters, ``P^-1 U0``, and the rest,
+    ``U - P^-1 U0``. Under a bound, ISI integrates the applied (saturated) inputs.
+    """
+    e1 = q1 - r1[0]
+    e2 = q2 - r2[0]
+    e3 = q3 - r3[0]
+    de1 = dq1 - r1[1]
+    de2 = dq2 - r2[1]
+    de3 = dq3 - r3[1]
+    plant = loop[0:7]
+    bound = loop[14]
+    a = plant[6]
+    f01, f02, f03 = feedforward(q3, r1, r2, r3, plant)
+    w1, w2, w3 = inverse_input(q3, f01, f02, f03, a)
+    s1 = u1 - w1
+    s2 = u2 - w2
+    s3 = u3 - w3
+    if bound < np.inf:
+        u1 = saturate(u1, bound)
+        u2 = saturate(u2, bound)
+        u3 = saturate(u3, bound)
+    v1, v2, v3 = input_force(q3, u1, u2, u3, a)
+    b1, b2, b3 = gyro_damping_times(q3, dq3, dq1, dq2, dq3, plant)
+    dd1, dd2, dd3 = solve_mass_matrix(q3, v1 - b1, v2 - b2, v3 - b3, plant)
+    return (dq1, dq2, dq3, dd1, dd2, dd3,
+            u1 * u1 + u2 * u2 + u3 * u3,
+            e1 * e1 + e2 * e2 + e3 * e3,
+            de1 * de1 + de2 * de2 + de3 * de3,
+            inverse_input_norm2(f01, f02, f03, a),
+            s1 * s1 + s2 * s2 + s3 * s3)
+
+
 KERNELS = (displaced_mass_terms, solve_mass_matrix, mass_matrix_times, gyro_damping_times,
-           inverse_input, inverse_input_norm2, _harmonic_component, harmonic_reference, feedforward, third_cylindrical,
-           stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative)
+           inverse_input, inverse_input_norm2, _harmonic_axis, harmonic_reference, quintic_segment,
+           sampled_reference, reference_at, feedforward, third_cylindrical,
+           stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative,
+           driven_derivative)

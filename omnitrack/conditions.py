@@ -17,7 +17,7 @@ import math
 from ._search import least_holding
 from ._validation import positive_float, vector3
 from .parameters import RobotParameters
-from .reference import CallableReference, HarmonicReference, ReferenceBounds
+from .reference import CallableReference, HarmonicReference, ReferenceBounds, SampledReference
 
 __all__ = ["ConditionReport", "theorem1_condition", "theorem2_condition", "cross_term_bound"]
 
@@ -91,8 +91,9 @@ def _defaults(params, bounds, reference, eps):
     if bounds is not None and reference is not None:
         raise TypeError("give the bounds (2.7) as `bounds` or through `reference`, not both.")
     if reference is not None:
-        if not isinstance(reference, (HarmonicReference, CallableReference)):
-            raise TypeError(f"`reference` must be a HarmonicReference or a CallableReference, got {reference!r}.")
+        if not isinstance(reference, (HarmonicReference, SampledReference, CallableReference)):
+            raise TypeError("`reference` must be a HarmonicReference, a SampledReference or a CallableReference, "
+                            f"got {reference!r}.")
         bounds, source = reference.bounds(), "reference"
     elif bounds is None:
         bounds, source = HarmonicReference.paper().bounds(), PAPER_ELLIPSE

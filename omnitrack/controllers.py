@@ -36,7 +36,7 @@ from . import _kernels
 from ._validation import vector3
 from .parameters import RobotParameters
 
-__all__ = ["ControlParts", "BuiltinController", "UnboundedController", "BoundedController",
+__all__ = ["ControlParts", "BuiltinController", "ControlLaw", "UnboundedController", "BoundedController",
            "PDPlusController", "CylindricalController", "ComputedTorqueController", "CONTROLLERS", "make_controller",
            "feedforward_at"]
 
@@ -314,6 +314,121 @@ class ComputedTorqueController(BuiltinController):
 
     def gains_vector(self) -> np.ndarray:
         return np.array(self.kp + self.kd + (0.0,))
+
+
+def _is_compiled(function) -> bool:
+    """Whether ``function`` is a numba dispatcher (``numba.njit``), without importing numba."""
+    return type(function).__module__.startswith("numba.") and hasattr(function, "py_func")
+
+
+class ControlLaw:
+    r"""A control law of your own, ``U = law(t, q, dq, ref)``, for :func:`~omnitrack.simulate`.
+
+    ``law`` receives the time ``t`` (s), the configuration ``q`` and its rate ``dq`` (arrays of
+    shape (3,)), and ``ref = (q0, dq0, ddq0)``, the reference and its first two derivatives at
+    ``t`` (arrays of shape (3,)); it returns the three wheel inputs :math:`U` (N) as an array or a
+    sequence of three floats. It must not modify its arguments. The plant's parameters are not
+    passed: a law that needs a model of the robot carries its own.
+
+    A plain Python function runs in scipy's DOP853; a function compiled with ``numba.njit`` runs
+    inside omnitrack's compiled integrator, at close to the built-in controllers' speed, after one
+    compilation of the integrator for that law (a few seconds, once per process).
+    :func:`~omnitrack.simulate` wraps a bare function in this class itself; wrap it yourself to
+    give it a ``name``.
+
+    For the performance indices the inputs are split as for the built-in controllers: the
+    feedforward (3.2) of the plant, :math:`P^{-1}U^{(0)}`, and the rest, :math:`U - P^{-1}U^{(0)}`,
+    which :meth:`parts` reports as :math:`U^{(1)}` (with :math:`U^{(2)} = 0`).
+
+    Parameters
+    ----------
+    law : callable
+        ``law(t, q, dq, ref) -> U``.
+    name : str, optional
+        A name for records (default: the function's ``__name__``).
+
+    Examples
+    --------
+    The bounded controller (3.16)-(3.17) with tanh in place of arctan, written out:
+
+    >>> import numpy as np
+    >>> from omnitrack import RobotParameters, gyro_damping_matrix, input_matrix_inverse, mass_matrix
+    >>> p = RobotParameters.paper()
+    >>> def tanh_law(t, q, dq, ref):
+    ...     q0, dq0, ddq0 = ref
+    ...     U0 = mass_matrix(q[2], p) @ ddq0 + gyro_damping_matrix(q[2], dq0[2], p) @ dq0
+    ...     return input_matrix_inverse(q[2], p) @ (U0 - np.array([32, 32, 1.5]) * np.tanh(q - q0))
+    >>> law = ControlLaw(tanh_law)
+    >>> law.name, law.compiled
+    ('tanh_law', False)
+    """
+
+    def __init__(self, law, name: str | None = None) -> None:
+        if isinstance(law, ControlLaw):
+            law = law.law
+        if isinstance(law, BuiltinController) or not callable(law):
+            raise TypeError(f"`law` must be a function law(t, q, dq, ref) -> U, got {law!r}"
+                            + (" (a built-in controller: pass it to simulate directly)."
+                               if isinstance(law, BuiltinController) else "."))
+        if name is not None and not isinstance(name, str):
+            raise TypeError(f"`name` must be a string, got {name!r}.")
+        self.law = law
+        self.name = name if name is not None else getattr(law, "__name__", type(law).__name__)
+        self.compiled = _is_compiled(law)
+
+    def __repr__(self) -> str:
+        return f"ControlLaw({self.name!r}, compiled={self.compiled})"
+
+    def inputs(self, t, q, dq, reference) -> np.ndarray:
+        """``U`` at one time ``t`` and state ``q, dq`` (shape (3,)), checked: three finite numbers."""
+        ref = tuple(np.ascontiguousarray(v, dtype=float) for v in reference.evaluate(float(t)))
+        try:
+            out = self.law(float(t), np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float), ref)
+            U = np.asarray(out, dtype=float)
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, TypeError) and "argument" in str(exc):
+                raise TypeError(f"`controller` {self.name} must take (t, q, dq, ref): {exc}") from exc
+            raise
+        if U.shape != (3,):
+            raise TypeError(f"`controller` {self.name} must return the three wheel inputs U (shape (3,)), "
+                            f"got shape {U.shape} at t = {float(t):g} s.")
+        return U
+
+    def __call__(self, t, q, dq, params: RobotParameters, reference) -> np.ndarray:
+        """Wheel inputs :math:`U` at times ``t`` and states ``q, dq`` (shape (..., 3)); ``params`` is unused."""
+        return self.parts(t, q, dq, params, reference).U
+
+    def parts(self, t, q, dq, params: RobotParameters, reference) -> ControlParts:
+        """The law's inputs at times ``t`` and states ``q, dq`` (shape (..., 3)), split into the
+        feedforward (3.2) of ``params`` (``U0``) and the rest (``U1``; ``U2`` is zero)."""
+        from .model import input_matrix, input_matrix_inverse
+
+        q = np.asarray(q, dtype=float)
+        dq = np.asarray(dq, dtype=float)
+        shape = np.broadcast_shapes(np.shape(t) + (3,), q.shape, dq.shape)
+        t_all = np.broadcast_to(np.asarray(t, dtype=float), shape[:-1]).ravel()
+        q_all = np.broadcast_to(q, shape).reshape(-1, 3)
+        dq_all = np.broadcast_to(dq, shape).reshape(-1, 3)
+        if self.compiled and t_all.size > 1:
+            from . import _compiled
+
+            self.inputs(t_all[0], q_all[0], dq_all[0], reference)  # checks its output once
+            refs = [np.ascontiguousarray(np.broadcast_to(v, (t_all.size, 3))) for v in reference.evaluate(t_all)]
+            U = np.empty((t_all.size, 3))
+            _compiled.law_integrators(self.law)[2](np.ascontiguousarray(t_all), np.ascontiguousarray(q_all),
+                                                   np.ascontiguousarray(dq_all), *refs, U)
+        else:
+            U = np.array([self.inputs(tk, qk, dqk, reference) for tk, qk, dqk in zip(t_all, q_all, dq_all)])
+        U = U.reshape(shape)
+        q3 = np.broadcast_to(q[..., 2], shape[:-1])
+        U0 = feedforward_at(t, q3, params, reference)
+        U0 = np.broadcast_to(U0, shape)
+        force = np.einsum("...ij,...j->...i", input_matrix(q3, params), U)
+        return ControlParts(U0=U0, U1=force - U0, U2=np.zeros(shape), P_inverse=input_matrix_inverse(q3, params))
+
+    def describe(self) -> dict:
+        """Name and kind as a plain dict (for records and JSON)."""
+        return {"controller": self.name, "equation": "user law (compiled)" if self.compiled else "user law"}
 
 
 CONTROLLERS = {cls.name: cls for cls in (UnboundedController, BoundedController, PDPlusController,

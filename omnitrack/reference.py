@@ -8,9 +8,9 @@ from typing import Callable
 import numpy as np
 
 from . import _kernels
-from ._validation import integer, nonnegative_float, positive_float, vector3
+from ._validation import finite_float, integer, nonnegative_float, positive_float, vector3
 
-__all__ = ["ReferenceBounds", "HarmonicReference", "CallableReference", "estimate_bounds"]
+__all__ = ["ReferenceBounds", "HarmonicReference", "SampledReference", "CallableReference", "estimate_bounds"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,21 +31,41 @@ class ReferenceBounds:
             object.__setattr__(self, name, nonnegative_float(getattr(self, name), name))
 
 
+def _harmonic_field(value, name: str):
+    """Three floats, or three equal-length sequences of floats (one per axis), checked."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be three real numbers, or three sequences of K real numbers "
+                        f"(one per axis), got {value!r}.") from None
+    if array.ndim == 1:
+        return vector3(array, name)
+    if array.ndim != 2 or array.shape[0] != 3 or array.shape[1] < 1:
+        raise ValueError(f"`{name}` must have shape (3,) or (3, K) with K >= 1, got shape {array.shape}.")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"`{name}` must be finite, got {array.tolist()}.")
+    return tuple(tuple(float(v) for v in row) for row in array)
+
+
 @dataclasses.dataclass(frozen=True)
 class HarmonicReference:
-    r"""A reference whose components are each a ramp plus one harmonic.
+    r"""A reference whose components are each a ramp plus a sum of harmonics.
 
     .. math::
 
-        q^{(0)}_i(t) = o_i + v_i t + A_i \cos(\omega_i t + \phi_i), \qquad i = 1, 2, 3.
+        q^{(0)}_i(t) = o_i + v_i t + \sum_{k=1}^{K} A_{ik} \cos(\omega_{ik} t + \phi_{ik}), \qquad i = 1, 2, 3.
 
     The paper's ellipse (4.2), :math:`q^{(0)} = (1 + 20\cos t,\; 2 + 30 \sin t,\; \pi/4 + 10 t)`,
     is :meth:`paper`. Simulations with this reference run in the compiled integrator.
 
     Parameters
     ----------
-    offset, rate, amplitude, frequency, phase : sequence of 3 floats
-        :math:`o, v, A, \omega, \phi` above (m or rad; m/s or rad/s; rad/s for ``frequency``).
+    offset, rate : sequence of 3 floats
+        :math:`o, v` above (m or rad; m/s or rad/s).
+    amplitude, frequency, phase : sequence of 3 floats, or of 3 sequences of K floats
+        :math:`A, \omega, \phi` above (m or rad; rad/s; rad): one harmonic per axis, or K per
+        axis (row i holds axis i; pad an axis with zero amplitudes). All three must have the
+        same shape.
 
     Examples
     --------
@@ -55,6 +75,14 @@ class HarmonicReference:
     [[21.0, 2.0, 0.785398], [0.0, 30.0, 10.0], [-20.0, 0.0, 0.0]]
     >>> ref.bounds()
     ReferenceBounds(eta1=30.0, eta2=10.0, zeta1=30.0, zeta2=0.0)
+
+    Two harmonics per axis: a figure-eight ``(20 sin t, 10 sin 2t)`` with a wobble of 0.5 m at
+    5 rad/s on x, the heading fixed:
+
+    >>> eight = HarmonicReference(amplitude=[(20, 0.5), (10, 0), (0, 0)], frequency=[(1, 5), (2, 0), (0, 0)],
+    ...                           phase=[(-np.pi / 2, 0), (-np.pi / 2, 0), (0, 0)])
+    >>> eight.harmonics, round(float(eight.evaluate(np.pi / 2)[0][0]), 6)
+    (2, 20.0)
     """
 
     offset: tuple = (0.0, 0.0, 0.0)
@@ -64,8 +92,26 @@ class HarmonicReference:
     phase: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        for name in ("offset", "rate", "amplitude", "frequency", "phase"):
+        for name in ("offset", "rate"):
             object.__setattr__(self, name, vector3(getattr(self, name), name))
+        for name in ("amplitude", "frequency", "phase"):
+            object.__setattr__(self, name, _harmonic_field(getattr(self, name), name))
+        shapes = {name: np.shape(getattr(self, name)) for name in ("amplitude", "frequency", "phase")}
+        if len(set(shapes.values())) > 1:
+            raise ValueError("`amplitude`, `frequency` and `phase` must have one shape, got "
+                             + ", ".join(f"{k} {v}" for k, v in shapes.items()) + ".")
+        vector = np.concatenate([[_kernels.HARMONIC, self.harmonics], self.offset, self.rate,
+                                 *(self._table(name).ravel() for name in ("amplitude", "frequency", "phase"))])
+        vector.flags.writeable = False
+        object.__setattr__(self, "_vector", vector)
+
+    @property
+    def harmonics(self) -> int:
+        """K, the number of harmonics per axis."""
+        return 1 if np.ndim(self.amplitude) == 1 else len(self.amplitude[0])
+
+    def _table(self, name: str) -> np.ndarray:
+        return np.asarray(getattr(self, name), dtype=float).reshape(3, self.harmonics)
 
     @classmethod
     def ellipse(cls, center=(1.0, 2.0), semi_axes=(20.0, 30.0), angle0: float = math.pi / 4,
@@ -84,20 +130,198 @@ class HarmonicReference:
         return cls.ellipse()
 
     def kernel_vector(self) -> np.ndarray:
-        """The 15 floats the compiled kernels read."""
-        return np.array(self.offset + self.rate + self.amplitude + self.frequency + self.phase)
+        """The floats the kernels read: kind, K, offsets, rates, then amplitudes, frequencies and
+        phases axis by axis (see ``_kernels.harmonic_reference``)."""
+        return self._vector
 
     def evaluate(self, t):
         """``q0(t), q0'(t), q0''(t)``, each of shape ``np.shape(t) + (3,)``."""
-        comps = _kernels.harmonic_reference(np.asarray(t, dtype=float), self.kernel_vector())
+        comps = _kernels.harmonic_reference(np.asarray(t, dtype=float), self._vector)
         return tuple(np.stack([c[k] for c in comps], axis=-1) for k in range(3))
 
     def bounds(self) -> ReferenceBounds:
-        """Exact suprema over all t of the rates and accelerations, the bounds (2.7)."""
-        v = [abs(self.rate[i]) + abs(self.amplitude[i] * self.frequency[i]) for i in range(3)]
-        acc = [abs(self.amplitude[i]) * self.frequency[i] ** 2 for i in range(3)]
-        return ReferenceBounds(eta1=max(v[0], v[1]), eta2=v[2], zeta1=max(acc[0], acc[1]),
-                               zeta2=acc[2])
+        r"""Bounds (2.7) on the rates and accelerations over all t.
+
+        With one harmonic per axis these are the exact suprema. With several, each is the sum
+        :math:`|v_i| + \sum_k |A_{ik}\omega_{ik}|` (and :math:`\sum_k |A_{ik}|\omega_{ik}^2`), an
+        upper bound that is reached only if the harmonics peak together; the conditions (3.3)
+        and (3.19) need upper bounds, so they stay valid, and may be conservative.
+        """
+        amp, freq = np.abs(self._table("amplitude")), np.abs(self._table("frequency"))
+        v = np.abs(self.rate) + (amp * freq).sum(axis=1)
+        acc = (amp * freq ** 2).sum(axis=1)
+        return ReferenceBounds(eta1=float(max(v[0], v[1])), eta2=float(v[2]), zeta1=float(max(acc[0], acc[1])),
+                               zeta2=float(acc[2]))
+
+
+def _hermite_coefficients(step, y, dy, ddy):
+    """Coefficients (n, 6) of the quintics in s = t - t_k matching value, rate and acceleration
+    at both ends of each interval of length ``step`` (``y, dy, ddy``: shape (n + 1,))."""
+    y0, y1, d0, d1, a0, a1 = y[:-1], y[1:], dy[:-1], dy[1:], ddy[:-1], ddy[1:]
+    h = step
+    c2 = 0.5 * a0
+    r0 = y1 - (y0 + d0 * h + c2 * h * h)   # what the cubic and higher terms must add at s = h
+    r1 = d1 - (d0 + a0 * h)
+    r2 = a1 - a0
+    c3 = (10.0 * r0 - 4.0 * r1 * h + 0.5 * r2 * h * h) / h ** 3
+    c4 = (-15.0 * r0 + 7.0 * r1 * h - r2 * h * h) / h ** 4
+    c5 = (6.0 * r0 - 3.0 * r1 * h + 0.5 * r2 * h * h) / h ** 5
+    return np.stack([y0, d0, c2, c3, c4, c5], axis=-1)
+
+
+def _on_grid(function, grid):
+    """``function`` called once on the whole grid, if it works with an array of times (each of
+    ``q0, q0', q0''`` three components that broadcast against the grid); otherwise None, and the
+    caller samples it time by time."""
+    try:
+        with np.errstate(all="ignore"):
+            out = function(grid)
+        tables = [np.stack([np.broadcast_to(np.asarray(c, dtype=float), grid.shape) for c in part], axis=-1)
+                  for part in out]
+    except Exception:  # noqa: BLE001 - any failure: sample time by time, which reports errors clearly
+        return None
+    if len(tables) != 3 or any(t.shape != grid.shape + (3,) for t in tables):
+        return None
+    return tables
+
+
+class SampledReference:
+    r"""A reference sampled once on a uniform grid and interpolated with its two derivatives.
+
+    On each interval of the grid every axis is the quintic that matches the samples' values,
+    rates and accelerations at both ends, so the reference, its rate and its acceleration are
+    continuous, and the compiled integrator evaluates them as fast as a harmonic. Build one with
+    :meth:`from_function` (a reference or a function that gives ``q0, q0', q0''``; the error of
+    the interpolant falls as ``step^6`` in the value and ``step^4`` in the acceleration) or with
+    :meth:`from_samples` (positions only; the derivatives come from an interpolating quintic
+    spline).
+
+    Parameters
+    ----------
+    step : float
+        Grid spacing, s. The grid is ``t0, t0 + step, ..., t0 + n step``.
+    q, dq, ddq : array_like, shape (n + 1, 3)
+        The reference, its rate and its acceleration at the grid points.
+    t0 : float
+        Start of the grid, s.
+
+    Examples
+    --------
+    A figure-eight given as a function, sampled every 10 ms for 30 s:
+
+    >>> import numpy as np
+    >>> def eight(t):
+    ...     return ((20 * np.sin(t), 10 * np.sin(2 * t), 0.0), (20 * np.cos(t), 20 * np.cos(2 * t), 0.0),
+    ...             (-20 * np.sin(t), -40 * np.sin(2 * t), 0.0))
+    >>> ref = SampledReference.from_function(eight, t_final=30.0, step=0.01)
+    >>> ref.span, bool(np.allclose(ref.evaluate(1.234)[2], eight(1.234)[2], atol=1e-7))
+    ((0.0, 30.0), True)
+    """
+
+    def __init__(self, step: float, q, dq, ddq, t0: float = 0.0) -> None:
+        step = positive_float(step, "step")
+        t0 = finite_float(t0, "t0")
+        tables = []
+        for name, value in (("q", q), ("dq", dq), ("ddq", ddq)):
+            try:
+                array = np.array(value, dtype=float)
+            except (TypeError, ValueError):
+                raise TypeError(f"`{name}` must be an array of real numbers of shape (n + 1, 3).") from None
+            if array.ndim != 2 or array.shape[1] != 3 or array.shape[0] < 2:
+                raise ValueError(f"`{name}` must have shape (n + 1, 3) with n >= 1, got shape {array.shape}.")
+            if not np.all(np.isfinite(array)):
+                raise ValueError(f"`{name}` must be finite; it contains NaN or infinite values.")
+            tables.append(array)
+        if len({a.shape for a in tables}) > 1:
+            raise ValueError(f"`q`, `dq` and `ddq` must have one shape, got {[a.shape for a in tables]}.")
+        self.step, self.t0 = step, t0
+        self.n = tables[0].shape[0] - 1
+        coeff = np.stack([_hermite_coefficients(step, *(a[:, i] for a in tables)) for i in range(3)], axis=1)
+        self._vector = np.concatenate([[_kernels.SAMPLED, self.n, t0, step], coeff.ravel()])
+        self._vector.flags.writeable = False
+
+    @classmethod
+    def from_function(cls, function, t_final: float, step: float = 0.01, t0: float = 0.0) -> "SampledReference":
+        r"""Sample ``function`` (a reference with ``evaluate``, or ``t -> (q0, q0', q0'')``) on
+        ``[t0, t_final]`` every ``step`` seconds (the last interval ends at or after ``t_final``).
+
+        For a function with frequencies up to :math:`\omega`, ``step`` well below
+        :math:`1/\omega` keeps the interpolation error of the acceleration near
+        :math:`(\omega\,\mathrm{step})^4/1000` of its amplitude (compare with the function itself
+        before trusting digits beyond that).
+        """
+        t_final = finite_float(t_final, "t_final")
+        step = positive_float(step, "step")
+        t0 = finite_float(t0, "t0")
+        if not t_final > t0:
+            raise ValueError(f"`t_final` must be after `t0` ({t0!r}), got {t_final!r}.")
+        n = int(math.ceil((t_final - t0) / step - 1e-9))
+        if n > 10_000_000:
+            raise ValueError(f"`step` {step!r} gives {n} intervals on [{t0}, {t_final}]; at most 1e7 are allowed.")
+        grid = t0 + step * np.arange(n + 1)
+        if hasattr(function, "evaluate"):
+            q, dq, ddq = function.evaluate(grid)
+        else:
+            values = _on_grid(function, grid)
+            q, dq, ddq = values if values is not None else CallableReference(function).evaluate(grid)
+        return cls(step, q, dq, ddq, t0=t0)
+
+    @classmethod
+    def from_samples(cls, t, q) -> "SampledReference":
+        """Interpolate positions ``q`` (shape (n + 1, 3)) given at uniformly spaced times ``t``.
+
+        The rates and accelerations at the samples are those of the not-a-knot quintic spline
+        through them (``scipy.interpolate.make_interp_spline(t, q, k=5)``), so the reference is
+        that spline; it needs at least 6 samples.
+        """
+        t = np.asarray(t, dtype=float)
+        if t.ndim != 1 or t.size < 6:
+            raise ValueError(f"`t` must be one-dimensional with at least 6 samples, got shape {t.shape}.")
+        if not np.all(np.isfinite(t)):
+            raise ValueError("`t` must be finite.")
+        step = (t[-1] - t[0]) / (t.size - 1)
+        if not step > 0 or np.max(np.abs(np.diff(t) - step)) > 1e-9 * max(step, abs(t[-1])):
+            raise ValueError("`t` must be uniformly spaced and increasing (one step between all samples).")
+        q = np.asarray(q, dtype=float)
+        if q.shape != (t.size, 3):
+            raise ValueError(f"`q` must have shape ({t.size}, 3), one row per time, got shape {q.shape}.")
+        if not np.all(np.isfinite(q)):
+            raise ValueError("`q` must be finite; it contains NaN or infinite values.")
+        from scipy.interpolate import make_interp_spline
+
+        spline = make_interp_spline(t, q, k=5)
+        return cls(step, q, spline(t, 1), spline(t, 2), t0=float(t[0]))
+
+    @property
+    def span(self) -> tuple:
+        """``(t0, t_end)``: the times the grid covers, s."""
+        return (self.t0, self.t0 + self.n * self.step)
+
+    def kernel_vector(self) -> np.ndarray:
+        """The floats the kernels read: kind, n, t0, step, then 18 coefficients per interval."""
+        return self._vector
+
+    def evaluate(self, t):
+        """``q0(t), q0'(t), q0''(t)``, each of shape ``np.shape(t) + (3,)``; t outside :attr:`span`
+        extends the first or last interval's quintic."""
+        t = np.asarray(t, dtype=float)
+        k = np.clip(np.floor((t - self.t0) / self.step), 0, self.n - 1).astype(np.int64)
+        s = t - (self.t0 + k * self.step)
+        b = 4 + 18 * k
+        comps = [_kernels.quintic_segment(self._vector, b + 6 * i, s) for i in range(3)]
+        return tuple(np.stack([c[d] for c in comps], axis=-1) for d in range(3))
+
+    def bounds(self, points_per_step: int = 16) -> ReferenceBounds:
+        """Bounds (2.7) as maxima over ``points_per_step`` equally spaced times in each interval
+        (and the grid points); a maximum between them can exceed these by a little."""
+        points_per_step = integer(points_per_step, "points_per_step", 1)
+        t = self.t0 + self.step * np.arange(self.n * points_per_step + 1) / points_per_step
+        _, dq0, ddq0 = self.evaluate(t)
+        return ReferenceBounds(eta1=float(np.abs(dq0[:, :2]).max()), eta2=float(np.abs(dq0[:, 2]).max()),
+                               zeta1=float(np.abs(ddq0[:, :2]).max()), zeta2=float(np.abs(ddq0[:, 2]).max()))
+
+    def __repr__(self) -> str:
+        return f"SampledReference(span={self.span}, step={self.step!r}, intervals={self.n})"
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,9 +15,11 @@ so the performance indices of section 4,
     \mathrm{RMSE}(x) = \Big(\frac1T \int_0^T \|x(t)\|^2 dt\Big)^{1/2},
 
 are integrated to the solver's tolerance rather than summed afterwards. With a
-:class:`~omnitrack.reference.HarmonicReference` (the paper's ellipse among them) the compiled DOP853 of
-``_compiled.py`` runs; with a :class:`~omnitrack.reference.CallableReference`, scipy's DOP853 runs the
-same equations. Both keep ``max_steps`` per run and, in a batch, let a run fail without stopping
+:class:`~omnitrack.reference.HarmonicReference` (the paper's ellipse among them) or a
+:class:`~omnitrack.reference.SampledReference`, and a built-in controller or a law compiled with
+numba, the compiled DOP853 of ``_compiled.py`` runs; with a
+:class:`~omnitrack.reference.CallableReference` or a Python law, scipy's DOP853 runs the same
+equations. Both keep ``max_steps`` per run and, in a batch, let a run fail without stopping
 the others; the compiled path gives every run its own steps, the scipy path lets the runs share
 one step sequence (one vectorized right-hand side) and splits them up when one fails.
 """
@@ -32,9 +34,9 @@ import sys
 
 from . import _kernels
 from ._validation import integer, positive_float, states
-from .controllers import ControlParts
+from .controllers import ControlLaw, ControlParts
 from .parameters import RobotParameters
-from .reference import CallableReference, HarmonicReference
+from .reference import CallableReference, HarmonicReference, SampledReference
 
 __all__ = ["simulate", "SimulationResult", "BatchResult", "SolverStats", "SimulationError",
            "DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_BLOWUP"]
@@ -331,7 +333,16 @@ def _check_limits(input_limit, n, batch):
 
 
 def _check_controllers(controller, n):
-    from .controllers import CONTROLLERS, BuiltinController
+    from .controllers import CONTROLLERS, BuiltinController, ControlLaw
+    if isinstance(controller, ControlLaw):
+        return [controller] * n, False
+    if callable(controller) and not isinstance(controller, BuiltinController):
+        return [ControlLaw(controller)] * n, False
+    if (isinstance(controller, Sequence) and not isinstance(controller, str)
+            and any(isinstance(c, ControlLaw) or (callable(c) and not isinstance(c, BuiltinController))
+                    for c in controller)):
+        raise TypeError("`controller` may be a sequence of built-in controllers (a gain sweep), not of laws: "
+                        "a batch runs one law from every initial condition; call simulate once per law.")
     items, many = _as_list(controller, n, "controller", (BuiltinController,))
     builtin = tuple(CONTROLLERS.values())
     for c in items:
@@ -344,9 +355,10 @@ def _check_controllers(controller, n):
             what = (f"overrides {', '.join(changed)} of {base.__name__}" if changed
                     else f"is not one of the built-in controllers ({', '.join(b.__name__ for b in builtin)})"
                     if base is None else f"changes the kind of {base.__name__}")
-            raise TypeError(f"`controller` {type(c).__name__} {what}; simulate integrates only the built-in "
-                            "laws, exactly as written, and would not run a changed one. Pass a built-in "
-                            "controller (a subclass may add methods, not change the law).")
+            raise TypeError(f"`controller` {type(c).__name__} {what}; simulate integrates the built-in "
+                            "laws exactly as written and would not run a changed one. Pass your law as a "
+                            "function law(t, q, dq, ref) -> U (or omnitrack.ControlLaw(law)), compiled with "
+                            "numba.njit for speed; a subclass of a built-in may add methods, not change the law.")
     kinds = {type(c) for c in items}
     if len(kinds) > 1:
         raise ValueError("all entries of `controller` must be of one controller type, got "
@@ -356,9 +368,10 @@ def _check_controllers(controller, n):
 
 # --------------------------------------------------------------------------- integration
 def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, atol, max_step,
-               settle_tol, max_steps, blowup, progress=False):
+               settle_tol, max_steps, blowup, progress=False, law=None):
     """Integrate N augmented states; the one place that calls an integrator.
 
+    ``law`` is a :class:`~omnitrack.controllers.ControlLaw` (with ``kind`` LAW), else None.
     Returns the final states (N, 11), states on ``t_eval`` (N, n_eval, 11), the statistics
     (N, 6: status, t_end, nfev, nsteps, nrejected, t_settle) and the backend name.
     """
@@ -366,8 +379,21 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
     y = np.ascontiguousarray(y0, dtype=float).copy()
     y_eval = np.full((n, t_eval.size, _kernels.N_AUG), np.nan)  # NaN past a failure
     stats = np.zeros((n, 6))
-    if ref_vec is not None:
+    if ref_vec is not None and (law is None or law.compiled):
         from . import _compiled
+        if law is None:
+            integrate_one, integrate_batch = _compiled.integrate_one, _compiled.integrate_batch
+        else:
+            integrate_one, integrate_batch, _ = _compiled.law_integrators(law.law)
+        if n == 1:  # one run: the serial integrator (the parallel one need not even be loaded)
+            if np.max(np.abs(y[0, :6])) <= blowup:
+                y_row = y[0].copy()
+                integrate_one(y_row, 0.0, t_final, rtol, atol, max_step, t_eval, y_eval[0], par[0], ref_vec,
+                              kind, gains[0], settle_tol, max_steps, blowup, stats[0])
+                y[0] = y_row
+            else:
+                stats[0, 0] = _BLOWUP
+            return y, y_eval, stats, "compiled DOP853"
         # A run that starts past the bound has blown up at t = 0 (as on the scipy path); the
         # integrator would otherwise fail on its first step, or take the step at all.
         go = np.flatnonzero(np.max(np.abs(y[:, :6]), axis=1) <= blowup)
@@ -377,7 +403,7 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
             # slices (views, no copy) unless some runs were left out
             part = slice(start, start + chunk) if go.size == n else go[start:start + chunk]
             y_part, e_part, s_part = y[part], y_eval[part], stats[part]
-            _compiled.integrate_batch(y_part, 0.0, t_final, rtol, atol, max_step, t_eval, e_part,
+            integrate_batch(y_part, 0.0, t_final, rtol, atol, max_step, t_eval, e_part,
                                       par[part], ref_vec, kind, gains[part], settle_tol, max_steps,
                                       blowup, s_part)
             y[part], y_eval[part], stats[part] = y_part, e_part, s_part
@@ -387,12 +413,12 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
                       end="" if done < go.size else "\n", file=sys.stderr, flush=True)
         return y, y_eval, stats, "compiled DOP853"
     return _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                            settle_tol, max_steps, blowup, y_eval, stats)
+                            settle_tol, max_steps, blowup, y_eval, stats, law)
 
 
 def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                     settle_tol, max_steps, blowup, y_eval, stats):
-    """scipy's DOP853 for a :class:`CallableReference`, stepped here so that ``max_steps`` holds and
+                     settle_tol, max_steps, blowup, y_eval, stats, law=None):
+    """scipy's DOP853 for a :class:`CallableReference` or a Python law, stepped here so that ``max_steps`` holds and
     a failing run does not stop the others.
 
     The runs still going share one step sequence (one vectorized right-hand side). When a step
@@ -418,7 +444,7 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
     pending = [(going, 0.0)] if going.size and t_final > 0.0 else []
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # failures get a status
         _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                      settle_tol, max_steps, blowup, y_eval, tally, pending)
+                      settle_tol, max_steps, blowup, y_eval, tally, pending, law)
     stats[:, 0] = tally["status"]
     stats[:, 1] = tally["t_end"]
     stats[:, 2] = tally["nfev"]
@@ -429,7 +455,7 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
 
 
 def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step, settle_tol,
-                  max_steps, blowup, y_eval, tally, pending):
+                  max_steps, blowup, y_eval, tally, pending, law=None):
     """Integrate the groups of runs in ``pending`` (and the groups their failures leave) to the end."""
     from scipy.integrate import DOP853
 
@@ -442,7 +468,8 @@ def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, m
             tally["nsteps"][group] = 0
             tally["t_settle"][group] = -1.0
             y_eval[group, t_eval > 0.0, :] = np.nan
-        rhs = _scipy_rhs(par[group], gains[group], reference, kind)
+        rhs = (_scipy_rhs(par[group], gains[group], reference, kind) if law is None
+               else _scipy_law_rhs(par[group], reference, law))
         solver = DOP853(rhs, t0, y[group].ravel(), t_final, rtol=rtol, atol=atol, max_step=max_step)
         pending += _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max_steps,
                                   blowup, y_eval, tally)
@@ -458,6 +485,36 @@ def _scipy_rhs(par, gains, reference, kind):
         s = flat.reshape(n, _kernels.N_AUG)
         rows = _kernels.axis_triples(*reference.evaluate(t))
         d = _kernels.closed_loop_derivative(*(s[:, i] for i in range(6)), *rows, par_t, kind, gains_t)
+        return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
+
+    return rhs
+
+
+def _scipy_law_rhs(par, reference, law):
+    """The closed-loop right-hand side of the runs with parameters ``par`` under a user's ``law``
+    (called once per run and evaluation)."""
+    n = par.shape[0]
+    par_t = [par[:, i] for i in range(14)] + [float(par[0, 14])]
+    function = law.law
+    if n == 1:  # one run: plain floats, several times faster than arrays of one element
+        par_1 = [float(v) for v in par[0]]
+
+        def rhs_one(t, y):
+            ref = tuple(np.ascontiguousarray(v) for v in reference.evaluate(t))
+            u1, u2, u3 = (float(v) for v in function(t, y[0:3], y[3:6], ref))
+            rows = tuple((float(ref[0][i]), float(ref[1][i]), float(ref[2][i])) for i in range(3))
+            return np.array(_kernels.driven_derivative(*(float(v) for v in y[:6]), *rows, u1, u2, u3, par_1))
+
+        return rhs_one
+
+    def rhs(t, flat):
+        s = flat.reshape(n, _kernels.N_AUG)
+        ref = tuple(np.ascontiguousarray(v) for v in reference.evaluate(t))
+        U = np.empty((n, 3))
+        for k in range(n):
+            U[k] = function(t, s[k, 0:3], s[k, 3:6], ref)
+        rows = _kernels.axis_triples(*ref)
+        d = _kernels.driven_derivative(*(s[:, i] for i in range(6)), *rows, U[:, 0], U[:, 1], U[:, 2], par_t)
         return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
 
     return rhs
@@ -532,10 +589,14 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
 
     Parameters
     ----------
-    controller : controller or sequence of controllers
-        One of :class:`~omnitrack.controllers.UnboundedController`, :class:`~omnitrack.controllers.BoundedController`,
-        :class:`~omnitrack.controllers.PDPlusController`, :class:`~omnitrack.controllers.CylindricalController`; in the
-        batch mode, a sequence of N controllers of one type (for gain sweeps).
+    controller : controller, sequence of controllers, or a law
+        A built-in controller: :class:`~omnitrack.controllers.UnboundedController`,
+        :class:`~omnitrack.controllers.BoundedController`, :class:`~omnitrack.controllers.PDPlusController`,
+        :class:`~omnitrack.controllers.CylindricalController` or
+        :class:`~omnitrack.controllers.ComputedTorqueController`; in the batch mode, a sequence of N
+        controllers of one type (for gain sweeps). Or a law of your own, ``law(t, q, dq, ref) -> U``
+        (a function or a :class:`~omnitrack.controllers.ControlLaw`; ``ref = (q0, dq0, ddq0)``):
+        compiled with ``numba.njit`` it runs in the compiled integrator, otherwise in scipy's DOP853.
     q_initial, dq_initial : array_like, shape (3,) or (N, 3)
         Initial configuration ``(x, y, psi)`` and its rate (absolute, not errors). Shape (N, 3)
         selects the batch mode; a (3,) partner is broadcast.
@@ -543,8 +604,10 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         Horizon T > 0, s.
     params : RobotParameters or sequence of them, optional
         The paper's (4.1) by default; in the batch mode a sequence of N gives each run its own.
-    reference : HarmonicReference or CallableReference, optional
-        The ellipse (4.2) by default.
+    reference : HarmonicReference, SampledReference or CallableReference, optional
+        The ellipse (4.2) by default. A harmonic or sampled reference runs in the compiled
+        integrator (with a built-in controller or a compiled law); a sampled one must cover
+        ``[0, t_final]``.
     rtol, atol : float
         Tolerances of the DOP853 error control (every run of a batch meets them on its own).
     t_eval : array_like, optional
@@ -623,8 +686,12 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         raise ValueError("a sequence of controllers needs q_initial of shape (N, 3).")
     if reference is None:
         reference = HarmonicReference.paper()
-    if not isinstance(reference, (HarmonicReference, CallableReference)):
-        raise TypeError(f"`reference` must be a HarmonicReference or a CallableReference, got {reference!r}.")
+    if not isinstance(reference, (HarmonicReference, SampledReference, CallableReference)):
+        raise TypeError("`reference` must be a HarmonicReference, a SampledReference or a CallableReference, "
+                        f"got {reference!r}.")
+    if isinstance(reference, SampledReference) and not (reference.span[0] <= 0.0 and t_final <= reference.span[1]):
+        raise ValueError(f"`t_final` {t_final!r} lies beyond the sampled reference's span {reference.span}; "
+                         "sample it over [0, t_final] (SampledReference.from_function(..., t_final)).")
     t_eval = _check_t_eval(t_eval, n_points, t_final, 0 if batch else 2001)
 
     if controller_params is None:
@@ -636,15 +703,25 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     limits = _check_limits(input_limit, n, batch)
     par = np.concatenate([np.array([p.kernel_vector() for p in param_list]),
                           np.array([p.kernel_vector() for p in model_list]), limits[:, None]], axis=1)
-    gains = np.array([c.gains_vector() for c in controllers])
-    kind = controllers[0].kind
+    law = controllers[0] if isinstance(controllers[0], ControlLaw) else None
+    if law is not None:
+        if controller_params is not None:
+            raise TypeError("`controller_params` sets the model of a built-in controller; a law of your own "
+                            "carries its own model (leave `controller_params` out).")
+        law.inputs(0.0, q_initial[0], dq_initial[0], reference)  # its signature and output, before any work
+        gains = np.zeros((n, 9))  # scratch space of the compiled law's right-hand side
+        kind = _kernels.LAW
+    else:
+        gains = np.array([c.gains_vector() for c in controllers])
+        kind = controllers[0].kind
     y0 = np.zeros((n, _kernels.N_AUG))
     y0[:, :3] = q_initial
     y0[:, 3:6] = dq_initial
-    ref_vec = reference.kernel_vector() if isinstance(reference, HarmonicReference) else None
+    ref_vec = (np.array(reference.kernel_vector()) if isinstance(reference, (HarmonicReference, SampledReference))
+               else None)
     y_final, y_eval, stats, backend = _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind,
                                                  gains, rtol, atol, max_step, settle_tol,
-                                                 int(max_steps), blowup, bool(progress) and batch)
+                                                 int(max_steps), blowup, bool(progress) and batch, law)
     status = stats[:, 0].astype(int)
     failed = np.flatnonzero(status != _OK)
     if failed.size and (not batch or on_failure == "raise"):

@@ -269,7 +269,7 @@ def test_conditions_take_the_bounds_from_a_reference_and_say_when_they_assume_th
     assert "assumed" not in str(report) and "assumed" not in str(theorem2_condition(bounds=slow.bounds()))
     with pytest.raises(TypeError, match="as `bounds` or through `reference`, not both"):
         theorem2_condition(bounds=slow.bounds(), reference=slow)
-    with pytest.raises(TypeError, match="`reference` must be a HarmonicReference or a CallableReference"):
+    with pytest.raises(TypeError, match="`reference` must be a HarmonicReference, a SampledReference or a CallableReference"):
         theorem1_condition((35, 35, 20), reference="ellipse")
     with pytest.raises(ValueError, match="no `known_bounds`"):
         theorem2_condition(reference=CallableReference(slow.evaluate))

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from omnitrack import CallableReference, HarmonicReference, ReferenceBounds, estimate_bounds
+from omnitrack import CallableReference, HarmonicReference, ReferenceBounds, SampledReference, estimate_bounds
 
 times = st.floats(-1e3, 1e3, allow_nan=False)
 
@@ -176,3 +176,142 @@ def test_reference_bounds_validate(field, value):
     values[field] = value
     with pytest.raises((ValueError, TypeError), match=rf"`{field}` must be"):
         ReferenceBounds(**values)
+
+
+# ----------------------------------------------------------------------------- several harmonics
+two_harmonics = st.builds(
+    HarmonicReference,
+    offset=st.tuples(*[st.floats(-10, 10)] * 3), rate=st.tuples(*[st.floats(-5, 5)] * 3),
+    amplitude=st.lists(st.tuples(st.floats(-20, 20), st.floats(-5, 5)), min_size=3, max_size=3),
+    frequency=st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=3, max_size=3),
+    phase=st.lists(st.tuples(st.floats(-4, 4), st.floats(-4, 4)), min_size=3, max_size=3))
+
+
+@given(two_harmonics, st.floats(-20.0, 20.0))
+def test_two_harmonics_are_the_sum_of_two_single_ones(ref, t):
+    """Independent computation: a reference with two harmonics per axis equals the sum of two
+    one-harmonic references (the second without offset and rate), in value and both derivatives."""
+    first = HarmonicReference(ref.offset, ref.rate, *(tuple(row[0] for row in getattr(ref, f))
+                                                      for f in ("amplitude", "frequency", "phase")))
+    second = HarmonicReference((0, 0, 0), (0, 0, 0), *(tuple(row[1] for row in getattr(ref, f))
+                                                        for f in ("amplitude", "frequency", "phase")))
+    for total, a, b in zip(ref.evaluate(t), first.evaluate(t), second.evaluate(t)):
+        np.testing.assert_allclose(total, a + b, rtol=1e-13, atol=1e-11 * (1 + abs(t)))
+    assert ref.harmonics == 2
+
+
+@given(two_harmonics)
+def test_bounds_of_several_harmonics_are_upper_bounds(ref):
+    """Sampled maxima over [0, 60] never exceed bounds() (an upper bound for K > 1)."""
+    sampled = estimate_bounds(ref, 60.0, n=6001)
+    bounds = ref.bounds()
+    for name in ("eta1", "eta2", "zeta1", "zeta2"):
+        assert getattr(sampled, name) <= getattr(bounds, name) * (1 + 1e-12) + 1e-12
+
+
+def test_harmonic_fields_must_share_one_shape():
+    with pytest.raises(ValueError, match="must have one shape"):
+        HarmonicReference(amplitude=[(1, 2), (0, 0), (0, 0)], frequency=(1, 1, 1), phase=(0, 0, 0))
+    with pytest.raises(ValueError, match=r"`amplitude` must have shape \(3,\) or \(3, K\)"):
+        HarmonicReference(amplitude=[(1, 2), (0, 0)])
+    with pytest.raises(ValueError, match="`phase` must be finite"):
+        HarmonicReference(amplitude=[(1, 2)] * 3, frequency=[(1, 2)] * 3, phase=[(0, math.nan)] * 3)
+
+
+# ----------------------------------------------------------------------------- SampledReference
+def _quintic(t):
+    """A polynomial of degree 5 per axis and its two derivatives, written out."""
+    c = np.array([[1.0, -2.0, 0.5, 0.3, -0.02, 0.001], [0.0, 1.0, -1.0, 0.1, 0.0, -0.002], [2.0, 0.0, 0.0, 0.0, 0.01, 0.0]])
+    powers = np.array([t ** k for k in range(6)])
+    d1 = np.array([k * t ** (k - 1) if k else 0.0 * t for k in range(6)])
+    d2 = np.array([k * (k - 1) * t ** (k - 2) if k > 1 else 0.0 * t for k in range(6)])
+    return c @ powers, c @ d1, c @ d2
+
+
+def test_sampled_reference_reproduces_a_quintic_exactly():
+    """Closed form: the interpolant is exact for a polynomial of degree 5 (to rounding), between
+    the samples too, from the function's derivatives and from its positions alone."""
+    ref = SampledReference.from_function(_quintic, t_final=4.0, step=0.5)
+    t = np.linspace(0.0, 4.0, 77)
+    exact = [np.array(v) for v in zip(*[_quintic(tk) for tk in t])]
+    for got, want in zip(ref.evaluate(t), exact):
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
+    grid = np.linspace(0.0, 4.0, 9)
+    from_positions = SampledReference.from_samples(grid, np.array([_quintic(tk)[0] for tk in grid]))
+    for got, want in zip(from_positions.evaluate(t), exact):
+        np.testing.assert_allclose(got, want, rtol=1e-8, atol=1e-8)
+
+
+def test_sampled_reference_converges_at_its_order(reference):
+    """Halving the step divides the error of the value by about 2^6 and of the acceleration by
+    about 2^4 (measured ratios between 2^5 and 2^7, and 2^3.5 and 2^4.5), against the ellipse (4.2)."""
+    t = np.linspace(0.0, 10.0, 1001) + 0.0123
+    want = reference.evaluate(t)
+    errors = []
+    for step in (0.2, 0.1):
+        got = SampledReference.from_function(reference, 10.1, step=step).evaluate(t)
+        errors.append([np.abs(g - w).max() for g, w in zip(got, want)])
+    ratio = np.log2(np.array(errors[0]) / np.array(errors[1]))
+    assert 5.0 < ratio[0] < 7.0 and 3.5 < ratio[2] < 4.5
+
+
+def test_sampled_reference_shapes_and_span():
+    ref = SampledReference.from_function(_quintic, t_final=1.05, step=0.1)
+    assert ref.span == (0.0, pytest.approx(1.1)) and ref.n == 11
+    assert all(v.shape == (3,) for v in ref.evaluate(0.3))
+    assert all(v.shape == (2, 5, 3) for v in ref.evaluate(np.zeros((2, 5))))
+    assert "SampledReference(span=" in repr(ref)
+
+
+def test_sampled_reference_samples_a_scalar_only_function_point_by_point():
+    """A function that works only on floats (math.sin) is sampled time by time, with the same result."""
+    def scalar(t):
+        return (math.sin(t), 0.0, 0.0), (math.cos(t), 0.0, 0.0), (-math.sin(t), 0.0, 0.0)
+
+    def vector(t):
+        return (np.sin(t), 0.0, 0.0), (np.cos(t), 0.0, 0.0), (-np.sin(t), 0.0, 0.0)
+
+    a = SampledReference.from_function(scalar, 2.0, 0.1).kernel_vector()
+    b = SampledReference.from_function(vector, 2.0, 0.1).kernel_vector()
+    np.testing.assert_allclose(a, b, rtol=1e-15, atol=1e-15)
+
+
+@pytest.mark.parametrize("call, error, match", [
+    (lambda: SampledReference.from_samples(np.array([0, 1, 2, 3, 4, 6.0]), np.zeros((6, 3))), ValueError, "uniformly spaced"),
+    (lambda: SampledReference.from_samples(np.arange(5.0), np.zeros((5, 3))), ValueError, "at least 6 samples"),
+    (lambda: SampledReference.from_samples(np.arange(6.0), np.zeros((6, 2))), ValueError, r"`q` must have shape \(6, 3\)"),
+    (lambda: SampledReference.from_samples(np.arange(6.0), np.full((6, 3), np.nan)), ValueError, "`q` must be finite"),
+    (lambda: SampledReference.from_function(_quintic, 1.0, step=0.0), ValueError, "`step` must be positive"),
+    (lambda: SampledReference.from_function(_quintic, 0.0), ValueError, "`t_final` must be after `t0`"),
+    (lambda: SampledReference.from_function(_quintic, 1e9, step=1e-3), ValueError, "at most 1e7"),
+    (lambda: SampledReference(0.1, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((2, 3))), ValueError, "one shape"),
+    (lambda: SampledReference(0.1, np.zeros(3), np.zeros(3), np.zeros(3)), ValueError, r"`q` must have shape \(n \+ 1, 3\)"),
+])
+def test_sampled_reference_refuses_bad_input(call, error, match):
+    with pytest.raises(error, match=match):
+        call()
+
+
+def test_simulate_refuses_a_horizon_beyond_the_samples():
+    from omnitrack import BoundedController, simulate
+
+    ref = SampledReference.from_function(HarmonicReference.paper(), 5.0, step=0.05)
+    with pytest.raises(ValueError, match=r"`t_final` 6.0 lies beyond the sampled reference's span"):
+        simulate(BoundedController((32, 32, 1.5)), (0, 0, 0), (0, 0, 0), 6.0, reference=ref)
+
+
+def test_figure_eight_sampled_runs_as_the_function_does():
+    """Independent computation: the figure-eight as a SampledReference (compiled integrator) and
+    as a CallableReference (scipy's DOP853) give the same ISI and RMSE(e) to 1e-8 over 10 s."""
+    from omnitrack import BoundedController, CallableReference, simulate
+
+    def eight(t):
+        return ((20 * math.sin(t), 10 * math.sin(2 * t), math.pi / 4 + 2 * t),
+                (20 * math.cos(t), 20 * math.cos(2 * t), 2.0), (-20 * math.sin(t), -40 * math.sin(2 * t), 0.0))
+
+    c = BoundedController((32, 32, 1.5))
+    sampled = simulate(c, (5, -5, 0), (0, 0, 0), 10.0, reference=SampledReference.from_function(eight, 10.0, 0.01))
+    direct = simulate(c, (5, -5, 0), (0, 0, 0), 10.0, reference=CallableReference(eight))
+    assert sampled.stats.backend == "compiled DOP853" and direct.stats.backend == "scipy DOP853"
+    assert sampled.isi == pytest.approx(direct.isi, rel=1e-8)
+    assert sampled.rmse_e == pytest.approx(direct.rmse_e, rel=1e-8)

@@ -387,7 +387,7 @@ BAD_INPUTS = [
     (dict(params=[RobotParameters.paper()]), ValueError, r"a sequence of `params` needs q_initial of shape \(N, 3\)"),
     (dict(controller=[CTRL]), ValueError, r"a sequence of controllers needs q_initial of shape \(N, 3\)"),
     (dict(controller="bounded"), TypeError, r"`controller` must be a BuiltinController or a sequence"),
-    (dict(reference=lambda t: t), TypeError, r"`reference` must be a HarmonicReference or a CallableReference"),
+    (dict(reference=lambda t: t), TypeError, r"`reference` must be a HarmonicReference, a SampledReference or a CallableReference"),
 ]
 
 
