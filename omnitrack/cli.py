@@ -65,6 +65,10 @@ Options of the runs
     ``center=(CX, CY)``, ``semi_axes=(AX, AY)``, ``angle0=PSI0``, ``angular_rate=RATE`` and
     ``frequency=FREQ`` (default 1 rad/s, must be > 0); the paper's is
     ``ellipse=1,2,20,30,0.7853981633974483,10``.
+    ``csv=FILE``: positions sampled at uniformly spaced times, a header row naming the columns
+    ``t,q1,q2,q3`` (m, m, rad) and at least 6 rows, ``t`` starting at 0 and reaching at least
+    ``--t-final`` (a longer horizon is refused); the reference is their quintic spline,
+    :meth:`SampledReference.from_samples <omnitrack.reference.SampledReference.from_samples>`.
 ``--input-limit L``
     Saturate every wheel input, ``|U_j| <= L`` N (L > 0); ISI then integrates the applied inputs.
 ``--csv FILE``, ``--n-points N`` (``simulate``)
@@ -79,10 +83,11 @@ Errors
 A bad argument prints one line ``omnitrack: error: <what was wrong and what was expected>``
 naming the option on stderr and exits with status 2; this includes a CSV input file that is
 missing, lacks a column or holds a value that is not a finite number (the message names the row,
-its line and the column). Every input is checked before any simulation runs. A failed
-simulation (:class:`omnitrack.simulation.SimulationError`), and an output file (``--csv``,
-``--out``) that cannot be written, print one such line and exit with status 1; the output's
-directory is checked before the simulation runs.
+its line and the column), and an output that would overwrite one of the command's input files.
+Every input is checked before any simulation runs. A failed simulation
+(:class:`omnitrack.simulation.SimulationError`), and an output file (``--csv``, ``--out``) that
+cannot be written, print one such line and exit with status 1; the output's directory is checked
+before the simulation runs.
 
 Examples
 --------
@@ -161,8 +166,9 @@ _VALUE_OPTIONS = ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initia
                   "--param", "--reference", "--input-limit", "--third", "--rtol", "--atol", "--max-steps",
                   "--csv", "--n-points", "--initial-states", "--on-failure", "--out")
 
-# Columns of the CSV files: the initial states of a batch and the outputs.
+# Columns of the CSV files: the initial states of a batch, a sampled reference, and the outputs.
 _STATE_COLUMNS = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
+_REFERENCE_COLUMNS = ("t", "q1", "q2", "q3")
 _SERIES_COLUMNS = ("t",) + tuple(f"{name}{j}" for name in ("q", "dq", "e", "de", "U") for j in (1, 2, 3))
 _APPLIED_COLUMNS = ("U1_applied", "U2_applied", "U3_applied")
 _INDEX_COLUMNS = ("isi", "rmse_e", "rmse_de", "isi_feedforward", "isi_stabilizing")
@@ -283,7 +289,8 @@ def _read_table(path: str, columns: tuple, label: str, bound: float | None = Non
             reader = csv.reader(handle, strict=True)
             header = next(reader, None)
             if header is None:
-                raise UsageError(f"{label} is empty; expected a header row {expected} and one row per run")
+                raise UsageError(f"{label} is empty; expected a header row {expected} and one row per "
+                                 + ("run" if columns == _STATE_COLUMNS else "sample"))
             names = [name.strip() for name in header]
             for name in names:
                 if names.count(name) > 1:
@@ -390,7 +397,8 @@ def _add_run_options(parser) -> None:
     parser.add_argument("--reference", metavar="SPEC",
                         help="the reference: paper (default, the ellipse (4.2)), "
                              "ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ] (center, semi-axes, initial angle, "
-                             "angular rate, frequency > 0, default 1)")
+                             "angular rate, frequency > 0, default 1), or csv=FILE (columns t,q1,q2,q3, "
+                             "t uniformly spaced from 0 to at least T)")
     parser.add_argument("--input-limit", metavar="L", dest="input_limit",
                         help="saturate every wheel input, |U_j| <= L N, L > 0 (default: no limit)")
     parser.add_argument("--rtol", metavar="R", help="relative tolerance (default: 1e-10)")
@@ -525,7 +533,33 @@ def _ellipse_reference(text: str, spec: str):
                                      frequency=freq[0] if freq else 1.0)
 
 
-def _reference_inputs(args):
+def _sampled_reference(path: str, t_final: float):
+    """The reference of ``--reference csv=FILE`` (checked to cover ``[0, t_final]``) and its record."""
+    from . import reference as _reference
+
+    label = f"--reference csv={path}"
+    if path == "":
+        raise UsageError("--reference csv= needs a file name: csv=FILE with the columns t,q1,q2,q3")
+    table, _ = _read_table(path, _REFERENCE_COLUMNS, label)
+    t, q = table[:, 0], table[:, 1:]
+    if t.size < 6:
+        raise UsageError(f"{label} has {t.size} rows; a sampled reference needs at least 6")
+    if t[0] != 0.0:
+        raise UsageError(f"{label}: column t must start at 0 (the start of the run), got {t[0]!r}")
+    try:
+        reference = _reference.SampledReference.from_samples(t, q)
+    except (TypeError, ValueError) as exc:
+        message = _one_line(str(exc)).replace("`t`", "column t").replace("`q`", "columns q1,q2,q3")
+        raise UsageError(f"{label}: {message}") from None
+    end = reference.span[1]
+    if t_final > end:
+        raise UsageError(f"--t-final {t_final!r} goes beyond the end of {label}, whose samples end at "
+                         f"t = {end!r} s; give samples up to at least T")
+    return reference, {"spec": f"csv={path}", "file": path, "samples": int(t.size),
+                       "step": reference.step, "span": list(reference.span)}
+
+
+def _reference_inputs(args, t_final: float):
     """The reference of ``--reference`` and its record for the JSON output."""
     from .reference import HarmonicReference
 
@@ -536,8 +570,10 @@ def _reference_inputs(args):
         reference = HarmonicReference.paper()
     elif kind == "ellipse" and sep:
         reference = _ellipse_reference(value, spec)
+    elif kind == "csv" and sep:
+        return _sampled_reference(value.strip(), t_final)
     else:
-        raise UsageError(f"--reference must be paper or ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ], "
+        raise UsageError(f"--reference must be paper, ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ] or csv=FILE, "
                          f"got {args.reference!r}")
     return reference, dict({"spec": spec}, **dataclasses.asdict(reference))
 
@@ -588,10 +624,16 @@ def _run_inputs(args) -> dict:
             raise UsageError(f"--input-limit must be a finite number > 0 (leave it out for no limit), "
                              f"got {args.input_limit!r}")
         input_limit = _number(args.input_limit, "input_limit", positive_float)
-    reference, reference_record = _reference_inputs(args)
+    reference, reference_record = _reference_inputs(args, t_final)
     return dict(name=name, gamma=gamma, mu=mu, controller=controller, t_final=t_final, params=params,
                 param_changes=changes, reference=reference, reference_record=reference_record,
                 input_limit=input_limit, solver=solver)
+
+
+def _input_files(inputs: dict) -> list:
+    """The files the run's options read (a sampled reference's), which no output may overwrite."""
+    record = inputs["reference_record"]
+    return [record["file"]] if "file" in record else []
 
 
 def _simulate_keywords(inputs: dict) -> dict:
@@ -648,6 +690,9 @@ def _reference_text(record: dict) -> str:
     spec = record["spec"]
     if spec == "paper":
         return "the ellipse (4.2)"
+    if spec.startswith("csv="):
+        return (f"sampled from {record['file']} ({record['samples']} samples every {record['step']:g} s, "
+                f"quintic spline)")
     return f"ellipse {spec.partition('=')[2]} (CX,CY,AX,AY,PSI0,RATE[,FREQ])"
 
 
@@ -704,7 +749,7 @@ def _run_simulate(args) -> int:
     inputs = _simulate_inputs(args)
     inputs["csv"] = args.csv
     if args.csv is not None:
-        _check_output(args.csv, "--csv")
+        _check_output(args.csv, "--csv", _input_files(inputs))
     try:
         result = simulate(inputs["controller"], inputs["q_initial"], inputs["dq_initial"], inputs["t_final"],
                           n_points=inputs["n_points"], **_simulate_keywords(inputs))
@@ -757,7 +802,7 @@ def _run_batch(args) -> int:
         raise UsageError(f"--on-failure must be record or raise, got {args.on_failure!r}")
     label = f"--initial-states {args.initial_states}"
     states, lines = _read_table(args.initial_states, _STATE_COLUMNS, label, bound=DEFAULT_BLOWUP)
-    _check_output(args.out, "--out", [args.initial_states])
+    _check_output(args.out, "--out", [args.initial_states] + _input_files(inputs))
     stream = sys.stderr
     progress = args.progress
     if progress is None:

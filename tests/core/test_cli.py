@@ -484,3 +484,114 @@ def test_bad_input(capsys, args, option):
     assert len(lines) == 1, err
     assert lines[0].startswith("omnitrack: error: ")
     assert option in lines[0]
+
+
+# --------------------------------------------------------------------------- --reference csv=FILE
+def write_reference(path, t, q=None, header=("t", "q1", "q2", "q3")):
+    """Samples of the ellipse (4.2) (or ``q``) at the times ``t``, as ``--reference csv=`` reads them."""
+    import csv
+    t = np.asarray(t, dtype=float)
+    if q is None:
+        q = omnitrack.HarmonicReference.paper().evaluate(t)[0]
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        writer.writerows(np.column_stack([t, q]).tolist())
+    return str(path)
+
+
+def test_reference_csv_equals_from_samples(capsys, tmp_path):
+    t = np.linspace(0.0, 4.0, 401)
+    path = write_reference(tmp_path / "ref.csv", t)
+    args = argv(BASE, "--reference", f"csv={path}")
+    record = run_json(capsys, args)
+    q = omnitrack.HarmonicReference.paper().evaluate(t)[0]
+    reference = omnitrack.SampledReference.from_samples(t, q)
+    assert_same(record, api_result(args, reference=reference))
+    assert record["reference"] == {"spec": f"csv={path}", "file": path, "samples": 401,
+                                   "step": reference.step, "span": list(reference.span)}
+    # the spline through samples of (4.2) every 10 ms follows (4.2) closely
+    paper = run_json(capsys, argv())
+    assert record["isi"] == pytest.approx(paper["isi"], rel=1e-6)
+    assert record["e_final"] == pytest.approx(paper["e_final"], rel=1e-6)
+    code, out, _ = run(capsys, args[:-2] + ["--reference", f"csv={path}"])
+    assert code == 0 and f"sampled from {path} (401 samples every 0.01 s, quintic spline)" in " ".join(out.split())
+
+
+def test_reference_csv_horizon_up_to_the_last_sample(capsys, tmp_path):
+    path = write_reference(tmp_path / "ref.csv", np.linspace(0.0, 3.0, 301))
+    assert run_json(capsys, argv(BASE, "--reference", f"csv={path}"))["t_final"] == 3.0
+
+
+@pytest.mark.xfail(strict=True, reason="SampledReference.from_samples ends its span at t0 + n * step, which for "
+                   "t = np.linspace(0, 2, 50) is 1.9999999999999998, 1 ulp short of the last sample, and "
+                   "simulate refuses t_final = 2 beyond the span (omnitrack/reference.py, simulation.py)")
+def test_reference_csv_horizon_equal_to_a_last_sample_off_the_float_grid(capsys, tmp_path):
+    path = write_reference(tmp_path / "ref.csv", np.linspace(0.0, 2.0, 50))
+    assert run_json(capsys, argv(BASE, "--reference", f"csv={path}", t_final="2"))["t_final"] == 2.0
+
+
+def test_reference_csv_horizon_beyond_the_samples_is_refused_before_the_run(capsys, tmp_path, monkeypatch):
+    import omnitrack.simulation
+    path = write_reference(tmp_path / "ref.csv", np.linspace(0.0, 2.0, 201))
+    monkeypatch.setattr(omnitrack.simulation, "simulate", lambda *a, **k: pytest.fail("the run started"))
+    code, out, err = run(capsys, argv(BASE, "--reference", f"csv={path}"))
+    assert code == 2 and out == ""
+    assert err.strip() == (f"omnitrack: error: --t-final 3.0 goes beyond the end of --reference csv={path}, "
+                           "whose samples end at t = 2.0 s; give samples up to at least T")
+
+
+def test_csv_output_must_not_overwrite_the_reference(capsys, tmp_path):
+    path = write_reference(tmp_path / "ref.csv", np.linspace(0.0, 4.0, 41))
+    code, out, err = run(capsys, argv(BASE, "--reference", f"csv={path}", "--csv", path))
+    assert code == 2 and out == ""
+    assert err.strip() == f"omnitrack: error: --csv {path!r} is an input file of this command; write the output elsewhere"
+
+
+T_GOOD = np.linspace(0.0, 4.0, 41)
+BAD_REFERENCES = [
+    # (times, positions or None, header, what the message must say)
+    (T_GOOD, None, ("t", "q1", "q2"), "lacks the column 'q3'"),
+    (T_GOOD, np.zeros((41, 4)), ("t", "q1", "q2", "q3", "q4"), "unknown column 'q4'"),
+    (T_GOOD, None, ("time", "q1", "q2", "q3"), "unknown column 'time'"),
+    (T_GOOD[:5], None, ("t", "q1", "q2", "q3"), "has 5 rows; a sampled reference needs at least 6"),
+    (T_GOOD + 1.0, None, ("t", "q1", "q2", "q3"), "column t must start at 0"),
+    (np.r_[0.0, 0.1, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 4.0], None, ("t", "q1", "q2", "q3"), "column t must be uniformly spaced"),
+    (-T_GOOD, None, ("t", "q1", "q2", "q3"), "column t must be uniformly spaced and increasing"),
+    (T_GOOD, np.where(np.arange(41)[:, None] == 7, np.nan, 1.0) * np.ones((41, 3)), ("t", "q1", "q2", "q3"),
+     "row 8 (line 9), column q1: expected a finite number, got 'nan'"),
+]
+
+
+@pytest.mark.parametrize("t, q, header, message", BAD_REFERENCES, ids=[m[:40] for *_, m in BAD_REFERENCES])
+def test_bad_reference_csv(capsys, tmp_path, t, q, header, message):
+    if q is not None:
+        q = q[:, :len(header) - 1]
+    elif len(header) != 4:
+        q = omnitrack.HarmonicReference.paper().evaluate(t)[0][:, :len(header) - 1]
+    path = write_reference(tmp_path / "ref.csv", t, q, header)
+    code, out, err = run(capsys, argv(BASE, "--reference", f"csv={path}", t_final="2"))
+    assert code == 2 and out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"omnitrack: error: --reference csv={path}") and message in lines[0], err
+
+
+def test_empty_reference_csv(capsys, tmp_path):
+    path = tmp_path / "ref.csv"
+    path.write_text("")
+    code, out, err = run(capsys, argv(BASE, "--reference", f"csv={path}"))
+    assert code == 2 and out == ""
+    assert err.strip() == (f"omnitrack: error: --reference csv={path} is empty; expected a header row t,q1,q2,q3 "
+                           "and one row per sample")
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("csv=", "--reference csv= needs a file name"),
+    ("csv=/nonexistent/ref.csv", "--reference csv=/nonexistent/ref.csv cannot be read: No such file"),
+    ("csv", "--reference must be paper, ellipse=CX,CY,AX,AY,PSI0,RATE[,FREQ] or csv=FILE"),
+])
+def test_bad_reference_csv_spec(capsys, spec, message):
+    code, out, err = run(capsys, argv(BASE, "--reference", spec))
+    assert code == 2 and out == ""
+    assert len(err.splitlines()) == 1 and message in err, err

@@ -345,6 +345,24 @@ def test_out_without_permission(capsys, files, monkeypatch):
     assert err.strip() == f"omnitrack: error: cannot write --out {files[1]!r}: permission denied"
 
 
+def test_sampled_reference(capsys, tmp_path, files):
+    """--reference csv=FILE in a batch: the rows equal simulate with SampledReference.from_samples."""
+    t = np.linspace(0.0, 5.0, 251)
+    q = np.column_stack([10 * np.cos(t), 10 * np.sin(t), 0.5 * t])
+    path = tmp_path / "ref.csv"
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["t", "q1", "q2", "q3"])
+        writer.writerows(np.column_stack([t, q]).tolist())
+    code, _, err = run(capsys, batch_args(files, "--reference", f"csv={path}"))
+    assert code == 0 and err == ""
+    batch = api_batch(STATES, reference=omnitrack.SampledReference.from_samples(t, q))
+    assert_rows_equal(read_out(files[1])[1], batch)
+    code, _, err = run(capsys, ["batch", *BOUNDED, "--initial-states", files[0], "--out", str(path),
+                                "--reference", f"csv={path}"])
+    assert code == 2 and "--out" in err and "input file" in err
+
+
 def test_subprocess_progress_on_a_terminal_not_on_a_pipe(tmp_path):
     """The real ``python -m omnitrack batch``: a bar on a terminal's stderr (a pty), nothing on a pipe."""
     import pty
