@@ -1,38 +1,28 @@
 """Compiled closed-loop integrator: Dormand-Prince 8(5,3) on the augmented state.
 
 This module imports numba and is imported only when a simulation first needs it, so that
-``import omnitrack`` stays light. The method, its coefficients (the public class attributes
-of :class:`scipy.integrate.DOP853`), the error norm and the step-size control are scipy's, and the dense output
-is its 7th-order interpolant; the right-hand side is ``_kernels.closed_loop_derivative`` with a
-harmonic or sampled reference (``_kernels.reference_at``). In the batch entry point every trajectory has its own adaptive step, so each
-one meets ``rtol``/``atol`` on its own, exactly as if integrated alone.
+``import omnitrack`` stays light. The method, its coefficients (those of
+:class:`scipy.integrate.DOP853`, written out in ``_tableau.py``), the error norm and the
+step-size control are scipy's, and the dense output is its 7th-order interpolant; the
+right-hand side is ``_kernels.closed_loop_derivative`` with a harmonic or sampled reference
+(``_kernels.reference_at``), or ``_kernels.driven_derivative`` under a compiled law of the
+user's (:func:`law_integrators`). In the batch entry point every trajectory has its own adaptive
+step, so each one meets ``rtol``/``atol`` on its own, exactly as if integrated alone.
 
 Every function compiles with ``error_model="numpy"``: a division by zero gives inf or NaN, which
 the step control turns into a failure status, instead of raising inside a parallel loop.
 """
 from __future__ import annotations
 
-import inspect
-
 import numba
 import numpy as np
 from numba.extending import register_jitable
-from scipy.integrate import DOP853 as _DOP853
 
-from . import _kernels
+from . import _kernels, _tableau
+from ._tableau import A, A_EXTRA, B, C, C_EXTRA, D, E3, E5, N_STAGES
 
 for _function in _kernels.KERNELS:
     register_jitable(_function)
-
-N_STAGES = _DOP853.n_stages
-A = np.ascontiguousarray(_DOP853.A)
-B = np.ascontiguousarray(_DOP853.B)
-C = np.ascontiguousarray(_DOP853.C)
-E3 = np.ascontiguousarray(_DOP853.E3)
-E5 = np.ascontiguousarray(_DOP853.E5)
-D = np.ascontiguousarray(_DOP853.D)
-A_EXTRA = np.ascontiguousarray(_DOP853.A_EXTRA)
-C_EXTRA = np.ascontiguousarray(_DOP853.C_EXTRA)
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
@@ -286,6 +276,8 @@ def law_integrators(law):
     that calls a function passed at run time). Their ``gains`` rows are 9 floats of scratch space
     that hold the reference handed to the law.
     """
+    import inspect
+
     key = id(law)
     found = _LAW_INTEGRATORS.get(key)
     if found is not None and found[0] is law:
@@ -329,17 +321,18 @@ def law_integrators(law):
 
 
 def _drop_cache_of_older_kernels() -> None:
-    """Forget the cached machine code when ``_kernels.py`` has changed since it was compiled.
+    """Forget the cached machine code when ``_kernels.py`` or ``_tableau.py`` has changed since it
+    was compiled.
 
     numba's cache checks the time stamp of the file that defines each compiled function (this
-    one), not of the files it calls into, so an edit of ``_kernels.py`` alone would otherwise
-    keep running the old kernels. The hash of ``_kernels.py`` is kept beside the cache; when it
-    differs, the caches of this module's functions are flushed and they compile afresh.
+    one), not of the files it calls into or takes constants from, so an edit of those alone would
+    otherwise keep running the old code. The hash of the two files is kept beside the cache; when
+    it differs, the caches of this module's functions are flushed and they compile afresh.
     """
     import hashlib
     import pathlib
 
-    digest = hashlib.sha256(pathlib.Path(_kernels.__file__).read_bytes()).hexdigest()
+    digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes() for m in (_kernels, _tableau))).hexdigest()
     dispatchers = [f for f in (_rhs, _error_norm, _error_norm_of_e, integrate_one, integrate_batch)
                    if getattr(f, "_cache", None) is not None and f._cache.cache_path]
     if not dispatchers:

@@ -204,6 +204,9 @@ class SampledReference:
         The reference, its rate and its acceleration at the grid points.
     t0 : float
         Start of the grid, s.
+    t_end : float, optional
+        The grid's last time as the samples give it (``t0 + n step`` by default); it may differ
+        from that by rounding only (at most 1e-9 step), and :attr:`span` ends there.
 
     Examples
     --------
@@ -218,7 +221,7 @@ class SampledReference:
     ((0.0, 30.0), True)
     """
 
-    def __init__(self, step: float, q, dq, ddq, t0: float = 0.0) -> None:
+    def __init__(self, step: float, q, dq, ddq, t0: float = 0.0, t_end: float | None = None) -> None:
         step = positive_float(step, "step")
         t0 = finite_float(t0, "t0")
         tables = []
@@ -236,6 +239,10 @@ class SampledReference:
             raise ValueError(f"`q`, `dq` and `ddq` must have one shape, got {[a.shape for a in tables]}.")
         self.step, self.t0 = step, t0
         self.n = tables[0].shape[0] - 1
+        grid_end = t0 + self.n * step
+        self.t_end = grid_end if t_end is None else finite_float(t_end, "t_end")
+        if abs(self.t_end - grid_end) > 1e-9 * step:
+            raise ValueError(f"`t_end` {self.t_end!r} is not the grid's end t0 + n step = {grid_end!r}.")
         coeff = np.stack([_hermite_coefficients(step, *(a[:, i] for a in tables)) for i in range(3)], axis=1)
         self._vector = np.concatenate([[_kernels.SAMPLED, self.n, t0, step], coeff.ravel()])
         self._vector.flags.writeable = False
@@ -290,12 +297,12 @@ class SampledReference:
         from scipy.interpolate import make_interp_spline
 
         spline = make_interp_spline(t, q, k=5)
-        return cls(step, q, spline(t, 1), spline(t, 2), t0=float(t[0]))
+        return cls(step, q, spline(t, 1), spline(t, 2), t0=float(t[0]), t_end=float(t[-1]))
 
     @property
     def span(self) -> tuple:
         """``(t0, t_end)``: the times the grid covers, s."""
-        return (self.t0, self.t0 + self.n * self.step)
+        return (self.t0, self.t_end)
 
     def kernel_vector(self) -> np.ndarray:
         """The floats the kernels read: kind, n, t0, step, then 18 coefficients per interval."""

@@ -523,9 +523,6 @@ def test_reference_csv_horizon_up_to_the_last_sample(capsys, tmp_path):
     assert run_json(capsys, argv(BASE, "--reference", f"csv={path}"))["t_final"] == 3.0
 
 
-@pytest.mark.xfail(strict=True, reason="SampledReference.from_samples ends its span at t0 + n * step, which for "
-                   "t = np.linspace(0, 2, 50) is 1.9999999999999998, 1 ulp short of the last sample, and "
-                   "simulate refuses t_final = 2 beyond the span (omnitrack/reference.py, simulation.py)")
 def test_reference_csv_horizon_equal_to_a_last_sample_off_the_float_grid(capsys, tmp_path):
     path = write_reference(tmp_path / "ref.csv", np.linspace(0.0, 2.0, 50))
     assert run_json(capsys, argv(BASE, "--reference", f"csv={path}", t_final="2"))["t_final"] == 2.0
@@ -595,3 +592,16 @@ def test_bad_reference_csv_spec(capsys, spec, message):
     code, out, err = run(capsys, argv(BASE, "--reference", spec))
     assert code == 2 and out == ""
     assert len(err.splitlines()) == 1 and message in err, err
+
+
+def test_a_reader_that_stops_early_gets_no_traceback(tmp_path):
+    """`python -m omnitrack simulate ... | head -c 1`: the CLI's output outgrows the pipe after the
+    reader has gone; it exits with status 1 and writes no traceback."""
+    script = tmp_path / "big.py"
+    script.write_text("import sys, omnitrack.cli as cli\n"
+                      "cli._readable_summary = lambda summary, inputs: 'x' * 10_000_000\n"
+                      "sys.exit(cli.main(sys.argv[1:]))\n")
+    args = [sys.executable, str(script)] + argv(BASE, t_final="0.5")
+    pipeline = subprocess.run(" ".join(f"'{a}'" for a in args) + " | head -c 1 >/dev/null; exit ${PIPESTATUS[0]}",
+                              shell=True, executable="/bin/bash", capture_output=True, text=True, timeout=120)
+    assert "Traceback" not in pipeline.stderr and pipeline.returncode == 1, pipeline.stderr

@@ -1,7 +1,8 @@
 """The Butcher tableau the compiled integrator runs is a consistent 8th-order Dormand-Prince 8(5,3).
 
-The integrator reads scipy's public ``scipy.integrate.DOP853`` class attributes. These tests pin
-what it needs of them by properties that hold for the method (Hairer, Norsett & Wanner, Solving
+The integrator runs scipy's ``scipy.integrate.DOP853`` coefficients, written out in
+``omnitrack/_tableau.py``. The first test checks them against scipy's public class attributes,
+entry by entry; the others pin what the integrator needs of them by properties that hold for the method (Hairer, Norsett & Wanner, Solving
 ODEs I, section II.5) rather than by copying numbers: the quadrature order conditions of an
 8th-order method, row sums equal to the nodes, error weights that annihilate constants, and the
 dense-output stages inside the step.
@@ -12,6 +13,15 @@ import numpy as np
 import pytest
 
 from omnitrack import _compiled
+
+
+@pytest.mark.parametrize("name", ["A", "B", "C", "E3", "E5", "D", "A_EXTRA", "C_EXTRA"])
+def test_written_out_tableau_is_scipys_bit_for_bit(name):
+    """Every coefficient of _tableau.py equals scipy's DOP853 attribute exactly (no rounding in the copy)."""
+    from scipy.integrate import DOP853
+
+    np.testing.assert_array_equal(getattr(_compiled, name), getattr(DOP853, name))
+    assert _compiled.N_STAGES == DOP853.n_stages
 
 
 def test_shapes():

@@ -315,3 +315,13 @@ def test_figure_eight_sampled_runs_as_the_function_does():
     assert sampled.stats.backend == "compiled DOP853" and direct.stats.backend == "scipy DOP853"
     assert sampled.isi == pytest.approx(direct.isi, rel=1e-8)
     assert sampled.rmse_e == pytest.approx(direct.rmse_e, rel=1e-8)
+
+
+def test_span_of_samples_ends_at_the_last_sample():
+    """np.linspace(0, 2, 50) has step 2/49, and 49 * step rounds to 1.9999999999999998: the span
+    still ends at the last sample, 2.0, so a horizon of 2 s is accepted."""
+    t = np.linspace(0.0, 2.0, 50)
+    ref = SampledReference.from_samples(t, np.column_stack([t, t, t]))
+    assert ref.span == (0.0, 2.0)
+    with pytest.raises(ValueError, match="is not the grid's end"):
+        SampledReference(0.1, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)), t_end=0.3)
