@@ -18,6 +18,21 @@ Cases
     (target <= 2 ms on a 2-core machine); the ratio is the per-trajectory time of a loop of
     single ``simulate`` calls on the first 20 initial conditions over that of the batch.
 
+(c) laws, Table 1's set-up: the built-in bounded controller against the same law written by a
+    user with :mod:`omnitrack.lawkit` and compiled with ``numba.njit`` (target: within 3x the
+    built-in's time, ISI equal to 1e-9), and against it as a plain Python function (scipy's
+    DOP853; no target, shown for scale).
+(d) references: the bounded controller on the paper's ellipse (4.2) against a figure-eight
+    ``(20 sin t, 10 sin 2t)`` with the heading turning at 2 rad/s, as a HarmonicReference, as a
+    SampledReference (every 10 ms) and as a CallableReference (scipy's DOP853), T = 120 s.
+    Target: the sampled figure-eight within 3x the ellipse's time.
+(e) start-up, each in fresh processes (best of 3): the first ``simulate`` of a process beyond
+    ``import numba`` and beyond its own integration, and what of that numba itself costs on its
+    first use of any cached function (a one-line cached function's first call); and the whole
+    process, ``python -m omnitrack simulate`` on Table 1's set-up against
+    ``benchmarks/plain_solve_ivp.py``, the same run written with numpy and ``solve_ivp``
+    (target: at least 2x faster, imports included).
+
 Times are ``time.perf_counter`` wall clock, best of N repetitions, numba compilation (or
 loading its cache) excluded and reported separately. The script always exits with status 0
 unless a cross-check fails.
@@ -26,8 +41,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import pathlib
+import subprocess
 import sys
+import tempfile
+import textwrap
 import time
 
 import numpy as np
@@ -45,6 +64,13 @@ TOL_BATCH = 1e-8
 SINGLE_TARGET = 4.0                    # baseline / omnitrack >= 4
 BATCH_TARGET_MS = 2.0                  # ms per trajectory <= 2
 N_LOOP = 20
+LAW_TARGET = 3.0                       # compiled user law / built-in <= 3
+REFERENCE_TARGET = 3.0                 # sampled figure-eight / ellipse <= 3
+STARTUP_TARGET = 0.3                   # s beyond import numba and the integration
+PROCESS_TARGET = 2.0                   # plain script / CLI >= 2
+HERE = pathlib.Path(__file__).resolve().parent
+CLI = ["-m", "omnitrack", "simulate", "--controller", "bounded", "--gamma", "32,32,1.5",
+       "--q-initial", "101,-98,-2.21", "--dq-initial", "25,-15,20", "--t-final", "120", "--json"]
 
 
 # --------------------------------------------------------------------------- the baseline
@@ -132,11 +158,106 @@ def batch_initial_conditions(n: int, seed: int = 2020):
     return q_initial, dq_initial
 
 
+# --------------------------------------------------------------------------- laws, references
+def user_laws(params):
+    """The bounded controller (3.16)-(3.17) as a user writes it: compiled with lawkit, and in Python."""
+    import numba
+    from omnitrack import lawkit
+
+    par = params.kernel_vector()
+    gamma = np.asarray(GAMMA)
+
+    def python_law(t, q, dq, ref):
+        q0, dq0, ddq0 = ref
+        f = lawkit.feedforward(q[2], q0, dq0, ddq0, par)
+        return lawkit.wheel_inputs(q[2], f[0] - gamma[0] * math.atan(q[0] - q0[0]),
+                                   f[1] - gamma[1] * math.atan(q[1] - q0[1]),
+                                   f[2] - gamma[2] * math.atan(q[2] - q0[2]), par)
+
+    return numba.njit(python_law), python_law
+
+
+def figure_eight(t):
+    """``(20 sin t, 10 sin 2t, pi/4 + 2t)`` and its two derivatives (floats or arrays)."""
+    return ((20.0 * np.sin(t), 10.0 * np.sin(2.0 * t), math.pi / 4 + 2.0 * t),
+            (20.0 * np.cos(t), 20.0 * np.cos(2.0 * t), 2.0 + 0.0 * t),
+            (-20.0 * np.sin(t), -40.0 * np.sin(2.0 * t), 0.0 * t))
+
+
+def figure_eight_references():
+    harmonic = omnitrack.HarmonicReference(offset=(0.0, 0.0, math.pi / 4), rate=(0.0, 0.0, 2.0),
+                                           amplitude=(20.0, 10.0, 0.0), frequency=(1.0, 2.0, 0.0),
+                                           phase=(-math.pi / 2, -math.pi / 2, 0.0))
+    sampled = omnitrack.SampledReference.from_function(figure_eight, T_SINGLE, step=0.01)
+    return harmonic, sampled, omnitrack.CallableReference(lambda t: figure_eight(float(t)))
+
+
+# --------------------------------------------------------------------------- start-up
+FIRST_CALL = textwrap.dedent("""
+    import sys, time
+    t0 = time.perf_counter()
+    import numba
+    t1 = time.perf_counter()
+    import omnitrack
+    c = omnitrack.BoundedController((32.0, 32.0, 1.5))
+    omnitrack.simulate(c, (101.0, -98.0, -2.21), (25.0, -15.0, 20.0), 120.0)
+    t2 = time.perf_counter()
+    omnitrack.simulate(c, (101.0, -98.0, -2.21), (25.0, -15.0, 20.0), 120.0)
+    t3 = time.perf_counter()
+    print(t1 - t0, t2 - t1, t3 - t2)
+""")
+NUMBA_FIRST_USE = textwrap.dedent("""
+    import sys, time
+    sys.path.insert(0, sys.argv[1])
+    import numba
+    t0 = time.perf_counter()
+    import tiny
+    tiny.one(1.0)
+    print(time.perf_counter() - t0)
+""")
+
+
+def _python(code, *args, env=None):
+    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, check=True, env=env)
+    return [float(v) for v in out.stdout.split()]
+
+
+def _wall(command):
+    start = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, cwd=HERE.parent)
+    return time.perf_counter() - start
+
+
+def start_up(reps):
+    """(import numba, first simulate beyond it, one integration, numba's own first use), best of ``reps``."""
+    firsts = [_python(FIRST_CALL) for _ in range(reps)]
+    best = min(firsts, key=lambda r: r[1] - r[2])
+    with tempfile.TemporaryDirectory() as folder:
+        pathlib.Path(folder, "tiny.py").write_text("import numba\n@numba.njit(cache=True)\n"
+                                                   "def one(x):\n    return x + 1.0\n")
+        env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(folder, "cache"))
+        _python(NUMBA_FIRST_USE, folder, env=env)  # compiles and caches
+        numba_first = min(_python(NUMBA_FIRST_USE, folder, env=env)[0] for _ in range(reps))
+    return best[0], best[1] - best[2], best[2], numba_first
+
+
+def whole_process(reps, python=sys.executable):
+    """Best wall times of the CLI and of the plain script under ``python``, alternated, ``reps`` each."""
+    cli, plain = [], []
+    for _ in range(reps):
+        cli.append(_wall([python, *CLI]))
+        plain.append(_wall([python, str(HERE / "plain_solve_ivp.py")]))
+    return min(cli), min(plain)
+
+
 # --------------------------------------------------------------------------- the cases
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
                         help="smoke run: fewer repetitions, 200 batch trajectories")
+    parser.add_argument("--python", metavar="PATH", default=sys.executable,
+                        help="the interpreter of the whole-process comparison (e), e.g. one of an "
+                             "environment with omnitrack's core dependencies only")
     args = parser.parse_args(argv)
     reps_omni, reps_base, reps_batch = (3, 1, 1) if args.quick else (15, 3, 3)
     n_batch = 200 if args.quick else 1000
@@ -192,12 +313,54 @@ def main(argv=None) -> int:
             f"run {k}: batch ISI {bres.isi[k]!r} differs from the single run's {r.isi!r}")
     ratio_batch = per_loop / per_batch
 
+    # (c) laws
+    compiled_law, python_law = user_laws(params)
+    omnitrack.simulate(compiled_law, Q0, DQ0, 1.0)  # compiles the integrator for this law
+    print("(c) laws: built-in, compiled user law, Python user law ...", flush=True)
+    t_law, res_law = best_of(reps_omni, lambda: omnitrack.simulate(compiled_law, Q0, DQ0, T_SINGLE, params=params))
+    t_py, res_py = best_of(1, lambda: omnitrack.simulate(python_law, Q0, DQ0, T_SINGLE, params=params))
+    law_rel = abs(res_law.isi / res.isi - 1)
+    assert law_rel < 1e-9, f"compiled law ISI {res_law.isi!r} differs from the built-in's {res.isi!r} by {law_rel:.1e}"
+    py_rel = abs(res_py.isi / res.isi - 1)
+    assert py_rel < 1e-8, f"Python law ISI {res_py.isi!r} differs from the built-in's {res.isi!r} by {py_rel:.1e}"
+    ratio_law = t_law / t_omni
+
+    # (d) references
+    harmonic, sampled, callable_ref = figure_eight_references()
+    print("(d) references: ellipse, figure-eight harmonic / sampled / callable ...", flush=True)
+    t_harm, res_harm = best_of(reps_omni, lambda: omnitrack.simulate(controller, Q0, DQ0, T_SINGLE, reference=harmonic))
+    t_samp, res_samp = best_of(reps_omni, lambda: omnitrack.simulate(controller, Q0, DQ0, T_SINGLE, reference=sampled))
+    t_call, res_call = best_of(1, lambda: omnitrack.simulate(controller, Q0, DQ0, T_SINGLE, reference=callable_ref))
+    samp_rel = abs(res_samp.isi / res_harm.isi - 1)
+    assert samp_rel < 1e-7, f"sampled figure-eight ISI differs from the harmonic one's by {samp_rel:.1e}"
+    ratio_ref = t_samp / t_omni
+
+    # (e) start-up and the whole process
+    print("(e) start-up in fresh processes ...", flush=True)
+    reps_proc = 2 if args.quick else 3
+    t_numba_import, first_excess, first_run, numba_first = start_up(reps_proc)
+    t_cli, t_plain = whole_process(reps_proc, args.python)
+    ratio_process = t_plain / t_cli
+
     # report
     rows = [
         ("(a) single, Table 1, T=120 s", f"{t_omni * 1e3:9.2f} ms", f"{ratio_single:8.1f}x",
          f">= {SINGLE_TARGET:g}x (baseline/omnitrack)", ratio_single >= SINGLE_TARGET),
         (f"(b) batch {n_batch}, T=50 s, tol 1e-8", f"{per_batch * 1e3:9.3f} ms/traj",
          f"{ratio_batch:8.1f}x", f"<= {BATCH_TARGET_MS:g} ms/traj", per_batch * 1e3 <= BATCH_TARGET_MS),
+        ("(c) compiled user law / built-in", f"{t_law * 1e3:9.2f} ms", f"{ratio_law:8.2f}x",
+         f"<= {LAW_TARGET:g}x", ratio_law <= LAW_TARGET),
+        ("(c) Python user law / built-in", f"{t_py * 1e3:9.0f} ms", f"{t_py / t_omni:8.0f}x", "(for scale)", None),
+        ("(d) figure-eight, harmonic / ellipse", f"{t_harm * 1e3:9.2f} ms", f"{t_harm / t_omni:8.2f}x", "(for scale)", None),
+        ("(d) figure-eight, sampled / ellipse", f"{t_samp * 1e3:9.2f} ms", f"{ratio_ref:8.2f}x",
+         f"<= {REFERENCE_TARGET:g}x", ratio_ref <= REFERENCE_TARGET),
+        ("(d) figure-eight, callable / ellipse", f"{t_call * 1e3:9.0f} ms", f"{t_call / t_omni:8.0f}x", "(for scale)", None),
+        ("(e) first simulate beyond numba import", f"{first_excess:9.3f} s", "", f"<= {STARTUP_TARGET:g} s",
+         first_excess <= STARTUP_TARGET),
+        ("(e)   of which omnitrack's share", f"{first_excess - numba_first:9.3f} s", "", f"<= {STARTUP_TARGET:g} s",
+         first_excess - numba_first <= STARTUP_TARGET),
+        ("(e) whole process: plain script / CLI", f"{t_cli:9.2f} s", f"{ratio_process:8.2f}x",
+         f">= {PROCESS_TARGET:g}x", ratio_process >= PROCESS_TARGET),
     ]
     print()
     header = ("case", "time", "ratio", "target", "result")
@@ -206,7 +369,7 @@ def main(argv=None) -> int:
     print("  ".join("-" * w for w in widths + [6]))
     for row in rows:
         print("  ".join(str(c).ljust(w) for c, w in zip(row[:4], widths)) + "  "
-              + ("PASS" if row[4] else "FAIL"))
+              + ("" if row[4] is None else "PASS" if row[4] else "FAIL"))
     print()
     print(f"(a) baseline {t_base:.3f} s (best of {reps_base}), omnitrack {t_omni * 1e3:.2f} ms "
           f"(best of {reps_omni}; default 2001-point output grid included); "
@@ -221,6 +384,14 @@ def main(argv=None) -> int:
           f"mean {bres.nsteps.mean():.0f} steps/traj; loop of {N_LOOP} single calls {per_loop * 1e3:.2f} "
           f"ms/traj (mean {np.mean([r.stats.nsteps for r in singles]):.0f} steps/traj); "
           f"ratio = loop/batch per trajectory; numba threads {_numba_threads()}")
+    print(f"(c) built-in {t_omni * 1e3:.2f} ms, compiled law {t_law * 1e3:.2f} ms (ISI differs by {law_rel:.1e}), "
+          f"Python law {t_py:.2f} s (ISI differs by {py_rel:.1e}); Table 1, T = 120 s, 2001-point grid")
+    print(f"(d) ellipse {t_omni * 1e3:.2f} ms; figure-eight: harmonic {t_harm * 1e3:.2f} ms, sampled every 10 ms "
+          f"{t_samp * 1e3:.2f} ms (ISI differs from the harmonic's by {samp_rel:.1e}), callable {t_call:.2f} s")
+    print(f"(e) fresh process: import numba {t_numba_import:.3f} s; first simulate {first_excess + first_run:.3f} s of "
+          f"which its integration {first_run * 1e3:.1f} ms; numba's own first use of a cached function "
+          f"{numba_first:.3f} s (its compiler target: registries, scipy.linalg, cffi); whole process: "
+          f"CLI {t_cli:.2f} s, plain script {t_plain:.2f} s (best of {reps_proc}, {args.python})")
     return 0
 
 

@@ -657,6 +657,7 @@ def _simulate_inputs(args) -> dict:
     """Check the ``simulate`` options and turn them into the arguments of the run."""
     q_initial, dq_initial = _state_option(args, "q_initial"), _state_option(args, "dq_initial")
     inputs = _run_inputs(args)
+    # Without --csv no time series is needed: the summary comes from the integrated indices.
     inputs.update(q_initial=q_initial, dq_initial=dq_initial, n_points=None)
     if args.n_points is not None:
         if args.csv is None:
@@ -752,7 +753,8 @@ def _run_simulate(args) -> int:
         _check_output(args.csv, "--csv", _input_files(inputs))
     try:
         result = simulate(inputs["controller"], inputs["q_initial"], inputs["dq_initial"], inputs["t_final"],
-                          n_points=inputs["n_points"], **_simulate_keywords(inputs))
+                          n_points=inputs["n_points"] if inputs["n_points"] is not None else 0,
+                          **_simulate_keywords(inputs))
     except SimulationError as exc:
         print(f"{PROG}: error: {_cli_message(exc)}", file=sys.stderr)
         return 1
