@@ -360,3 +360,30 @@ def test_plotting_builds_figures_without_pyplot():
     code = ("import sys, omnitrack.book.plotting; print('matplotlib.pyplot' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False", out
+
+
+def test_plots_take_the_run_of_a_users_law():
+    """A run of a law of the user's (here the bounded law with tanh, on scipy's DOP853) is a
+    SimulationResult like any other: the path, angle and stabilizing-term plots draw it, and the
+    stabilizing inputs they show are the law's U minus the feedforward's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from omnitrack import gyro_damping_matrix, input_matrix_inverse, mass_matrix
+    from omnitrack.book.plotting.results import plot_angle, plot_path, plot_stabilizing_terms
+
+    p = RobotParameters.paper()
+
+    def tanh_law(t, q, dq, ref):
+        q0, dq0, ddq0 = ref
+        U0 = mass_matrix(q[2], p) @ ddq0 + gyro_damping_matrix(q[2], dq0[2], p) @ dq0
+        return input_matrix_inverse(q[2], p) @ (U0 - np.array([32.0, 32.0, 1.5]) * np.tanh(q - q0))
+
+    res = simulate(tanh_law, (101, -98, -2.21), (25, -15, 20), 5.0, n_points=101)
+    for plot in (plot_path, plot_angle, plot_stabilizing_terms):
+        fig = plot(res)
+        assert fig.axes and any(ax.lines for ax in fig.axes)
+        plt.close(fig)
+    np.testing.assert_allclose(res.controls.U_stabilizing, res.U - res.controls.U_feedforward, atol=1e-9)

@@ -273,3 +273,17 @@ def test_conditions_take_the_bounds_from_a_reference_and_say_when_they_assume_th
         theorem1_condition((35, 35, 20), reference="ellipse")
     with pytest.raises(ValueError, match="no `known_bounds`"):
         theorem2_condition(reference=CallableReference(slow.evaluate))
+
+
+def test_conditions_take_a_sampled_reference():
+    """The ellipse (4.2) sampled every 10 ms gives the conditions the bounds (2.7) of the ellipse
+    itself to 1e-6 (its rates peak between samples, and the bounds are the interpolant's maxima)."""
+    from omnitrack import HarmonicReference, SampledReference
+
+    ellipse = HarmonicReference.paper()
+    sampled = SampledReference.from_function(ellipse, 2 * math.pi, step=0.01)
+    for check in (theorem1_condition, theorem2_condition):
+        kwargs = {"mu": (35.0, 35.0, 20.0)} if check is theorem1_condition else {}
+        a, b = check(reference=sampled, **kwargs), check(reference=ellipse, **kwargs)
+        assert a.bounds_from == b.bounds_from == "reference"
+        assert a.margin == pytest.approx(b.margin, rel=1e-6, abs=1e-6)
