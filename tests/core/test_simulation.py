@@ -449,13 +449,13 @@ def test_batch_records_what_it_ran_with():
 
 
 def test_compiled_cache_follows_the_kernels_source(monkeypatch):
-    """The compiled integrator's cache remembers the hash of _kernels.py; a stale hash (as after
-    an edit of _kernels.py) flushes the cache of every compiled function and is replaced by the
-    current hash; a current hash flushes nothing."""
+    """The compiled integrator's cache remembers the hash of _kernels.py and _tableau.py; a stale
+    hash (as after an edit of either) flushes the cache of every compiled function and is replaced
+    by the current hash; a current hash flushes nothing."""
     import hashlib
     import pathlib
 
-    from omnitrack import _compiled, _kernels
+    from omnitrack import _compiled, _kernels, _tableau
 
     functions = (_compiled._rhs, _compiled._error_norm, _compiled._error_norm_of_e,
                  _compiled.integrate_one, _compiled.integrate_batch)
@@ -463,7 +463,7 @@ def test_compiled_cache_follows_the_kernels_source(monkeypatch):
     for f in functions:
         monkeypatch.setattr(f._cache, "flush", lambda f=f: flushed.append(f))
     stamp = pathlib.Path(_compiled.integrate_one._cache.cache_path) / "omnitrack-kernels.sha256"
-    digest = hashlib.sha256(pathlib.Path(_kernels.__file__).read_bytes()).hexdigest()
+    digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes() for m in (_kernels, _tableau))).hexdigest()
     stamp.write_text("stale")
     _compiled._drop_cache_of_older_kernels()
     assert stamp.read_text() == digest and len(flushed) == len(functions)
