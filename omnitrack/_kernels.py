@@ -46,36 +46,50 @@ def displaced_mass_terms(q3, m0d, alpha):
     return m0d * np.sin(angle), m0d * np.cos(angle)
 
 
+def solve_mass_matrix_sc(s, c, f1, f2, f3, par):
+    """:func:`solve_mass_matrix` with the displaced mass terms ``s, c`` already computed."""
+    m = par[0]
+    m0d = par[3]
+    x3 = (f3 + (s * f1 - c * f2) / m) / (par[2] - m0d * m0d / m)
+    return (f1 + s * x3) / m, (f2 - c * x3) / m, x3
+
+
 def solve_mass_matrix(q3, f1, f2, f3, par):
     """Closed-form solution of ``A(q3) x = f`` for the mass matrix of (2.6).
 
     Rows 1-2 give ``x1 = (f1 + s x3)/m`` and ``x2 = (f2 - c x3)/m``; row 3 then gives ``x3``
     with the constant pivot ``Is - (m0 d)^2 / m`` (since ``s^2 + c^2 = (m0 d)^2``).
     """
+    s, c = displaced_mass_terms(q3, par[3], par[4])
+    return solve_mass_matrix_sc(s, c, f1, f2, f3, par)
+
+
+def mass_matrix_times_sc(s, c, x1, x2, x3, par):
+    """:func:`mass_matrix_times` with the displaced mass terms ``s, c`` already computed."""
     m = par[0]
-    Is = par[2]
-    m0d = par[3]
-    s, c = displaced_mass_terms(q3, m0d, par[4])
-    x3 = (f3 + (s * f1 - c * f2) / m) / (Is - m0d * m0d / m)
-    return (f1 + s * x3) / m, (f2 - c * x3) / m, x3
+    return m * x1 - s * x3, m * x2 + c * x3, -s * x1 + c * x2 + par[2] * x3
 
 
 def mass_matrix_times(q3, x1, x2, x3, par):
     """``A(q3) x`` for the mass matrix of (2.6)."""
-    m = par[0]
     s, c = displaced_mass_terms(q3, par[3], par[4])
-    return m * x1 - s * x3, m * x2 + c * x3, -s * x1 + c * x2 + par[2] * x3
+    return mass_matrix_times_sc(s, c, x1, x2, x3, par)
+
+
+def gyro_damping_times_sc(s, c, w, x1, x2, x3, par):
+    """:func:`gyro_damping_times` with the displaced mass terms ``s, c`` already computed."""
+    m2 = par[1]
+    h = par[5]
+    a = par[6]
+    return (h * x1 + m2 * w * x2 - c * w * x3,
+            -m2 * w * x1 + h * x2 - s * w * x3,
+            2.0 * a * a * h * x3)
 
 
 def gyro_damping_times(q3, w, x1, x2, x3, par):
     """``B(q3, w) x`` for the matrix B of (2.6), with ``w`` in the place of the angular rate."""
-    m2 = par[1]
-    h = par[5]
-    a = par[6]
     s, c = displaced_mass_terms(q3, par[3], par[4])
-    return (h * x1 + m2 * w * x2 - c * w * x3,
-            -m2 * w * x1 + h * x2 - s * w * x3,
-            2.0 * a * a * h * x3)
+    return gyro_damping_times_sc(s, c, w, x1, x2, x3, par)
 
 
 def inverse_input(q3, v1, v2, v3, a):
@@ -104,12 +118,20 @@ def _harmonic_axis(t, ref, i):
     j = 8 + i * k_count
     off = ref[2 + i]
     rate = ref[5 + i]
-    arg = ref[j + 3 * k_count] * t + ref[j + 6 * k_count]
-    cs = np.cos(arg)
     amp = ref[j]
     freq = ref[j + 3 * k_count]
+    phase = ref[j + 6 * k_count]
+    if freq == 0.0 and phase == 0.0:
+        # the argument is +0 at every finite t: cos = 1 and sin = +0 exactly, without calling them
+        zero = np.abs(0.0 * t)
+        cs = 1.0 + zero
+        sn = zero
+    else:
+        arg = freq * t + phase
+        cs = np.cos(arg)
+        sn = np.sin(arg)
     q = off + rate * t + amp * cs
-    dq = rate - amp * freq * np.sin(arg)
+    dq = rate - amp * freq * sn
     ddq = -amp * freq * freq * cs
     for k in range(1, k_count):
         amp = ref[j + k]
@@ -175,11 +197,17 @@ def axis_triples(q0, dq0, ddq0):
     return tuple((q0[..., i], dq0[..., i], ddq0[..., i]) for i in range(3))
 
 
+def feedforward_sc(s, c, r1, r2, r3, par):
+    """:func:`feedforward` with the displaced mass terms ``s, c`` already computed."""
+    a1, a2, a3 = mass_matrix_times_sc(s, c, r1[2], r2[2], r3[2], par)
+    b1, b2, b3 = gyro_damping_times_sc(s, c, r3[1], r1[1], r2[1], r3[1], par)
+    return a1 + b1, a2 + b2, a3 + b3
+
+
 def feedforward(q3, r1, r2, r3, par):
     """``U0 = A(q3) q0'' + B(q3, q30') q0'``, Eq. (3.2), with ``r_i = (q0_i, q0_i', q0_i'')``."""
-    a1, a2, a3 = mass_matrix_times(q3, r1[2], r2[2], r3[2], par)
-    b1, b2, b3 = gyro_damping_times(q3, r3[1], r1[1], r2[1], r3[1], par)
-    return a1 + b1, a2 + b2, a3 + b3
+    s, c = displaced_mass_terms(q3, par[3], par[4])
+    return feedforward_sc(s, c, r1, r2, r3, par)
 
 
 def third_cylindrical(e3, variant):
@@ -209,7 +237,14 @@ def stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains):
 
 
 def stabilizing_forces(kind, q3, dq1, dq2, dq3, r1, r2, r3, e1, e2, e3, de1, de2, de3, gains, model):
-    """Velocity terms U1 and position terms U2 of every built-in controller.
+    """Velocity terms U1 and position terms U2 of every built-in controller (see :func:`stabilizing_forces_sc`)."""
+    s, c = displaced_mass_terms(q3, model[3], model[4])
+    return stabilizing_forces_sc(kind, s, c, dq1, dq2, dq3, r1, r2, r3, e1, e2, e3, de1, de2, de3, gains, model)
+
+
+def stabilizing_forces_sc(kind, s, c, dq1, dq2, dq3, r1, r2, r3, e1, e2, e3, de1, de2, de3, gains, model):
+    """Velocity terms U1 and position terms U2 of every built-in controller, with the displaced
+    mass terms ``s, c`` of the controller's parameters ``model`` already computed.
 
     For the paper's four controllers these are :func:`stabilizing_terms`. For computed torque
     (feedback linearization), ``U0 + U1 + U2 = A(q3) (q0'' - Kd e' - Kp e) + B(q3, q3') q'`` with
@@ -218,10 +253,10 @@ def stabilizing_forces(kind, q3, dq1, dq2, dq3, r1, r2, r3, e1, e2, e3, de1, de2
     ``U2 = -A Kp e``, so that ``e'' + Kd e' + Kp e = 0`` when the model is the plant.
     """
     if kind == COMPUTED_TORQUE:
-        v1, v2, v3 = mass_matrix_times(q3, -gains[3] * de1, -gains[4] * de2, -gains[5] * de3, model)
-        b1, b2, b3 = gyro_damping_times(q3, dq3, dq1, dq2, dq3, model)
-        f1, f2, f3 = gyro_damping_times(q3, r3[1], r1[1], r2[1], r3[1], model)
-        p1, p2, p3 = mass_matrix_times(q3, -gains[0] * e1, -gains[1] * e2, -gains[2] * e3, model)
+        v1, v2, v3 = mass_matrix_times_sc(s, c, -gains[3] * de1, -gains[4] * de2, -gains[5] * de3, model)
+        b1, b2, b3 = gyro_damping_times_sc(s, c, dq3, dq1, dq2, dq3, model)
+        f1, f2, f3 = gyro_damping_times_sc(s, c, r3[1], r1[1], r2[1], r3[1], model)
+        p1, p2, p3 = mass_matrix_times_sc(s, c, -gains[0] * e1, -gains[1] * e2, -gains[2] * e3, model)
         return v1 + b1 - f1, v2 + b2 - f2, v3 + b3 - f3, p1, p2, p3
     return stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains)
 
@@ -259,9 +294,13 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
     model = loop[7:14]
     bound = loop[14]
     a = plant[6]
-    f01, f02, f03 = feedforward(q3, r1, r2, r3, model)
-    u11, u12, u13, u21, u22, u23 = stabilizing_forces(kind, q3, dq1, dq2, dq3, r1, r2, r3,
-                                                      e1, e2, e3, de1, de2, de3, gains, model)
+    # The displaced mass terms, once for the controller's parameters and once for the plant's
+    # (every use of either pair below shares it).
+    sm, cm = displaced_mass_terms(q3, model[3], model[4])
+    sp, cp = displaced_mass_terms(q3, plant[3], plant[4])
+    f01, f02, f03 = feedforward_sc(sm, cm, r1, r2, r3, model)
+    u11, u12, u13, u21, u22, u23 = stabilizing_forces_sc(kind, sm, cm, dq1, dq2, dq3, r1, r2, r3,
+                                                         e1, e2, e3, de1, de2, de3, gains, model)
     s1 = u11 + u21
     s2 = u12 + u22
     s3 = u13 + u23
@@ -276,8 +315,8 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
         w3 = saturate(w3, bound)
         v1, v2, v3 = input_force(q3, w1, w2, w3, a)
         isi_rate = w1 * w1 + w2 * w2 + w3 * w3
-    b1, b2, b3 = gyro_damping_times(q3, dq3, dq1, dq2, dq3, plant)
-    dd1, dd2, dd3 = solve_mass_matrix(q3, v1 - b1, v2 - b2, v3 - b3, plant)
+    b1, b2, b3 = gyro_damping_times_sc(sp, cp, dq3, dq1, dq2, dq3, plant)
+    dd1, dd2, dd3 = solve_mass_matrix_sc(sp, cp, v1 - b1, v2 - b2, v3 - b3, plant)
     return (dq1, dq2, dq3, dd1, dd2, dd3,
             isi_rate,
             e1 * e1 + e2 * e2 + e3 * e3,
@@ -303,7 +342,8 @@ def driven_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, u1, u2, u3, loop):
     plant = loop[0:7]
     bound = loop[14]
     a = plant[6]
-    f01, f02, f03 = feedforward(q3, r1, r2, r3, plant)
+    sp, cp = displaced_mass_terms(q3, plant[3], plant[4])
+    f01, f02, f03 = feedforward_sc(sp, cp, r1, r2, r3, plant)
     w1, w2, w3 = inverse_input(q3, f01, f02, f03, a)
     s1 = u1 - w1
     s2 = u2 - w2
@@ -313,8 +353,8 @@ def driven_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, u1, u2, u3, loop):
         u2 = saturate(u2, bound)
         u3 = saturate(u3, bound)
     v1, v2, v3 = input_force(q3, u1, u2, u3, a)
-    b1, b2, b3 = gyro_damping_times(q3, dq3, dq1, dq2, dq3, plant)
-    dd1, dd2, dd3 = solve_mass_matrix(q3, v1 - b1, v2 - b2, v3 - b3, plant)
+    b1, b2, b3 = gyro_damping_times_sc(sp, cp, dq3, dq1, dq2, dq3, plant)
+    dd1, dd2, dd3 = solve_mass_matrix_sc(sp, cp, v1 - b1, v2 - b2, v3 - b3, plant)
     return (dq1, dq2, dq3, dd1, dd2, dd3,
             u1 * u1 + u2 * u2 + u3 * u3,
             e1 * e1 + e2 * e2 + e3 * e3,
@@ -323,7 +363,8 @@ def driven_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, u1, u2, u3, loop):
             s1 * s1 + s2 * s2 + s3 * s3)
 
 
-KERNELS = (displaced_mass_terms, solve_mass_matrix, mass_matrix_times, gyro_damping_times,
+KERNELS = (displaced_mass_terms, solve_mass_matrix_sc, solve_mass_matrix, mass_matrix_times_sc, mass_matrix_times,
+           gyro_damping_times_sc, gyro_damping_times, feedforward_sc, stabilizing_forces_sc,
            inverse_input, inverse_input_norm2, _harmonic_axis, harmonic_reference, quintic_segment,
            sampled_reference, reference_at, feedforward, third_cylindrical,
            stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative,
