@@ -13,6 +13,7 @@ from .model import (forward_dynamics, gyro_damping_matrix, input_matrix, input_m
 from .parameters import RobotParameters
 from .reference import CallableReference, HarmonicReference, ReferenceBounds, SampledReference, estimate_bounds
 from .simulation import (BatchResult, SimulationError, SimulationResult, SolverStats, simulate)
+from .digital import SampledRun, simulate_sampled
 from .wheels import WheelLevelModel
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "BuiltinController", "ControlLaw", "ControlParts", "CONTROLLERS", "make_controller", "feedforward_at",
     "ConditionReport", "theorem1_condition", "theorem2_condition",
     "simulate", "SimulationResult", "BatchResult", "SolverStats", "SimulationError",
+    "simulate_sampled", "SampledRun",
 ]
 __version__ = "0.1.0"
 

@@ -261,6 +261,109 @@ def integrate_batch(Y, t0, tf, rtol, atol, max_step, t_eval, Y_eval, PAR, ref, k
                       GAINS[k], settle_tol, max_steps, blowup, STATS[k])
 
 
+# --------------------------------------------------------------------------- sampled-data control
+VELOCITY_EXACT, VELOCITY_DIFFERENCE, VELOCITY_FILTERED = 0, 1, 2
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _held_rhs(t, y, loop, ref, u, out):
+    r1, r2, r3 = _kernels.reference_at(t, ref)
+    d = _kernels.driven_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3, u[0], u[1], u[2], loop)
+    for i in range(_kernels.N_AUG):
+        out[i] = d[i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def integrate_sampled(y, period, n_samples, substeps, loop, ref, kind, gains, noise, velocity, smoothing,
+                      blowup, Y, Q_MEAS, DQ_EST, U_HELD, stats):
+    """A built-in controller sampled every ``period`` s with a zero-order hold on its inputs.
+
+    At each sample time ``t_k = k period`` the controller sees the pose plus ``noise[k]`` and a
+    velocity: the true one (``VELOCITY_EXACT``), the backward difference of the last two measured
+    poses (``VELOCITY_DIFFERENCE``), or that difference through the first-order filter
+    ``v <- v + smoothing (difference - v)`` (``VELOCITY_FILTERED``); at ``t_0`` the estimate is
+    the true initial rate. Its wheel inputs are held until ``t_{k+1}``, over which the robot (2.6)
+    and the running integrals are integrated by ``substeps`` classical Runge-Kutta steps. Fills
+    ``Y`` (true augmented state at each sample time, n_samples + 1 rows), the measurements, the
+    held inputs and ``stats`` (status, time reached, samples done).
+    """
+    n = y.size
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    ytmp = np.empty(n)
+    u = np.empty(3)
+    q_prev = np.empty(3)
+    v = np.empty(3)
+    model = loop[7:14]
+    h = period / substeps
+    status = OK
+    done = 0
+    t = 0.0
+    for i in range(n):
+        Y[0, i] = y[i]
+    for k in range(n_samples):
+        t = k * period
+        qm1 = y[0] + noise[k, 0]
+        qm2 = y[1] + noise[k, 1]
+        qm3 = y[2] + noise[k, 2]
+        if k == 0 or velocity == VELOCITY_EXACT:
+            for i in range(3):
+                v[i] = y[3 + i]
+        else:
+            d1 = (qm1 - q_prev[0]) / period
+            d2 = (qm2 - q_prev[1]) / period
+            d3 = (qm3 - q_prev[2]) / period
+            if velocity == VELOCITY_FILTERED:
+                v[0] += smoothing * (d1 - v[0])
+                v[1] += smoothing * (d2 - v[1])
+                v[2] += smoothing * (d3 - v[2])
+            else:
+                v[0] = d1
+                v[1] = d2
+                v[2] = d3
+        q_prev[0] = qm1
+        q_prev[1] = qm2
+        q_prev[2] = qm3
+        r1, r2, r3 = _kernels.reference_at(t, ref)
+        w = _kernels.builtin_inputs(kind, qm1, qm2, qm3, v[0], v[1], v[2], r1, r2, r3, model, gains)
+        for i in range(3):
+            u[i] = w[i]
+            Q_MEAS[k, i] = q_prev[i]
+            DQ_EST[k, i] = v[i]
+            U_HELD[k, i] = w[i]
+        for _ in range(substeps):
+            _held_rhs(t, y, loop, ref, u, k1)
+            for i in range(n):
+                ytmp[i] = y[i] + 0.5 * h * k1[i]
+            _held_rhs(t + 0.5 * h, ytmp, loop, ref, u, k2)
+            for i in range(n):
+                ytmp[i] = y[i] + 0.5 * h * k2[i]
+            _held_rhs(t + 0.5 * h, ytmp, loop, ref, u, k3)
+            for i in range(n):
+                ytmp[i] = y[i] + h * k3[i]
+            _held_rhs(t + h, ytmp, loop, ref, u, k4)
+            for i in range(n):
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            t += h
+            for i in range(6):
+                if not np.isfinite(y[i]):
+                    status = NONFINITE
+                elif abs(y[i]) > blowup and status == OK:
+                    status = BLOWUP
+            if status != OK:
+                break
+        done = k + 1
+        for i in range(n):
+            Y[k + 1, i] = y[i]
+        if status != OK:
+            break
+    stats[0] = status
+    stats[1] = t if status != OK else done * period
+    stats[2] = done
+
+
 # --------------------------------------------------------------------------- a user's law
 _LAW_INTEGRATORS: dict = {}
 
@@ -333,7 +436,8 @@ def _drop_cache_of_older_kernels() -> None:
     import pathlib
 
     digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes() for m in (_kernels, _tableau))).hexdigest()
-    dispatchers = [f for f in (_rhs, _error_norm, _error_norm_of_e, integrate_one, integrate_batch)
+    dispatchers = [f for f in (_rhs, _error_norm, _error_norm_of_e, integrate_one, integrate_batch,
+                               _held_rhs, integrate_sampled)
                    if getattr(f, "_cache", None) is not None and f._cache.cache_path]
     if not dispatchers:
         return

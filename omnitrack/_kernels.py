@@ -274,6 +274,22 @@ def saturate(u, bound):
     return np.minimum(np.maximum(u, -bound), bound)
 
 
+def builtin_inputs(kind, q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, model, gains):
+    """The wheel inputs ``U = P^-1(q3) (U0 + U1 + U2)`` a built-in controller commands at the
+    state ``q, q'`` (as it measures it), with the controller's parameters ``model``."""
+    e1 = q1 - r1[0]
+    e2 = q2 - r2[0]
+    e3 = q3 - r3[0]
+    de1 = dq1 - r1[1]
+    de2 = dq2 - r2[1]
+    de3 = dq3 - r3[1]
+    sm, cm = displaced_mass_terms(q3, model[3], model[4])
+    f1, f2, f3 = feedforward_sc(sm, cm, r1, r2, r3, model)
+    u11, u12, u13, u21, u22, u23 = stabilizing_forces_sc(kind, sm, cm, dq1, dq2, dq3, r1, r2, r3,
+                                                         e1, e2, e3, de1, de2, de3, gains, model)
+    return inverse_input(q3, f1 + u11 + u21, f2 + u12 + u22, f3 + u13 + u23, model[6])
+
+
 def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, gains):
     """Time derivative of the augmented closed-loop state.
 
@@ -368,4 +384,4 @@ KERNELS = (displaced_mass_terms, solve_mass_matrix_sc, solve_mass_matrix, mass_m
            inverse_input, inverse_input_norm2, _harmonic_axis, harmonic_reference, quintic_segment,
            sampled_reference, reference_at, feedforward, third_cylindrical,
            stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative,
-           driven_derivative)
+           driven_derivative, builtin_inputs)
