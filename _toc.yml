@@ -25,7 +25,9 @@ parts:
       - file: book/14_energy
       - file: book/15_mismatch
       - file: book/16_saturation
+      - file: book/20_digital
   - caption: Reference
     chapters:
+      - file: book/notation
       - file: book/api
       - file: book/bibliography
