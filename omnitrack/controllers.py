@@ -322,7 +322,7 @@ def _is_compiled(function) -> bool:
 
 
 class ControlLaw:
-    r"""A control law of your own, ``U = law(t, q, dq, ref)``, for :func:`~omnitrack.simulate`.
+    r"""A control law of your own, ``U = law(t, q, dq, ref)``, for :func:`~omnitrack.simulation.simulate`.
 
     ``law`` receives the time ``t`` (s), the configuration ``q`` and its rate ``dq`` (arrays of
     shape (3,)), and ``ref = (q0, dq0, ddq0)``, the reference and its first two derivatives at
@@ -333,7 +333,7 @@ class ControlLaw:
     A plain Python function runs in scipy's DOP853; a function compiled with ``numba.njit`` runs
     inside omnitrack's compiled integrator, at close to the built-in controllers' speed, after one
     compilation of the integrator for that law (a few seconds, once per process).
-    :func:`~omnitrack.simulate` wraps a bare function in this class itself; wrap it yourself to
+    :func:`~omnitrack.simulation.simulate` wraps a bare function in this class itself; wrap it yourself to
     give it a ``name``.
 
     For the performance indices the inputs are split as for the built-in controllers: the

@@ -132,7 +132,7 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
     seed : int or numpy.random.Generator seed, optional
         Seed of the measurement noise.
     params, reference, input_limit, settle_tol, blowup
-        As in :func:`omnitrack.simulate` (the reference harmonic or sampled).
+        As in :func:`omnitrack.simulation.simulate` (the reference harmonic or sampled).
     max_step : float
         Longest Runge-Kutta step inside a hold interval, s.
 

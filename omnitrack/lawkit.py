@@ -1,8 +1,8 @@
 r"""Building blocks for control laws of your own, callable from numpy and from ``numba.njit`` code.
 
-A law for :func:`omnitrack.simulate` is a function ``law(t, q, dq, ref) -> U`` (see
-:class:`omnitrack.ControlLaw`). Compiled with ``numba.njit`` it runs inside omnitrack's compiled
-integrator, where numpy's matrix functions (:func:`omnitrack.mass_matrix`, ...) are not
+A law for :func:`omnitrack.simulation.simulate` is a function ``law(t, q, dq, ref) -> U`` (see
+:class:`omnitrack.controllers.ControlLaw`). Compiled with ``numba.njit`` it runs inside omnitrack's compiled
+integrator, where numpy's matrix functions (:func:`omnitrack.model.mass_matrix`, ...) are not
 available; the functions here are. They work on floats (one state, as a law sees it) and, from
 Python, on arrays of one shape. ``par`` is a robot's :meth:`RobotParameters.kernel_vector`
 (``m, m2, Is, m0d, alpha, h, a``); a compiled law keeps it as a global array, which numba
