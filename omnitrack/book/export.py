@@ -3,7 +3,10 @@
 :func:`run` simulates each set-up of ``omnitrack.book.paper.SETUPS`` behind the figures once,
 writes every figure as PNG and SVG (``fig02.png``, ``fig02.svg``, ..., ``fig12.svg``) and both
 tables as CSV with the paper's values beside ours (``table1.csv``, ``table2.csv``, from
-:func:`omnitrack.book.tables.table1` and :func:`omnitrack.book.tables.table2`).
+:func:`omnitrack.book.tables.table1` and :func:`omnitrack.book.tables.table2`), and the animations
+of the chapter "The robot, moving" (:data:`omnitrack.book.plotting.animation.MOTION_RUNS`) as
+self-contained HTML pages (``motion_fig2-4.html``, ...; matplotlib's JavaScript player, no network)
+or, with ``animation_format="gif"``, as GIFs.
 
 The figures are :class:`matplotlib.figure.Figure` objects saved with ``savefig``: no pyplot
 state and no backend switch, so calling :func:`run` from a notebook leaves its inline backend
@@ -15,7 +18,8 @@ import os
 import sys
 import time
 
-__all__ = ["run", "FIGURE_NUMBERS", "figure_filenames", "TABLE_FILES"]
+__all__ = ["run", "FIGURE_NUMBERS", "figure_filenames", "TABLE_FILES", "ANIMATION_FRAMES",
+           "animation_filename"]
 
 #: The paper's figures written by :func:`run`.
 FIGURE_NUMBERS = tuple(range(2, 13))
@@ -24,6 +28,22 @@ FIGURE_NUMBERS = tuple(range(2, 13))
 TABLE_FILES = {"table1.csv": "table1", "table2.csv": "table2"}
 
 _PNG_DPI = 150
+
+#: Frames of each animation written by :func:`run` (the book's chapter uses as many).
+ANIMATION_FRAMES = 80
+
+
+def animation_filename(key: str, animation_format: str = "html") -> str:
+    """The file name of the animation of set-up ``key``.
+
+    Examples
+    --------
+    >>> animation_filename("fig5-7"), animation_filename("fig2-4", "gif")
+    ('motion_fig5-7.html', 'motion_fig2-4.gif')
+    """
+    if animation_format not in ("html", "gif"):
+        raise ValueError(f"`animation_format` must be 'html' or 'gif', got {animation_format!r}.")
+    return f"motion_{key}.{animation_format}"
 
 
 def figure_filenames(number: int) -> tuple:
@@ -37,8 +57,9 @@ def figure_filenames(number: int) -> tuple:
     return f"fig{number:02d}.png", f"fig{number:02d}.svg"
 
 
-def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
-    """Write the paper's figures 2-12 (PNG and SVG) and Tables 1-2 (CSV) into ``out_dir``.
+def run(out_dir: str, progress: bool = True, *, tables: bool = True, animations: bool = True,
+        animation_format: str = "html", animation_frames: int | None = None) -> list:
+    """Write the paper's figures 2-12 (PNG and SVG), the animations and Tables 1-2 (CSV) into ``out_dir``.
 
     Parameters
     ----------
@@ -48,11 +69,18 @@ def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
         Print one line per item written to stderr.
     tables : bool
         Also write the tables (needs :mod:`omnitrack.book.tables`).
+    animations : bool
+        Also write the animations of :data:`omnitrack.book.plotting.animation.MOTION_RUNS`.
+    animation_format : {"html", "gif"}
+        A self-contained HTML page (needs nothing beyond matplotlib) or a GIF (pillow, which
+        matplotlib installs).
+    animation_frames : int, optional
+        Frames per animation (default :data:`ANIMATION_FRAMES`).
 
     Returns
     -------
     list of str
-        The paths written, in order.
+        The paths written, in order: figures, animations, tables.
 
     Raises
     ------
@@ -68,6 +96,11 @@ def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
     """
     if not isinstance(out_dir, (str, os.PathLike)):
         raise TypeError(f"`out_dir` must be a path, got {out_dir!r}.")
+    animation_filename("fig2-4", animation_format)   # refuses an unknown format before any work
+    from .._validation import integer
+
+    animation_frames = integer(ANIMATION_FRAMES if animation_frames is None else animation_frames,
+                               "animation_frames", minimum=2)
     start = time.perf_counter()
 
     def say(text):
@@ -85,6 +118,10 @@ def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
 
     os.makedirs(out_dir, exist_ok=True)
     keys = sorted({figure_runs.FIGURES[n].setup for n in FIGURE_NUMBERS})
+    if animations:
+        from .plotting import animation as motion
+
+        keys = sorted(set(keys) | set(motion.MOTION_RUNS))
     runs = {}
     for key in keys:
         runs.update(figure_runs.figure_simulations([key]))
@@ -102,6 +139,15 @@ def run(out_dir: str, progress: bool = True, *, tables: bool = True) -> list:
             written.append(path)
         say(f"wrote {', '.join(names)} (Fig. {number}: {figure_runs.FIGURES[number].kind}, "
             f"{figure_runs.FIGURES[number].controller})")
+
+    if animations:
+        for key, (title, t_end) in motion.MOTION_RUNS.items():
+            name = animation_filename(key, animation_format)
+            path = os.path.join(out_dir, name)
+            anim = motion.motion_animation(runs[key], t_end=t_end, n_frames=animation_frames, title=title)
+            motion.write_animation(anim, path, name=key, title=f"omnitrack: {title}")
+            written.append(path)
+            say(f"wrote {name} ({title}, {animation_frames} frames, 0-{t_end:g} s)")
 
     if table_functions is not None:
         for name, function in TABLE_FILES.items():

@@ -15,15 +15,17 @@ from omnitrack.book import export as reproduce
 from omnitrack.book.paper import TABLE1_PUBLISHED, TABLE2_PUBLISHED
 
 FIGURE_FILES = [name for n in reproduce.FIGURE_NUMBERS for name in reproduce.figure_filenames(n)]
+# The animations of the chapter 17_motion (omnitrack.book.plotting.animation.MOTION_RUNS).
+ANIMATION_FILES = ["motion_fig2-4.html", "motion_fig5-7.html", "motion_fig11-12.html"]
 
 
 @pytest.fixture(scope="module")
 def output(tmp_path_factory):
-    """Run the reproduction once (progress on, captured) and return (dir, paths, stderr)."""
+    """Run the reproduction once (progress on, captured; animations of 3 frames) and return (dir, paths, stderr)."""
     out = tmp_path_factory.mktemp("repro")
     stderr = io.StringIO()
     with contextlib.redirect_stderr(stderr):
-        paths = reproduce.run(str(out), progress=True)
+        paths = reproduce.run(str(out), progress=True, animation_frames=3)
     return out, paths, stderr.getvalue()
 
 
@@ -68,6 +70,44 @@ def test_progress_lines(output):
     assert lines[-1].startswith(f"omnitrack reproduce: done: {len(paths)} files")
 
 
+def test_animations_are_self_contained_pages(output):
+    out, paths, text = output
+    names = [os.path.basename(p) for p in paths]
+    assert names[len(FIGURE_FILES):len(FIGURE_FILES) + 3] == ANIMATION_FILES
+    for name in ANIMATION_FILES:
+        html = (out / name).read_text()
+        assert html.startswith("<!DOCTYPE html>") and html.rstrip().endswith("</html>"), name
+        assert html.count("data:image/png;base64,") == 3, name      # the frames, embedded
+        assert "<script src" not in html and "://" not in html, name  # nothing fetched
+    assert sum("wrote motion_" in line for line in text.splitlines()) == 3
+
+
+def test_animation_gif(tmp_path, monkeypatch):
+    """``animation_format="gif"`` writes GIFs (pillow comes with matplotlib); no figures, no tables."""
+    from PIL import Image
+
+    from omnitrack.book import figure_runs
+
+    # reuse nothing but the set-ups: the run of Figs 2-4 only, on a coarse grid
+    real = figure_runs.figure_simulations
+    monkeypatch.setattr(figure_runs, "figure_simulations", lambda keys: real(keys, time_step=0.05))
+    monkeypatch.setattr(reproduce, "FIGURE_NUMBERS", (3,))
+    monkeypatch.setattr("omnitrack.book.plotting.animation.MOTION_RUNS", {"fig2-4": ("unbounded", 2.0)})
+    paths = reproduce.run(str(tmp_path), progress=False, tables=False, animation_format="gif",
+                          animation_frames=2)
+    assert [os.path.basename(p) for p in paths] == ["fig03.png", "fig03.svg", "motion_fig2-4.gif"]
+    with Image.open(tmp_path / "motion_fig2-4.gif") as gif:
+        assert gif.n_frames == 2
+
+
+def test_bad_animation_arguments(tmp_path):
+    with pytest.raises(ValueError, match="`animation_format`"):
+        reproduce.run(str(tmp_path), progress=False, animation_format="mp4")
+    with pytest.raises(ValueError, match="`animation_frames`"):
+        reproduce.run(str(tmp_path), progress=False, animation_frames=1)
+    assert os.listdir(tmp_path) == []
+
+
 def test_tables_have_the_papers_values(output):
     pytest.importorskip("omnitrack.book.tables")
     import pandas as pd
@@ -90,10 +130,11 @@ def test_bad_out_dir():
         reproduce.run(3, progress=False)
 
 
-def test_cli_end_to_end_quiet(tmp_path, capsys):
+def test_cli_end_to_end_quiet(tmp_path, capsys, monkeypatch):
     """``python -m omnitrack reproduce --out DIR --quiet`` writes the files and prints nothing."""
     import matplotlib
 
+    monkeypatch.setattr(reproduce, "ANIMATION_FRAMES", 2)   # the CLI's default, kept short here
     from omnitrack.cli import main
 
     backend = matplotlib.get_backend()
@@ -102,5 +143,5 @@ def test_cli_end_to_end_quiet(tmp_path, capsys):
     captured = capsys.readouterr()
     assert status == 0, captured.err
     assert captured.out == "" and captured.err == ""
-    assert set(FIGURE_FILES) <= set(os.listdir(out))
+    assert set(FIGURE_FILES) | set(ANIMATION_FILES) <= set(os.listdir(out))
     assert matplotlib.get_backend() == backend
