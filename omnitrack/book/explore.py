@@ -4,7 +4,10 @@
 error of one of the section-4 set-ups (``omnitrack.book.paper.SETUPS``). Every change re-runs the
 simulation (compiled, a few milliseconds) and redraws the path and the tracking error, well within
 a second. When the chapter is executed without a live Jupyter front end (the book build, nbval, a
-script), :func:`explore` returns a one-line note instead, and the chapter's static figure stands.
+script), :func:`explore` returns a precomputed interactive figure instead
+(:meth:`Explorer.static`): the same two panels for a small grid of gain scales, played by
+matplotlib's JavaScript animation, whose slider steps through the grid in the static HTML page,
+served from the build with no network.
 
 Imports ipywidgets and matplotlib when called; ``import omnitrack`` does not.
 """
@@ -20,7 +23,10 @@ from ..parameters import RobotParameters
 from .paper import SETUPS
 from ..reference import HarmonicReference
 
-__all__ = ["Explorer", "explore", "live_session"]
+__all__ = ["Explorer", "StaticExplorer", "explore", "live_session", "GAIN_SCALES"]
+
+#: The gain scales the static explorer precomputes: every gain of the set-up times each factor.
+GAIN_SCALES = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
 
 
 def live_session() -> bool:
@@ -45,19 +51,25 @@ def live_session() -> bool:
     return "nbconvert" not in parent
 
 
-class _Note:
-    """What :func:`explore` shows where no live front end can run the controls."""
+class StaticExplorer:
+    """A precomputed interactive figure: the explorer's panels over a grid of gain scales.
 
-    def __init__(self, key: str):
-        self.text = (f"Interactive controls for the set-up `{key}` (gains, damping h, initial error) "
-                     "appear when this chapter runs in Jupyter; the static figure above shows the "
-                     "paper's values.")
+    Its HTML is matplotlib's JavaScript animation (frames embedded as images, a slider and
+    buttons to step through them), self-contained; its text says what the frames hold.
+    """
+
+    def __init__(self, key: str, scales, html: str, isi: tuple):
+        self.key, self.scales, self.html, self.isi = key, tuple(scales), html, tuple(isi)
+        self.text = (f"The set-up `{key}` with every gain scaled by "
+                     + ", ".join(f"{s:g}" for s in self.scales)
+                     + " (the slider steps through them); in Jupyter, live controls for the gains, "
+                       "the damping h and the initial error.")
 
     def __repr__(self) -> str:
         return self.text
 
-    def _repr_markdown_(self) -> str:
-        return f"*{self.text}*"
+    def _repr_html_(self) -> str:
+        return (f'<div class="omnitrack-explorer"><p><em>{self.text}</em></p>{self.html}</div>')
 
 
 @dataclasses.dataclass
@@ -132,8 +144,62 @@ class Explorer:
         norm = np.linalg.norm(res.e, axis=1)
         ax_err.semilogy(res.t, np.maximum(norm, 1e-12), color="tab:blue")
         ax_err.axhline(res.settle_tol, color="gray", lw=0.8, ls=":")
-        ax_err.set(xlabel="Time, sec", ylabel="||e||", title=f"ISI = {res.isi:.6g}, RMSE(e) = {res.rmse_e:.4g}")
+        ax_err.set(xlabel="time, s", ylabel=r"$\|e\|$, m and rad",
+                   title=f"ISI = {res.isi:.6g} N²·s, RMSE(e) = {res.rmse_e:.4g}")
         return res, fig
+
+    def static(self, scales=GAIN_SCALES, *, dpi: int = 60) -> StaticExplorer:
+        """The two panels of :meth:`update` for each gain scale in ``scales`` (every gain of the
+        set-up times the factor; damping, start and horizon the paper's), as one interactive figure.
+        """
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+        from matplotlib.animation import FuncAnimation
+
+        from ..simulation import simulate
+        from .plotting.offline import offline_jshtml
+
+        scales = tuple(float(s) for s in scales)
+        if not scales or any(not (s > 0 and np.isfinite(s)) for s in scales):
+            raise ValueError(f"`scales` must be positive finite factors, got {scales!r}.")
+        d = self.defaults
+        runs = []
+        for s in scales:
+            ctrl = self.controller(s * d["gamma12"], s * d["gamma3"],
+                                   None if "mu12" not in d else s * d["mu12"], None if "mu3" not in d else s * d["mu3"])
+            runs.append(simulate(ctrl, self.setup.q_initial, self.setup.dq_initial, d["t_final"],
+                                 rtol=self.rtol, atol=self.rtol, n_points=1201))
+        fig, (ax_path, ax_err) = plt.subplots(1, 2, figsize=(9.0, 3.6), layout="constrained", dpi=dpi)
+        q_ref = self._reference.evaluate(runs[0].t)[0]
+        ax_path.plot(q_ref[:, 0], q_ref[:, 1], color="black", lw=0.9, label="reference")
+        (path,) = ax_path.plot([], [], "--", color="tab:blue", lw=1.2, label="response")
+        every = np.concatenate([np.vstack([r.q[:, :2] for r in runs]), q_ref[:, :2]])
+        pad = 0.05 * (every.max(axis=0) - every.min(axis=0))
+        ax_path.set(xlabel="x, m", ylabel="y, m", aspect="equal",
+                    xlim=(every[:, 0].min() - pad[0], every[:, 0].max() + pad[0]),
+                    ylim=(every[:, 1].min() - pad[1], every[:, 1].max() + pad[1]))
+        ax_path.legend(loc="upper right", fontsize=8)
+        norms = [np.maximum(np.linalg.norm(r.e, axis=1), 1e-12) for r in runs]
+        (err,) = ax_err.plot(runs[0].t, norms[0], color="tab:blue")
+        ax_err.set_yscale("log")
+        ax_err.set_ylim(min(n.min() for n in norms) / 2, 2 * max(n.max() for n in norms))
+        ax_err.set_xlim(0.0, d["t_final"])
+        ax_err.axhline(runs[0].settle_tol, color="gray", lw=0.8, ls=":")
+        ax_err.set(xlabel="time, s", ylabel=r"$\|e\|$, m and rad")
+        title = fig.suptitle("")
+
+        def draw(k):
+            path.set_data(runs[k].q[:, 0], runs[k].q[:, 1])
+            err.set_data(runs[k].t, norms[k])
+            title.set_text(f"gains × {scales[k]:g}: ISI = {runs[k].isi:.3g} N²·s, RMSE(e) = {runs[k].rmse_e:.3g}")
+            return path, err, title
+
+        anim = FuncAnimation(fig, draw, frames=len(runs), interval=900, blit=False)
+        html = offline_jshtml(anim.to_jshtml(default_mode="once"))
+        plt.close(fig)
+        return StaticExplorer(self.key, scales, html, [r.isi for r in runs])
 
     def widget(self):
         """The ipywidgets controls with their live output."""
@@ -168,7 +234,8 @@ class Explorer:
 
 
 def explore(key: str = "fig5-7", *, live: bool | None = None):
-    """Controls for a section-4 set-up in a live Jupyter session; a short note elsewhere.
+    """Controls for a section-4 set-up in a live Jupyter session; a precomputed interactive figure
+    elsewhere (:meth:`Explorer.static`).
 
     Parameters
     ----------
@@ -179,5 +246,5 @@ def explore(key: str = "fig5-7", *, live: bool | None = None):
     """
     explorer = Explorer(key)
     if not (live_session() if live is None else live):
-        return _Note(key)
+        return explorer.static()
     return explorer.widget()

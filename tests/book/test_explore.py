@@ -4,7 +4,7 @@ import pytest
 
 from omnitrack import simulate
 from omnitrack.book import paper
-from omnitrack.book.explore import Explorer, explore, live_session
+from omnitrack.book.explore import GAIN_SCALES, Explorer, explore, live_session
 
 
 def test_live_session_follows_the_jupyter_server_variable(monkeypatch):
@@ -18,10 +18,22 @@ def test_live_session_follows_the_jupyter_server_variable(monkeypatch):
     assert not live_session()
 
 
-def test_static_execution_gets_a_note_not_widgets():
-    note = explore("fig5-7", live=False)
-    assert "appear when this chapter runs in Jupyter" in repr(note)
-    assert note._repr_markdown_().startswith("*")
+def test_static_execution_gets_a_precomputed_figure_not_widgets():
+    """Without a live front end the explorer is matplotlib's JavaScript animation over the gain
+    scales: one frame per scale, the paper's gains among them (its ISI that of the set-up), no
+    network resource, and small enough for a page."""
+    shown = explore("fig5-7", live=False)
+    html = shown._repr_html_()
+    assert "gains scaled by 0.125, 0.25, 0.5, 1, 2, 4, 8" in repr(shown).replace("every gain scaled", "gains scaled")
+    assert html.count("data:image/png;base64") == len(GAIN_SCALES) and 'type="range"' in html
+    assert "http://" not in html and "https://" not in html and len(html) < 1_500_000
+    setup = paper.SETUPS["fig5-7"]
+    direct = simulate(setup.controller, setup.q_initial, setup.dq_initial, setup.t_final, n_points=2,
+                      rtol=1e-8, atol=1e-8)
+    assert shown.isi[GAIN_SCALES.index(1.0)] == pytest.approx(direct.isi, rel=1e-12)
+    assert shown.isi[0] != shown.isi[-1]
+    with pytest.raises(ValueError, match="`scales` must be positive"):
+        Explorer("fig5-7").static(scales=(0.0,))
 
 
 @pytest.mark.parametrize("key", list(paper.SETUPS))
