@@ -291,8 +291,10 @@ def test_plot_path(runs):
     fig = plots.plot_path(runs["fig2-4"], tick_steps=(10, 20))
     assert isinstance(fig, Figure)
     ax = fig.axes[0]
-    assert ax.get_xlabel() == "x, m" and ax.get_ylabel() == "y, m"
-    assert _legend(ax)[:2] == ["Reference", "Response"]
+    assert ax.get_xlabel() == "$x$, m" and ax.get_ylabel() == "$y$, m"
+    assert _legend(ax) == ["reference", "response", "start", "end"]
+    # time marks along the path: dots at round times, each labelled
+    assert any(t.get_text().endswith(" s") for t in ax.texts)
     ticks = ax.get_xticks()
     assert np.allclose(ticks / 10.0, np.round(ticks / 10.0))
     with pytest.raises(TypeError, match="`tick_steps`"):
@@ -305,17 +307,17 @@ def test_plot_angle_window(runs):
     fig = plots.plot_angle(runs["fig5-7"], (0.0, 6.0))
     ax = fig.axes[0]
     assert tuple(ax.get_xlim()) == (0.0, 6.0)
-    assert ax.get_xlabel() == "Time, s" and "rad" in ax.get_ylabel()
-    assert [s.split()[0] for s in _legend(ax)] == ["Reference", "Response"]
+    assert ax.get_xlabel() == "time, s" and "rad" in ax.get_ylabel()
+    assert [s.split()[0] for s in _legend(ax)] == ["reference", "response"]
 
 
-@pytest.mark.parametrize("quantity, n_axes", [("force", 2), ("position", 2), ("wheel", 1)])
+@pytest.mark.parametrize("quantity, n_axes", [("force", 2), ("position", 2), ("wheel", 2)])
 def test_plot_stabilizing_terms(runs, quantity, n_axes):
     fig = plots.plot_stabilizing_terms(runs["fig2-4"], quantity)
     assert len(fig.axes) == n_axes
-    assert fig.axes[-1].get_xlabel() == "Time, s"
+    assert fig.axes[-1].get_xlabel() == "time, s"
     labels = sum((_legend(ax) for ax in fig.axes), [])
-    assert len(labels) == 3
+    assert len(labels) == (6 if quantity == "wheel" else 3)
     if quantity == "force":
         assert "U^{(1)}" in labels[0] and fig.axes[0].get_ylabel() == "force, N"
     with pytest.raises(ValueError, match="`quantity`"):
@@ -325,6 +327,9 @@ def test_plot_stabilizing_terms(runs, quantity, n_axes):
 def test_plot_stabilizing_terms_labels_without_velocity_feedback(runs):
     fig = plots.plot_stabilizing_terms(runs["fig8-10"])
     assert "U^{(1)}" not in _legend(fig.axes[0])[0]
+    wheel = plots.plot_stabilizing_terms(runs["fig5-7"], "wheel")
+    assert all("U^{(1)}" not in label for ax in wheel.axes for label in _legend(ax))
+    assert "U^{(1)}" in _legend(plots.plot_stabilizing_terms(runs["fig2-4"], "wheel").axes[1])[0]
 
 
 def test_plot_error_norms(runs):

@@ -3,9 +3,9 @@
 One module per part of the book: ``robot`` (the schematic), ``theory`` (model and proofs),
 ``results`` (the paper's figures 2-12), and for the studies beyond the paper ``atlas``
 (convergence atlas, angles), ``sweeps`` (conditions, energy) and ``robustness`` (mismatch,
-saturation).
+saturation); ``style`` holds the one figure style all of them use, applied on import.
 """
-from . import atlas, results, robot, robustness, sweeps, theory
+from . import atlas, results, robot, robustness, style, sweeps, theory
 
 __all__ = [name for module in (results, robot, theory, atlas, sweeps, robustness)
            for name in module.__all__]

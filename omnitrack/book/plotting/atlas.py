@@ -131,7 +131,7 @@ def plot_error_histories(runs: Mapping, *, equilibria: Mapping | None = None, se
     for ax, ylabel in ((ax_p, r"$\|(e_1, e_2)\|$, m"), (ax_a, r"$|e_3 - 2\pi k|$, rad")):
         ax.set_yscale("log")
         ax.axhline(settle_tol, color="black", linestyle="--", linewidth=0.8)
-        ax.set_xlabel("Time, sec")
+        ax.set_xlabel("time, s")
         ax.set_ylabel(ylabel)
         ax.grid(True, which="major", alpha=0.3)
     ax_a.legend(fontsize="small", loc="upper right")
@@ -210,7 +210,7 @@ def plot_angle_histories(runs: Mapping, *, figsize: tuple = (9.0, 3.6),
     ax_a.set_ylabel(r"$e_3 / 2\pi$, turns")
     ax_p.set_ylabel(r"$\|(e_1, e_2)\|$, m")
     for ax in (ax_a, ax_p):
-        ax.set_xlabel("Time, sec")
+        ax.set_xlabel("time, s")
         ax.grid(True, alpha=0.3)
     ax_a.legend(fontsize="small")
     return fig

@@ -14,6 +14,10 @@ from typing import Mapping
 
 from matplotlib.figure import Figure
 
+from . import style as _style
+
+_style.apply()
+
 __all__ = ["InlineFigure", "new_figure", "nonempty_mapping"]
 
 #: Resolution of the inline PNG.

@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 
 from .. import figure_runs as _figure_runs
 from ...controllers import UnboundedController
+from . import style as _style
 from .inline import new_figure as _new_figure
 
 __all__ = ["plot_path", "plot_angle", "plot_stabilizing_terms", "plot_error_norms", "paper_figure"]
@@ -67,7 +68,9 @@ def plot_path(result, *, title: str | None = None, figsize: tuple = (5.6, 5.0),
     figsize : tuple of 2 floats
         Width and height, inches.
     mark_start : bool
-        Mark the initial position :math:`(q_1(0), q_2(0))`.
+        Mark where the run starts (a circle) and ends (a square), and its position at round
+        times along the way (dots labelled with the time), so that overlapping loops can be told
+        apart.
     tick_steps : tuple of 2 floats, optional
         Tick spacing ``(x, y)``, m (e.g. the paper's, :data:`omnitrack.book.figure_runs.TICK_STEPS`);
         automatic by default.
@@ -75,7 +78,7 @@ def plot_path(result, *, title: str | None = None, figsize: tuple = (5.6, 5.0),
     Returns
     -------
     matplotlib.figure.Figure
-        One axes, equal scales, legend "Reference" / "Response" as in the paper.
+        One axes, equal scales, legend "reference" / "response" (and the marks).
 
     Examples
     --------
@@ -83,18 +86,18 @@ def plot_path(result, *, title: str | None = None, figsize: tuple = (5.6, 5.0),
     >>> run = figure_simulations(["fig2-4"], time_step=0.5)["fig2-4"]
     >>> fig = plot_path(run)
     >>> [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
-    ['Reference', 'Response', 'start q(0)']
+    ['reference', 'response', 'start', 'end']
     """
     result = _check_result(result)
     ref = result.reference.evaluate(result.t)[0]
     fig = _new_figure(figsize, title)
     ax = fig.add_subplot()
-    ax.plot(ref[:, 0], ref[:, 1], label="Reference", **_REFERENCE_STYLE)
-    ax.plot(result.q[:, 0], result.q[:, 1], label="Response", **_RESPONSE_STYLE)
+    ax.plot(ref[:, 0], ref[:, 1], label="reference", **_REFERENCE_STYLE)
+    ax.plot(result.q[:, 0], result.q[:, 1], label="response", **_RESPONSE_STYLE)
     if mark_start:
-        ax.plot(result.q[0, 0], result.q[0, 1], "o", color="tab:red", markersize=5, label="start q(0)")
-    ax.set_xlabel("x, m")
-    ax.set_ylabel("y, m")
+        _style.mark_path(ax, result.t, result.q[:, 0], result.q[:, 1], color=_RESPONSE_STYLE["color"])
+    ax.set_xlabel(_style.X)
+    ax.set_ylabel(_style.Y)
     ax.set_aspect("equal", adjustable="box")
     _set_tick_steps(ax, tick_steps)
     ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -134,11 +137,11 @@ def plot_angle(result, window: tuple | None = None, *, title: str | None = None,
     ref = result.reference.evaluate(t)[0][:, 2]
     fig = _new_figure(figsize, title)
     ax = fig.add_subplot()
-    ax.plot(t, ref, label=r"Reference $q_3^{(0)}(t)$", **_REFERENCE_STYLE)
-    ax.plot(t, result.q[mask, 2], label=r"Response $q_3(t)$", **_RESPONSE_STYLE)
+    ax.plot(t, ref, label=r"reference $q_3^{(0)}(t)$", **_REFERENCE_STYLE)
+    ax.plot(t, result.q[mask, 2], label=r"response $q_3(t)$", **_RESPONSE_STYLE)
     ax.set_xlim(t[0], t[-1])
-    ax.set_xlabel("Time, s")
-    ax.set_ylabel(r"$q_3$, rad")
+    ax.set_xlabel(_style.TIME)
+    ax.set_ylabel(_style.ANGLE)
     _set_tick_steps(ax, tick_steps)
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.legend(loc="upper left", fontsize="small")
@@ -151,6 +154,8 @@ def _term_labels(result, quantity):
         return [rf"$U^{{(2)}}_{j}$" for j in (1, 2, 3)]
     if quantity == "force":
         return [rf"$U^{{(1)}}_{j} + U^{{(2)}}_{j}$" for j in (1, 2, 3)]
+    if not velocity:  # no velocity term: the wheel inputs of the position terms alone
+        return [rf"$[P^{{-1}}U^{{(2)}}]_{j}$" for j in (1, 2, 3)]
     return [rf"$[P^{{-1}}(U^{{(1)}} + U^{{(2)}})]_{j}$" for j in (1, 2, 3)]
 
 
@@ -165,7 +170,8 @@ def plot_stabilizing_terms(result, quantity: str = "force", window: tuple | None
         What to draw (see :func:`omnitrack.book.figure_runs.stabilizing_series`): the generalized
         stabilizing forces :math:`U^{(1)} + U^{(2)}` (two panels: the forces along x and y in N,
         the torque in N·m), the position terms :math:`U^{(2)}` alone (same layout), or the wheel
-        inputs :math:`P^{-1}(U^{(1)} + U^{(2)})` (one panel, N).
+        inputs :math:`P^{-1}(U^{(1)} + U^{(2)})` (N; two panels: each input's range over about
+        one turn of the platform across the window, and the inputs themselves over its first 2 s).
     window : tuple of 2 floats, optional
         Time window, s; the whole run by default.
     title : str, optional
@@ -180,7 +186,7 @@ def plot_stabilizing_terms(result, quantity: str = "force", window: tuple | None
     >>> from omnitrack.book.figure_runs import figure_simulations
     >>> run = figure_simulations(["fig5-7"], time_step=0.5)["fig5-7"]
     >>> len(plot_stabilizing_terms(run).axes), len(plot_stabilizing_terms(run, "wheel").axes)
-    (2, 1)
+    (2, 2)
     """
     result = _check_result(result)
     values = _figure_runs.stabilizing_series(result, quantity)
@@ -188,12 +194,32 @@ def plot_stabilizing_terms(result, quantity: str = "force", window: tuple | None
     t, values = result.t[mask], values[mask]
     labels = _term_labels(result, quantity)
     if quantity == "wheel":
-        fig = _new_figure(figsize or (6.4, 3.4), title)
-        ax = fig.add_subplot()
+        # The wheel inputs oscillate with the platform's spin (10 rad/s on the paper's reference),
+        # so over a long run their curves fill a band: the top panel draws each one's envelope
+        # (its range over bins of about one turn), the bottom one the curves over a short window.
+        fig = _new_figure(figsize or (6.4, 5.0), title)
+        top, bottom = fig.subplots(2, 1, height_ratios=(3, 2))
+        edges = np.linspace(t[0], t[-1], max(2, min(400, int((t[-1] - t[0]) / 0.6) + 1)))
+        which = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, edges.size - 2)
+        centers = 0.5 * (edges[:-1] + edges[1:])
         for j in range(3):
-            ax.plot(t, values[:, j], color=_COMPONENT_COLORS[j], linewidth=1.1, label=labels[j])
-        ax.set_ylabel("wheel input, N")
-        axes = [ax]
+            low = np.array([values[which == k, j].min() if np.any(which == k) else np.nan for k in range(centers.size)])
+            high = np.array([values[which == k, j].max() if np.any(which == k) else np.nan for k in range(centers.size)])
+            top.fill_between(centers, low, high, color=_COMPONENT_COLORS[j], alpha=0.35, linewidth=0,
+                             label=labels[j] + " (range)")
+        zoom = t <= t[0] + min(2.0, t[-1] - t[0])
+        for j in range(3):
+            bottom.plot(t[zoom], values[zoom, j], color=_COMPONENT_COLORS[j], linewidth=1.1, label=labels[j])
+        top.set_ylabel(_style.WHEEL_INPUT)
+        bottom.set_ylabel(_style.WHEEL_INPUT)
+        bottom.set_xlabel(_style.TIME)
+        for ax in (top, bottom):
+            ax.legend(loc="upper right", fontsize="small")
+        top.set_xlim(t[0], t[-1])
+        bottom.set_xlim(t[0], t[zoom][-1])
+        top.set_title("range over each turn, whole run", fontsize="medium")
+        bottom.set_title(f"the first {t[zoom][-1] - t[0]:g} s", fontsize="medium")
+        return fig
     else:
         fig = _new_figure(figsize or (6.4, 4.6), title)
         top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
@@ -207,7 +233,7 @@ def plot_stabilizing_terms(result, quantity: str = "force", window: tuple | None
         ax.grid(True, linewidth=0.4, alpha=0.5)
         ax.legend(loc="upper right", fontsize="small")
         ax.set_xlim(t[0], t[-1])
-    axes[-1].set_xlabel("Time, s")
+    axes[-1].set_xlabel(_style.TIME)
     return fig
 
 
@@ -245,8 +271,8 @@ def plot_error_norms(results: Mapping[str, object], *, tolerances: Sequence[floa
         ax.semilogy(result.t, np.linalg.norm(result.e, axis=1), linewidth=1.2, label=str(label))
     for tol in tolerances:
         ax.axhline(float(tol), color="0.4", linestyle=":", linewidth=1.0)
-    ax.set_xlabel("Time, s")
-    ax.set_ylabel(r"$\|e(t)\|$")
+    ax.set_xlabel(_style.TIME)
+    ax.set_ylabel(_style.ERROR_NORM)
     ax.grid(True, which="both", linewidth=0.3, alpha=0.5)
     ax.legend(loc="upper right", fontsize="small")
     return fig

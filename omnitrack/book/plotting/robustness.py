@@ -220,7 +220,7 @@ def plot_feedforward_inputs(t, inputs, peak, *, figsize=(7.6, 3.8)) -> Figure:
     ax.plot([peak.time], [float(np.interp(peak.time, t, inputs[:, peak.wheel - 1]))], "o", color="black")
     ax.text(peak.time, peak.limit * 1.04, f"  peak {peak.limit:.2f} (wheel {peak.wheel})", fontsize=8,
             va="bottom")
-    ax.set(xlabel="time, s", ylabel="feedforward wheel input $U_j$ (units of (2.6))")
+    ax.set(xlabel="time, s", ylabel="feedforward wheel input $U_j$, N")
     ax.set_ylim(-1.2 * peak.limit, 1.25 * peak.limit)
     ax.legend(fontsize=8, ncol=3, loc="lower right")
     return fig
@@ -256,7 +256,7 @@ def plot_saturated_run(result, *, title: str | None = None, input_window: float 
     if math.isfinite(result.input_limit):
         for sign in (1, -1):
             axes[1].axhline(sign * result.input_limit, color="black", lw=0.8, ls="--")
-    axes[1].set(xlabel="time, s", ylabel="applied wheel input $U_j$")
+    axes[1].set(xlabel="time, s", ylabel="applied wheel input $U_j$, N")
     axes[1].legend(fontsize=8, ncol=3, loc="lower right")
     axes[1].set_ylim(top=1.3 * float(np.abs(U).max()))
     norm = np.linalg.norm(result.e, axis=1)
@@ -264,7 +264,7 @@ def plot_saturated_run(result, *, title: str | None = None, input_window: float 
                      label=r"$\|(e_1, e_2)\|$, m")
     axes[2].semilogy(result.t, np.abs(result.e[:, 2]), color="tab:red", lw=1.0, label=r"$|e_3|$, rad")
     axes[2].axhline(result.settle_tol, color="0.4", lw=0.8, ls=":")
-    axes[2].set(xlabel="time, s", ylabel="tracking error")
+    axes[2].set(xlabel="time, s", ylabel=r"$\|e\|$, m and rad")
     axes[2].set_ylim(max(1e-6, float(np.nanmin(norm[norm > 0])) / 2 if np.any(norm > 0) else 1e-6), None)
     axes[2].legend(fontsize=8)
     if title:

@@ -156,7 +156,7 @@ def isi_sweep_figure(sweeps: Mapping[str, object]) -> Figure:
             ax_isi.plot(s[at_one], df["ISI"].to_numpy()[at_one] / 1e7, "*", ms=12, mfc="none", color="black")
             ax_st.plot(s[at_one], df["stabilizing"].to_numpy()[at_one], "*", ms=12, mfc="none", color="black")
     ax_isi.set_xscale("log")
-    ax_isi.set_ylabel("ISI / 10^7 (dotted: feedforward part)")
+    ax_isi.set_ylabel(r"ISI, $10^7$ N$^2\cdot$s (dotted: feedforward part)")
     ax_st.set_ylabel("stabilizing ISI")
     ax_t.set_xscale("log")
     ax_t.set_ylabel("t_settle (1 cm), s")
@@ -213,7 +213,7 @@ def fair_comparison_figure(sweeps: Mapping[str, object], *, settle_targets: Sequ
             pad = 0.05 * (inside.max() - inside.min() + 1e-12)
             ax_p.set_ylim(inside.min() - pad, inside.max() + pad)
     for ax in (ax_t, ax_p):
-        ax.set_ylabel("ISI / 10^7")
+        ax.set_ylabel(r"ISI, $10^7$ N$^2\cdot$s")
     ax_t.legend(fontsize=7)
     ax_p.legend(fontsize=7)
     return fig

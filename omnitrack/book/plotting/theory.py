@@ -86,8 +86,8 @@ def plot_lyapunov(values, *, eps=None, labels: Sequence[str] | None = None,
                           + ("" if label is None else f", {label}"))
         _shade_increase(ax_v, vals, color)
         _shade_increase(ax_d, vals, color)
-    ax_v.set_xlabel("Time, sec")
-    ax_d.set_xlabel("Time, sec")
+    ax_v.set_xlabel("time, s")
+    ax_d.set_xlabel("time, s")
     ax_v.set_ylabel(r"$V / V(0)$" if normalize else r"$V$")
     ax_d.set_ylabel(r"$-\dot V / V(0)$" if normalize else r"$-\dot V$")
     if any(lab is not None for lab in labels):
@@ -128,7 +128,7 @@ def plot_rate_form_eigenvalue(t, largest, *, labels: Sequence[str] | None = None
     for row, label in zip(rows, labels):
         ax.plot(t, row, label=label)
     ax.axhline(0.0, color="black", lw=0.8)
-    ax.set_xlabel("Time, sec")
+    ax.set_xlabel("time, s")
     ax.set_ylabel(r"largest eigenvalue of $S$")
     ax.set_xlim(t[0], t[-1])
     ax.grid(True, alpha=0.3)
