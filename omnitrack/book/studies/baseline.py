@@ -1,6 +1,6 @@
 r"""The paper's four controllers against computed torque, the textbook baseline.
 
-Computed torque (:class:`omnitrack.ComputedTorqueController`) cancels the model (2.6), so that on
+Computed torque (:class:`omnitrack.controllers.ComputedTorqueController`) cancels the model (2.6), so that on
 the model every error component obeys :math:`\ddot e_j + K_{d,j}\dot e_j + K_{p,j} e_j = 0`.
 Here it is always critically damped and isotropic, :math:`K_p = k\,(1, 1, 1)`,
 :math:`K_d = 2\sqrt{k}\,(1, 1, 1)` (:func:`critically_damped`), which leaves one gain :math:`k`

@@ -5,7 +5,7 @@ sampling, the hold and the measurements cost, not a transient: for each controll
 level :func:`steady_errors` reports the largest error over the last part of the horizon and the
 ISI, and :func:`lowest_tracking_rate` finds by bisection (on the logarithm of the rate) the lowest
 rate at which the largest late error stays below a threshold. Built on
-:func:`omnitrack.simulate_sampled`.
+:func:`omnitrack.digital.simulate_sampled`.
 """
 from __future__ import annotations
 
