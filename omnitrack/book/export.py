@@ -30,7 +30,7 @@ TABLE_FILES = {"table1.csv": "table1", "table2.csv": "table2"}
 _PNG_DPI = 150
 
 #: Frames of each animation written by :func:`run` (the book's chapter uses as many).
-ANIMATION_FRAMES = 80
+ANIMATION_FRAMES = 72
 
 
 def animation_filename(key: str, animation_format: str = "html") -> str:
