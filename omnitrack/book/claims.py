@@ -1,8 +1,18 @@
-"""The paper's claims with the book's verdicts, computed, for the introduction's claim table.
+"""The paper's claims with the book's verdicts, computed: the one source of every verdict in the book.
 
 Each entry re-runs the decisive computation (a symbolic identity, a condition, a simulation, a
-table) and states the verdict — *holds*, *holds with a caveat* or *does not hold* — with its
-numbers, and where in the book the claim is examined in full. Nothing in the table is typed in.
+table) and states the verdict with its numbers, and where in the book the claim is examined in
+full. The introduction's table shows :func:`claim_table`; the claims chapter takes the verdicts of
+section 4's claims from :func:`section4_claims`; nothing in either is typed in. The verdicts:
+
+- *holds*: the computation confirms the claim as stated;
+- *holds with a caveat*: it confirms the claim, but not all of it (a weaker reading, a longer
+  horizon, a word such as "significantly" that the numbers do not bear out);
+- *does not hold*: the computation contradicts the claim;
+- *not reproduced*: the computation could not recreate what the claim rests on (a table whose
+  set-up the paper leaves garbled), which says nothing for or against it;
+- *inconclusive*: the evidence goes both ways within the uncertainty of what the paper left open.
+
 Imports sympy and pandas when called.
 """
 from __future__ import annotations
@@ -11,25 +21,34 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["Claim", "paper_claims", "ClaimTable", "claim_table"]
+__all__ = ["Claim", "VERDICTS", "paper_claims", "section4_claims", "ClaimTable", "claim_table"]
 
 HOLDS = "holds"
 CAVEAT = "holds with a caveat"
 FAILS = "does not hold"
+NOT_REPRODUCED = "not reproduced"
+INCONCLUSIVE = "inconclusive"
+#: The book's verdicts, in the order the tables count them.
+VERDICTS = (HOLDS, CAVEAT, FAILS, NOT_REPRODUCED, INCONCLUSIVE)
 
 
 @dataclasses.dataclass(frozen=True)
 class Claim:
-    """One claim of the paper, where the book checks it, the verdict and its evidence."""
+    """One claim of the paper, where the book checks it, the verdict and its evidence.
+
+    ``key`` names the claim for the chapters that quote its verdict (the label of the section
+    that examines it, e.g. ``"claim-energy"``).
+    """
 
     claim: str
     where: str
     verdict: str
     evidence: str
+    key: str = ""
 
     def __post_init__(self) -> None:
-        if self.verdict not in (HOLDS, CAVEAT, FAILS):
-            raise ValueError(f"`verdict` must be one of {HOLDS!r}, {CAVEAT!r}, {FAILS!r}, got {self.verdict!r}.")
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"`verdict` must be one of {', '.join(map(repr, VERDICTS))}, got {self.verdict!r}.")
 
 
 def _identity(lhs, rhs) -> bool:
@@ -56,7 +75,7 @@ def _model_claim() -> Claim:
                  ("A, B and P derived by Lagrange-d'Alembert equal omnitrack's exactly"
                   if same else "the derived A, B, P differ from omnitrack's")
                  + f"; m = {p.m:.6g} kg, Is = {p.Is:.6g} kg·m², h = {p.h:.6g} N·s/m. The displaced C0 is "
-                   "the platform's mass center (m0 d enters c, s and Is), not the whole robot's.")
+                   "the platform's mass center (m0 d enters c, s and Is), not the whole robot's.", key="model")
 
 
 def _proof_claim(kind: str) -> Claim:
@@ -72,7 +91,7 @@ def _proof_claim(kind: str) -> Claim:
         return Claim("Theorem 1: under (3.3) the controller (3.1)-(3.2) makes the reference globally "
                      "uniformly asymptotically stable.", "{prf:ref}`thm-1`", CAVEAT if closed else FAILS,
                      ("every step (3.5)-(3.12) is an exact identity" if closed else "(3.12) does not follow")
-                     + "; (3.3) must read h + μj > ε (strict) and (3.14) ≤ 0, not < 0.")
+                     + "; (3.3) must read h + μj > ε (strict) and (3.14) ≤ 0, not < 0.", key="theorem1")
     # the dampings that make (3.24) negative semidefinite, against those that satisfy (3.19)
     nsd = lyapunov.theorem2_damping_set()
     condition = sp.solveset(lyapunov.condition_expression(2) >= 0, lyapunov.SYMBOLS["h"], domain=sp.S.Reals)
@@ -85,7 +104,7 @@ def _proof_claim(kind: str) -> Claim:
                  ("(3.21) reduces exactly to (3.12) with μ = 0" if closed else "(3.21) does not reduce to (3.12)")
                  + (f", and (3.24) is negative semidefinite exactly for {where}, which is (3.19) read with ≥"
                     if exact else f", but (3.24) is negative semidefinite for {where}, not where (3.19) holds")
-                 + "; (3.23) holds as ≤ 0, not < 0, and the proof's 'rewrite (3.13)' means (3.22).")
+                 + "; (3.23) holds as ≤ 0, not < 0, and the proof's 'rewrite (3.13)' means (3.22).", key="theorem2")
 
 
 def _condition_claims() -> list:
@@ -97,11 +116,14 @@ def _condition_claims() -> list:
     return [
         Claim("The section-4 gains of the unbounded controller satisfy (3.3).", "{doc}`03_theorem1`",
               HOLDS if t1.holds else FAILS,
-              f"{t1.lhs:.4g} ≥ {t1.rhs:.4g} (ratio {t1.ratio:.3g}); it holds up to ε = {t1.eps_max:.4g}."),
-        Claim("Theorem 2 covers the paper's bounded-controller simulations (Figs 5-7, Tables 1-2, h = 9 N·s/m).",
+              f"{t1.lhs:.4g} ≥ {t1.rhs:.4g} (ratio {t1.ratio:.3g}); it holds up to ε = {t1.eps_max:.4g}.",
+              key="theorem1-gains"),
+        Claim("Where the damping forces are large enough (Theorem 2), the bounded controller is the one to "
+              "use; the paper's runs of it (Figs 5-7, Tables 1-2) show this.",
               "{doc}`04_theorem2`", HOLDS if t2.holds else FAILS,
-              f"(3.19) needs h > {t2.h_min:.4g} N·s/m; the paper uses h = {t2.lhs:.3g} (ratio {t2.ratio:.2f}). "
-              "The runs converge anyway, which the theorem does not explain."),
+              f"the runs use h = {t2.lhs:.3g} N·s/m, where (3.19) needs h > {t2.h_min:.4g} (ratio {t2.ratio:.2f}): "
+              "they converge far outside the theorem's condition, so they neither illustrate nor test it.",
+              key="theorem2-recommendation"),
     ]
 
 
@@ -117,17 +139,19 @@ def _tracking_claims() -> list:
     e_low = float(np.linalg.norm(low.e[0]))
     e_48 = float(np.linalg.norm(pd48.e[0]))
     horizon = 120.0  # the paper's horizon for Figs 8-12
+    # The claim is about the 120 s of the paper's figures: it holds if the error is still large
+    # then, whether or not a longer run converges (which the evidence reports).
     if e_low <= 0.01:
-        low_verdict, low_text = FAILS, f"‖e(120 s)‖ = {e_low:.3g}: it does track within 120 s."
+        low_verdict, low_text = FAILS, f"‖e(120 s)‖ = {e_low:.3g} m: it does track within 120 s."
     elif np.isfinite(low.t_settle):
-        low_verdict, low_text = CAVEAT, (f"‖e(120 s)‖ = {e_low:.3g}, but it keeps decaying: below 1 cm "
-                                         f"from {low.t_settle:.4g} s.")
+        low_verdict, low_text = HOLDS, (f"‖e(120 s)‖ = {e_low:.3g} m. It keeps decaying, though, and is below "
+                                        f"1 cm from {low.t_settle:.4g} s: slow, not failing.")
     else:
-        low_verdict, low_text = HOLDS, f"‖e(120 s)‖ = {e_low:.3g}, and not below 1 cm by {low.t_final:.4g} s."
+        low_verdict, low_text = HOLDS, f"‖e(120 s)‖ = {e_low:.3g} m, and not below 1 cm by {low.t_final:.4g} s."
     if pd48.t_settle <= horizon:
         pd48_verdict, pd48_text = HOLDS, f"below 1 cm from {pd48.t_settle:.4g} s."
     elif np.isfinite(pd48.t_settle):
-        pd48_verdict, pd48_text = CAVEAT, (f"‖e(120 s)‖ = {e_48:.3g}; below 1 cm only from {pd48.t_settle:.4g} s, "
+        pd48_verdict, pd48_text = CAVEAT, (f"‖e(120 s)‖ = {e_48:.3g} m; below 1 cm only from {pd48.t_settle:.4g} s, "
                                            "after the paper's horizon.")
     else:
         pd48_verdict, pd48_text = FAILS, f"‖e(120 s)‖ = {e_48:.3g}, and not below 1 cm by {pd48.t_final:.4g} s."
@@ -135,11 +159,11 @@ def _tracking_claims() -> list:
         Claim("Figs 2-7: both controllers track the ellipse (4.2) from far away.",
               "{doc}`05_unbounded`, {doc}`06_bounded`", HOLDS if settled else FAILS,
               f"‖e‖ stays below 1 cm from {fig24.t_settle:.4g} s (unbounded, T = 50 s) and from "
-              f"{fig57.t_settle:.4g} s (bounded, T = 120 s)."),
+              f"{fig57.t_settle:.4g} s (bounded, T = 120 s).", key="figures-track"),
         Claim("PD+ (4.7) with γ = (0.5, 0.5, 0.4) does not track within 120 s (Figs 8-10).",
-              "{ref}`claim-pdplus-low-gains`", low_verdict, low_text),
+              "{ref}`claim-pdplus-low-gains`", low_verdict, low_text, key="claim-pdplus-low-gains"),
         Claim("PD+ (4.7) with the gains (4.8) tracks (Figs 11-12).", "{ref}`claim-pdplus-48`",
-              pd48_verdict, pd48_text),
+              pd48_verdict, pd48_text, key="claim-pdplus-48"),
     ]
 
 
@@ -161,7 +185,8 @@ def _global_claim(n: int = 200, seed: int = 2020) -> Claim:
                  "large initial errors.", "{doc}`11_atlas`", CAVEAT if min(shares.values()) == 1.0 else FAILS,
                  f"from {n} sampled errors of 1 cm to 1 km, up to 50 m/s and ±10 turns, "
                  + " and ".join(f"{100 * v:.0f} % ({k})" for k, v in shares.items())
-                 + " settle below 1 cm; only the unbounded controller is covered by a theorem at h = 9.")
+                 + " settle below 1 cm; only the unbounded controller is covered by a theorem at h = 9.",
+                 key="global-tracking")
 
 
 def _table_claims() -> list:
@@ -187,22 +212,43 @@ def _table_claims() -> list:
     return [
         # agreement to 0.1 % holds, to 5 % holds with a caveat
         Claim("Table 1: ISI = 20682479 (bounded) and 20744258 (PD+ (4.8)).", "{ref}`tables-table1`",
-              HOLDS if deviation1 < 1e-3 else CAVEAT if deviation1 < 0.05 else FAILS,
+              HOLDS if deviation1 < 1e-3 else CAVEAT if deviation1 < 0.05 else NOT_REPRODUCED,
               f"ours {b.ours:.10g} and {p.ours:.10g} ({100 * b.relative_deviation:+.2f} %, "
-              f"{100 * p.relative_deviation:+.2f} %), converged to {digits} digits."),
+              f"{100 * p.relative_deviation:+.2f} %), converged to {digits} digits.", key="table1"),
         Claim("The bounded controller needs significantly less control energy than PD+ (4.8).",
               "{ref}`claim-energy`", CAVEAT if ours > 0 else FAILS,
-              f"less by {100 * ours:.3f} % (the paper: {100 * theirs:.2f} %); the feedforward is "
-              f"{100 * ff_share:.1f} % or more of both."),
+              f"the ordering holds, \"significantly\" does not: less by {100 * ours:.2f} % (the paper: "
+              f"{100 * theirs:.2f} %), and the shared feedforward is {100 * ff_share:.1f} % or more of both.",
+              key="claim-energy"),
         Claim("Table 2: the values of ISI, RMSE(e) and RMSE(e′) for the bounded and cylindrical controllers.",
-              "{ref}`ledger-table2`", FAILS if worst > 0.05 else CAVEAT,
-              f"under the best-supported reading the worst entry is off by {100 * worst:.1f} % "
-              "(the ledger compares the other readings)."),
-        Claim("The bounded controller beats (4.9)-(4.10) on ISI, RMSE(e) and RMSE(e′).", "{ref}`claim-cylindrical`",
-              HOLDS if all(wins.values()) else FAILS,
-              "lower " + ", ".join(k for k, v in wins.items() if v) + "; higher "
-              + (", ".join(k for k, v in wins.items() if not v) or "none") + " (under the book's reading of Table 2)."),
+              "{ref}`ledger-table2`", NOT_REPRODUCED if worst > 0.05 else CAVEAT if worst > 1e-3 else HOLDS,
+              f"its set-up is garbled; under the best-supported reading the worst entry is off by {100 * worst:.1f} % "
+              "(the ledger weighs the other readings).", key="table2"),
+        _cylindrical_claim(t2, wins, worst),
     ]
+
+
+def _cylindrical_claim(t2, wins, worst) -> Claim:
+    """The bounded controller against (4.9)-(4.10): decided only where the comparison is sharper than
+    the reading's own miss of the published values."""
+    def published(controller, quantity):
+        return float(t2.loc[(t2.controller == controller) & (t2.quantity == quantity), "paper"].iloc[0])
+
+    margins = {q: abs(published("bounded", q) / published("cylindrical", q) - 1) for q in wins}
+    against = [q for q, v in wins.items() if not v]
+    if not against:
+        verdict = HOLDS
+    elif all(margins[q] > worst for q in against):
+        verdict = FAILS
+    else:
+        verdict = INCONCLUSIVE
+    text = ("lower " + ", ".join(k for k, v in wins.items() if v) + "; higher "
+            + (", ".join(against) or "none") + " under the book's reading of Table 2")
+    if verdict == INCONCLUSIVE:
+        text += (f", but that reading misses the published values by up to {100 * worst:.0f} %, more than the "
+                 "paper's own margin on " + ", ".join(f"{q} ({100 * margins[q]:.1f} %)" for q in against))
+    return Claim("The bounded controller beats (4.9)-(4.10) on ISI, RMSE(e) and RMSE(e′).", "{ref}`claim-cylindrical`",
+                 verdict, text + ".", key="claim-cylindrical")
 
 
 def paper_claims() -> list:
@@ -210,6 +256,15 @@ def paper_claims() -> list:
     theorem1_gains, theorem2_coverage = _condition_claims()
     return [_model_claim(), _proof_claim("unbounded"), theorem1_gains, _proof_claim("bounded"),
             theorem2_coverage, *_tracking_claims(), _global_claim(), *_table_claims()]
+
+
+def section4_claims() -> dict:
+    """The four claims the claims chapter examines, by key (``claim-pdplus-low-gains``,
+    ``claim-pdplus-48``, ``claim-energy``, ``claim-cylindrical``): the same computations, hence the
+    same verdicts, as in :func:`paper_claims`."""
+    keys = ("claim-pdplus-low-gains", "claim-pdplus-48", "claim-energy", "claim-cylindrical")
+    found = {c.key: c for c in (*_tracking_claims(), *_table_claims()) if c.key in keys}
+    return {k: found[k] for k in keys}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -229,7 +284,7 @@ class ClaimTable:
 
     def counts(self) -> dict:
         """How many claims got each verdict."""
-        return {v: sum(c.verdict == v for c in self.claims) for v in (HOLDS, CAVEAT, FAILS)}
+        return {v: sum(c.verdict == v for c in self.claims) for v in VERDICTS}
 
 
 def claim_table() -> ClaimTable:

@@ -12,8 +12,9 @@ def table():
 def test_every_claim_has_a_verdict_a_place_and_evidence(table):
     assert len(table.claims) == 13
     for c in table.claims:
-        assert c.verdict in (claims.HOLDS, claims.CAVEAT, claims.FAILS)
-        assert c.where.startswith("{") and c.evidence
+        assert c.verdict in claims.VERDICTS
+        assert c.where.startswith("{") and c.evidence and c.key
+    assert len({c.key for c in table.claims}) == len(table.claims)
 
 
 def test_markdown_has_one_row_per_claim(table):
@@ -22,9 +23,9 @@ def test_markdown_has_one_row_per_claim(table):
     assert all(row.startswith("|") and row.endswith("|") for row in rows)
 
 
-def test_theorem2_does_not_cover_the_papers_runs(table):
+def test_the_papers_runs_do_not_show_theorem_2s_recommendation(table):
     """The verdict comes from (3.19): h = 9 is below the 64.1 it needs (omnitrack.conditions)."""
-    covered = [c for c in table.claims if c.claim.startswith("Theorem 2 covers")][0]
+    covered = {c.key: c for c in table.claims}["theorem2-recommendation"]
     assert covered.verdict == claims.FAILS and "64.1" in covered.evidence
 
 
@@ -45,7 +46,7 @@ def test_verdicts_follow_the_numbers(table):
     by_start = {c.claim.split(":")[0].split(" (")[0]: c for c in table.claims}
     assert by_start["Table 1"].verdict == claims.CAVEAT and "converged to 9 digits" in by_start["Table 1"].evidence
     low = [c for c in table.claims if "(0.5, 0.5, 0.4)" in c.claim][0]
-    assert low.verdict == claims.CAVEAT and "below 1 cm from 323" in low.evidence
+    assert low.verdict == claims.HOLDS and "below 1 cm from 323" in low.evidence
     gains48 = [c for c in table.claims if "gains (4.8) tracks" in c.claim][0]
     assert gains48.verdict == claims.CAVEAT and "only from 179" in gains48.evidence
     theorem2 = [c for c in table.claims if c.claim.startswith("Theorem 2:")][0]
@@ -60,3 +61,33 @@ def test_theorem2_claim_checks_the_damping_set(monkeypatch):
 
     monkeypatch.setattr(lyapunov, "theorem2_damping_set", lambda: sp.Interval(0, sp.oo))
     assert claims._proof_claim("bounded").verdict == claims.FAILS
+
+
+def test_section4_claims_are_the_tables_own(table):
+    """The claims chapter's four verdicts are those of the introduction's table, claim for claim."""
+    by_key = {c.key: c for c in table.claims}
+    for key, claim in claims.section4_claims().items():
+        assert claim == by_key[key]
+
+
+def test_garbled_table2_is_not_reproduced_and_the_comparison_inconclusive(table):
+    """Table 2's worst entry is off by more than 5 % under the best reading: not reproduced (its set-up
+    is garbled), not "does not hold"; and the RMSE(e') reversal is smaller than that miss, so the
+    comparison with the cylindrical controller is inconclusive."""
+    by_key = {c.key: c for c in table.claims}
+    assert by_key["table2"].verdict == claims.NOT_REPRODUCED
+    assert by_key["claim-cylindrical"].verdict == claims.INCONCLUSIVE
+    assert "RMSE(e') (1.2 %)" in by_key["claim-cylindrical"].evidence
+    assert by_key["claim-energy"].verdict == claims.CAVEAT and '"significantly" does not' in by_key["claim-energy"].evidence
+
+
+def test_cylindrical_rule_decides_each_way():
+    """Closed cases of the rule: all indices lower holds; a reversal sharper than the reading's miss
+    does not hold; one within it is inconclusive."""
+    import pandas as pd
+
+    t2 = pd.DataFrame([(c, q, p) for q in ("ISI", "RMSE(e)", "RMSE(e')") for c, p in (("bounded", 1.0), ("cylindrical", 1.1))],
+                      columns=["controller", "quantity", "paper"])
+    assert claims._cylindrical_claim(t2, {"ISI": True, "RMSE(e)": True, "RMSE(e')": True}, 0.5).verdict == claims.HOLDS
+    assert claims._cylindrical_claim(t2, {"ISI": True, "RMSE(e)": True, "RMSE(e')": False}, 0.05).verdict == claims.FAILS
+    assert claims._cylindrical_claim(t2, {"ISI": True, "RMSE(e)": True, "RMSE(e')": False}, 0.5).verdict == claims.INCONCLUSIVE
