@@ -25,6 +25,7 @@ parts:
       - file: book/14_energy
       - file: book/15_mismatch
       - file: book/16_saturation
+      - file: book/17_motion
       - file: book/18_baseline
       - file: book/19_units
       - file: book/20_digital

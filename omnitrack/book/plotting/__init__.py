@@ -3,7 +3,9 @@
 One module per part of the book: ``robot`` (the schematic), ``theory`` (model and proofs),
 ``results`` (the paper's figures 2-12), and for the studies beyond the paper ``atlas``
 (convergence atlas, angles), ``sweeps`` (conditions, energy) and ``robustness`` (mismatch,
-saturation); ``style`` holds the one figure style all of them use, applied on import.
+saturation); ``animation`` (the robot moving) and ``offline`` (animations that play with no
+network) are imported on their own; ``style`` holds the one figure style all of them use, applied
+on import.
 """
 from . import atlas, results, robot, robustness, style, sweeps, theory
 
