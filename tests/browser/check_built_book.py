@@ -9,7 +9,10 @@ chromedriver, and each page must have:
 - every figure and table its notebook promises (figure names from the cells' ``mystnb`` metadata,
   one HTML table per DataFrame output);
 - no error in the browser console;
-- every internal link and cross-reference resolving to an existing page and anchor.
+- every internal link and cross-reference resolving to an existing page and anchor;
+- nothing that reads as a test log: no output block that is a raw Python repr (a list, dict or
+  tuple, a dataclass or check-result repr, a "holds: ..." line), no table cell cut short with an
+  ellipsis, and no code block or output that scrolls sideways at the page's width.
 
 A screenshot of each page is saved under ``_build/screenshots/``.
 """
@@ -133,14 +136,22 @@ return (async () => {
   const imgs = Array.from(document.images);
   await Promise.all(imgs.map(i => i.complete ? null : new Promise(r => { i.onload = i.onerror = r; })));
   const broken = imgs.filter(i => !(i.naturalWidth > 0)).map(i => i.getAttribute('src'));
-  return {formulas: maths.length, untypeset, errors, raw, images: imgs.length, broken,
+  // outputs that read as a test log: text outputs of code cells that are Python reprs
+  const reprPattern = /^(\[|\{|\(|holds[:\s]|[A-Z][A-Za-z]+\([a-z_]+=)/;
+  const outputs = Array.from(main.querySelectorAll('.cell_output pre, .output pre'));
+  const reprs = outputs.map(o => o.textContent.trim()).filter(t => reprPattern.test(t)).map(t => t.slice(0, 80));
+  const cut = Array.from(main.querySelectorAll('table td, table th')).map(c => c.textContent.trim())
+    .filter(t => /(\u2026|\.\.\.)$/.test(t)).map(t => t.slice(0, 80));
+  const scrolling = Array.from(main.querySelectorAll('div.highlight pre, .cell_output pre'))
+    .filter(p => p.scrollWidth > p.clientWidth + 2).map(p => p.textContent.trim().slice(0, 80));
+  return {formulas: maths.length, untypeset, errors, raw, images: imgs.length, broken, reprs, cut, scrolling,
           ids: Array.from(document.querySelectorAll('[id]')).map(e => e.id),
-          tables: document.querySelectorAll('main table').length,
+          tables: document.querySelectorAll('main table').length, outputs: outputs.length,
           mathjax: !!(window.MathJax && MathJax.version)};
 })();
 """
 
-TOTALS = {"pages": 0, "formulas": 0, "images": 0, "figures": 0, "tables": 0, "links": 0}
+TOTALS = {"pages": 0, "formulas": 0, "images": 0, "figures": 0, "tables": 0, "links": 0, "outputs": 0}
 
 
 def test_pages_are_served_from_the_build():
@@ -171,6 +182,12 @@ def test_page(page, server, browser):
         problems.append(f"raw TeX in the text: {report['raw'][:3]}")
     if report["broken"]:
         problems.append(f"images not loaded: {report['broken'][:3]}")
+    if report["reprs"]:
+        problems.append(f"{len(report['reprs'])} output(s) that are raw Python reprs: {report['reprs'][:3]}")
+    if report["cut"]:
+        problems.append(f"{len(report['cut'])} table cell(s) cut short: {report['cut'][:3]}")
+    if report["scrolling"]:
+        problems.append(f"{len(report['scrolling'])} code block(s) scrolling sideways: {report['scrolling'][:3]}")
     figures, tables = promised(page)
     ids = set(report["ids"])
     missing = [f for f in figures if f not in ids]
@@ -202,6 +219,7 @@ def test_page(page, server, browser):
     TOTALS["figures"] += len(figures)
     TOTALS["tables"] += report["tables"]
     TOTALS["links"] += links
+    TOTALS["outputs"] += report["outputs"]
     assert not problems, f"{rel}: " + "; ".join(problems)
 
 
@@ -209,5 +227,6 @@ def test_summary(capsys):
     """Print what was checked (runs last in this module)."""
     with capsys.disabled():
         print("\nbrowser check: {pages} pages, {formulas} formulas, {images} images, {figures} promised "
-              "figures, {tables} tables, {links} internal links".format(**TOTALS))
+              "figures, {tables} tables, {links} internal links, {outputs} text outputs free of "
+              "reprs".format(**TOTALS))
     assert TOTALS["pages"] == len(built_pages())
