@@ -4,6 +4,7 @@ parts:
   - caption: The paper and the model
     chapters:
       - file: book/01_introduction
+      - file: book/results
       - file: book/02_model
   - caption: The proofs
     chapters:
