@@ -83,6 +83,7 @@ def plot_heatmaps(grids: Mapping, *, colorbar_label: str, xlabel: str = "initial
                              vmin=lo, vmax=hi, cmap=cmap, shading="flat")
         if log_x:
             ax.set_xscale("log")
+        ax.grid(False)  # the bins are the grid
         ax.set_title(label)
     for ax in axes[n:]:
         ax.set_visible(False)
