@@ -227,6 +227,6 @@ def test_summary(capsys):
     """Print what was checked (runs last in this module)."""
     with capsys.disabled():
         print("\nbrowser check: {pages} pages, {formulas} formulas, {images} images, {figures} promised "
-              "figures, {tables} tables, {links} internal links, {outputs} text outputs free of "
-              "reprs".format(**TOTALS))
+              "figures, {tables} tables, {links} internal links, {outputs} text outputs (none of them a "
+              "raw repr)".format(**TOTALS))
     assert TOTALS["pages"] == len(built_pages())
