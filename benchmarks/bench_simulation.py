@@ -9,7 +9,8 @@ Cases
 -----
 (a) single run, the Table 1 set-up: bounded controller (4.5), initial state (4.6), T = 120 s, at
     omnitrack's default tolerances. The baseline is the same closed loop written here from the
-    formulas of (2.6), (3.16)-(3.17) with numpy matrices and ``np.linalg.solve``, integrated by
+    formulas of (2.6), (3.16)-(3.17) with numpy matrices and ``np.linalg.solve`` (the right-hand
+    side of ``plain_solve_ivp.py``, beside this script), integrated by
     ``scipy.integrate.solve_ivp(method="DOP853")`` at the same tolerances, with the ISI as an
     extra state. Both ISI values must agree to 1e-6 relative (a correctness cross-check).
     Ratio = baseline time / omnitrack time (best of N each); target >= 4x.
@@ -74,53 +75,18 @@ CLI = ["-m", "omnitrack", "simulate", "--controller", "bounded", "--gamma", "32,
 
 
 # --------------------------------------------------------------------------- the baseline
-def baseline_rhs(params: omnitrack.RobotParameters, gamma):
-    """Right-hand side of the closed loop (2.6) + (3.16)-(3.17), written out with numpy matrices.
-
-    State ``y = (q, q', ISI)``; the reference is the ellipse (4.2),
-    ``q0(t) = (1 + 20 cos t, 2 + 30 sin t, pi/4 + 10 t)``.
-    """
-    m, m2, Is, m0d, alpha, h, a = (params.m, params.m2, params.Is, params.m0d, params.alpha,
-                                   params.h, params.a)
-    gamma = np.asarray(gamma, dtype=float)
-    theta = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
-    p_inverse_scale = np.array([2.0 / 3.0, 2.0 / 3.0, 1.0 / (3.0 * a * a)])
-
-    def A(q3):
-        s, c = m0d * np.sin(alpha + q3), m0d * np.cos(alpha + q3)
-        return np.array([[m, 0.0, -s], [0.0, m, c], [-s, c, Is]])
-
-    def B(q3, w):
-        s, c = m0d * np.sin(alpha + q3), m0d * np.cos(alpha + q3)
-        return np.array([[h, m2 * w, -c * w], [-m2 * w, h, -s * w], [0.0, 0.0, 2.0 * a * a * h]])
-
-    def P(q3):
-        th = q3 + theta
-        return np.array([np.sin(th), -np.cos(th), np.full(3, -a)])
-
-    def reference(t):
-        ct, st = math.cos(t), math.sin(t)
-        return (np.array([1.0 + 20.0 * ct, 2.0 + 30.0 * st, math.pi / 4.0 + 10.0 * t]),
-                np.array([-20.0 * st, 30.0 * ct, 10.0]),
-                np.array([-20.0 * ct, -30.0 * st, 0.0]))
-
-    def rhs(t, y):
-        q, dq = y[:3], y[3:6]
-        r, dr, ddr = reference(t)
-        Aq, Pq = A(q[2]), P(q[2])
-        U0 = Aq @ ddr + B(q[2], dr[2]) @ dr          # (3.2): actual angle, reference rate
-        U2 = -gamma * np.arctan(q - r)                # (3.17)
-        U = (Pq.T * p_inverse_scale) @ (U0 + U2)      # wheel inputs, U = P^-1 (U0 + U2)
-        ddq = np.linalg.solve(Aq, Pq @ U - B(q[2], dq[2]) @ dq)
-        return np.concatenate([dq, ddq, [U @ U]])
-
-    return rhs
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import plain_solve_ivp as plain  # noqa: E402 - the plain script beside this one is the baseline
 
 
 def run_baseline(params, rtol, atol):
+    """Table 1's run by ``benchmarks/plain_solve_ivp.py``'s right-hand side (numpy matrices and
+    ``np.linalg.solve``) in ``solve_ivp(method="DOP853")``; its typed-in parameters must be (4.1)."""
+    typed = [plain.M, plain.M2, plain.IS, plain.M0D, plain.ALPHA, plain.H, plain.A]
+    if not np.allclose(typed, params.kernel_vector(), rtol=1e-12, atol=0.0):
+        raise RuntimeError(f"plain_solve_ivp.py's parameters {typed} are not (4.1): {params.kernel_vector().tolist()}")
     y0 = np.concatenate([Q0, DQ0, [0.0]])
-    sol = solve_ivp(baseline_rhs(params, GAMMA), (0.0, T_SINGLE), y0, method="DOP853",
-                    rtol=rtol, atol=atol)
+    sol = solve_ivp(plain.rhs, (0.0, T_SINGLE), y0, method="DOP853", rtol=rtol, atol=atol)
     if sol.status != 0:
         raise RuntimeError(f"baseline integration failed: {sol.message}")
     return sol
