@@ -27,6 +27,9 @@ Cases
     ``(20 sin t, 10 sin 2t)`` with the heading turning at 2 rad/s, as a HarmonicReference, as a
     SampledReference (every 10 ms) and as a CallableReference (scipy's DOP853), T = 120 s.
     Target: the sampled figure-eight within 3x the ellipse's time.
+(f) growth, only with ``--growth``: the batch of (b) at 10^3, 10^4 and 10^5 runs (fresh seeded
+    initial conditions), time per run and the peak resident memory the call adds per run, each size
+    in a fresh process (so that one size's memory does not hide the next one's).
 (e) start-up, each in fresh processes (best of 3): the first ``simulate`` of a process beyond
     ``import numba`` and beyond its own integration, and what of that numba itself costs on its
     first use of any cached function (a one-line cached function's first call); and the whole
@@ -217,14 +220,53 @@ def whole_process(reps, python=sys.executable):
 
 
 # --------------------------------------------------------------------------- the cases
+GROWTH = textwrap.dedent("""
+    import resource, sys, time
+    sys.path.insert(0, sys.argv[2])
+    import omnitrack
+    from bench_simulation import batch_initial_conditions
+    n = int(sys.argv[1])
+    c = omnitrack.BoundedController((32.0, 32.0, 1.5))
+    q0s, dq0s = batch_initial_conditions(n, seed=7)
+    omnitrack.simulate(c, q0s[:2], dq0s[:2], 1.0, rtol=1e-8, atol=1e-8)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    start = time.perf_counter()
+    res = omnitrack.simulate(c, q0s, dq0s, 50.0, rtol=1e-8, atol=1e-8, on_failure="record")
+    elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(elapsed / n, (after - before) * 1024.0 / n, int(res.ok.sum()))
+""")
+
+
+def growth(sizes=(1_000, 10_000, 100_000)):
+    """Time (s) and added peak memory (bytes) per run of a batch of each size, fresh processes."""
+    rows = []
+    for n in sizes:
+        per_run, memory, ok = _python(GROWTH, str(n), str(HERE))
+        rows.append((n, per_run, memory, int(ok)))
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
                         help="smoke run: fewer repetitions, 200 batch trajectories")
+    parser.add_argument("--growth", action="store_true",
+                        help="only case (f): batches of 10^3, 10^4 and 10^5 runs (a few minutes)")
     parser.add_argument("--python", metavar="PATH", default=sys.executable,
                         help="the interpreter of the whole-process comparison (e), e.g. one of an "
                              "environment with omnitrack's core dependencies only")
     args = parser.parse_args(argv)
+    if args.growth:
+        print("(f) growth: the batch of (b) (T = 50 s, rtol = atol = 1e-8) in fresh processes")
+        print(f"{'runs':>8}  {'time per run':>12}  {'added peak memory per run':>26}  ok")
+        rows = growth()
+        for n, per_run, memory, ok in rows:
+            print(f"{n:>8}  {per_run * 1e3:9.3f} ms  {memory / 1024:23.2f} KiB  {ok}")
+        n, per_run, _, _ = rows[-1]
+        print(f"at {per_run * 1e3:.3f} ms per run, 10^6 runs would take about {per_run * 1e6 / 60:.0f} min "
+              f"on this machine ({_numba_threads()} threads)")
+        return 0
     reps_omni, reps_base, reps_batch = (3, 1, 1) if args.quick else (15, 3, 3)
     n_batch = 200 if args.quick else 1000
 
