@@ -21,8 +21,14 @@ from numba.extending import register_jitable
 from . import _kernels, _tableau
 from ._tableau import A, A_EXTRA, B, C, C_EXTRA, D, E3, E5, N_STAGES
 
+# The kernels the closed-loop right-hand side calls directly are inlined into it in numba's IR:
+# a call between compiled functions passes its tuples through memory and checks a status on
+# return, which made up about a third of an evaluation. Their own callees stay calls (inlining
+# those too would gain little and triple the compile time).
+_INLINED = (_kernels.reference_at, _kernels.harmonic_reference,
+            _kernels.closed_loop_derivative_sc, _kernels.stabilizing_forces_sc, _kernels.feedforward_sc)
 for _function in _kernels.KERNELS:
-    register_jitable(_function)
+    register_jitable(inline="always" if _function in _INLINED else "never")(_function)
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
@@ -40,8 +46,15 @@ N_STATS = 6
 @numba.njit(cache=True, error_model="numpy")
 def _rhs(t, y, loop, ref, kind, gains, out):
     r1, r2, r3 = _kernels.reference_at(t, ref)
-    d = _kernels.closed_loop_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
-                                        loop, kind, gains)
+    # The displaced mass terms of the controller's parameters, and of the plant's: one sine and
+    # one cosine for both when the two agree on m0 d and alpha (the same floats either way).
+    sm, cm = _kernels.displaced_mass_terms(y[2], loop[10], loop[11])
+    if loop[3] == loop[10] and loop[4] == loop[11]:
+        sp, cp = sm, cm
+    else:
+        sp, cp = _kernels.displaced_mass_terms(y[2], loop[3], loop[4])
+    d = _kernels.closed_loop_derivative_sc(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
+                                           loop, kind, gains, sm, cm, sp, cp)
     for i in range(_kernels.N_AUG):
         out[i] = d[i]
 
@@ -67,15 +80,6 @@ def _error_norm(K, h, scale):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _error_norm_of_e(y, t, ref):
-    r1, r2, r3 = _kernels.reference_at(t, ref)
-    e1 = y[0] - r1[0]
-    e2 = y[1] - r2[0]
-    e3 = y[2] - r3[0]
-    return np.sqrt(e1 * e1 + e2 * e2 + e3 * e3)
-
-
-@numba.njit(cache=True, error_model="numpy")
 def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, kind, gains,
                   settle_tol, max_steps, blowup, stats):
     """Integrate one trajectory from ``t0`` to ``tf``; fills ``y_eval`` and ``stats``."""
@@ -94,7 +98,9 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
     nrejected = 0
     status = OK
     t_settle = t0
-    if settle_tol > 0.0 and _error_norm_of_e(y, t, ref) < settle_tol:
+    # ||e(t)||: the square root of the derivative of the running integral of ||e||^2, which the
+    # right-hand side has just computed at (t, y) (the same floats as evaluating e afresh)
+    if settle_tol > 0.0 and np.sqrt(f[7]) < settle_tol:
         t_settle = -1.0  # never above the tolerance so far (the caller reports t0)
 
     n_eval = t_eval.size
@@ -237,7 +243,7 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
                 status = NONFINITE
             elif abs(y[i]) > blowup:
                 status = BLOWUP
-        if settle_tol > 0.0 and _error_norm_of_e(y, t, ref) >= settle_tol:
+        if settle_tol > 0.0 and np.sqrt(f[7]) >= settle_tol:  # f: the derivative at (t_new, y_new)
             t_settle = t
         if status == OK and nsteps >= max_steps and t < tf:
             status = MAX_STEPS
@@ -436,7 +442,7 @@ def _drop_cache_of_older_kernels() -> None:
     import pathlib
 
     digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes() for m in (_kernels, _tableau))).hexdigest()
-    dispatchers = [f for f in (_rhs, _error_norm, _error_norm_of_e, integrate_one, integrate_batch,
+    dispatchers = [f for f in (_rhs, _error_norm, integrate_one, integrate_batch,
                                _held_rhs, integrate_sampled)
                    if getattr(f, "_cache", None) is not None and f._cache.cache_path]
     if not dispatchers:

@@ -300,6 +300,14 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
     (3.1)/(3.16)/(4.7)/(4.9) or computed torque. Under a bound, ISI integrates the applied (saturated) inputs.
     Returns the eleven derivatives.
     """
+    sm, cm = displaced_mass_terms(q3, loop[10], loop[11])
+    sp, cp = displaced_mass_terms(q3, loop[3], loop[4])
+    return closed_loop_derivative_sc(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, gains, sm, cm, sp, cp)
+
+
+def closed_loop_derivative_sc(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, gains, sm, cm, sp, cp):
+    """:func:`closed_loop_derivative` with the displaced mass terms already computed: ``sm, cm`` of
+    the controller's parameters and ``sp, cp`` of the plant's (the same pair when they agree)."""
     e1 = q1 - r1[0]
     e2 = q2 - r2[0]
     e3 = q3 - r3[0]
@@ -310,10 +318,6 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
     model = loop[7:14]
     bound = loop[14]
     a = plant[6]
-    # The displaced mass terms, once for the controller's parameters and once for the plant's
-    # (every use of either pair below shares it).
-    sm, cm = displaced_mass_terms(q3, model[3], model[4])
-    sp, cp = displaced_mass_terms(q3, plant[3], plant[4])
     f01, f02, f03 = feedforward_sc(sm, cm, r1, r2, r3, model)
     u11, u12, u13, u21, u22, u23 = stabilizing_forces_sc(kind, sm, cm, dq1, dq2, dq3, r1, r2, r3,
                                                          e1, e2, e3, de1, de2, de3, gains, model)
@@ -383,5 +387,5 @@ KERNELS = (displaced_mass_terms, solve_mass_matrix_sc, solve_mass_matrix, mass_m
            gyro_damping_times_sc, gyro_damping_times, feedforward_sc, stabilizing_forces_sc,
            inverse_input, inverse_input_norm2, _harmonic_axis, harmonic_reference, quintic_segment,
            sampled_reference, reference_at, feedforward, third_cylindrical,
-           stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative,
+           stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative_sc, closed_loop_derivative,
            driven_derivative, builtin_inputs)

@@ -457,7 +457,7 @@ def test_compiled_cache_follows_the_kernels_source(monkeypatch):
 
     from omnitrack import _compiled, _kernels, _tableau
 
-    functions = (_compiled._rhs, _compiled._error_norm, _compiled._error_norm_of_e,
+    functions = (_compiled._rhs, _compiled._error_norm,
                  _compiled.integrate_one, _compiled.integrate_batch, _compiled._held_rhs,
                  _compiled.integrate_sampled)
     flushed = []
