@@ -139,11 +139,13 @@ class BuiltinController:
 
     def parts(self, t, q, dq, params: RobotParameters, reference) -> ControlParts:
         """Feedforward and stabilizing terms at times ``t`` and states ``q, dq`` (shape (..., 3))."""
+        return self._parts_on(np.asarray(q, dtype=float), np.asarray(dq, dtype=float), params,
+                              *reference.evaluate(t))
+
+    def _parts_on(self, q, dq, params: RobotParameters, q0, dq0, ddq0) -> ControlParts:
+        """:meth:`parts` with the reference ``q0, q0', q0''`` already evaluated at the times."""
         from .model import input_matrix_inverse
 
-        q = np.asarray(q, dtype=float)
-        dq = np.asarray(dq, dtype=float)
-        q0, dq0, ddq0 = reference.evaluate(t)
         U0 = _kernels.feedforward(q[..., 2], *_kernels.axis_triples(q0, dq0, ddq0), params.kernel_vector())
         e = q - q0
         de = dq - dq0

@@ -752,8 +752,9 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
 
     yk = y_eval[0]
     q, dq = yk[:, :3], yk[:, 3:6]
-    q_ref, dq_ref, _ = reference.evaluate(t_eval)
-    controls = controllers[0].parts(t_eval, q, dq, model_list[0], reference)
+    q_ref, dq_ref, ddq_ref = reference.evaluate(t_eval)
+    controls = (controllers[0].parts(t_eval, q, dq, model_list[0], reference) if law is not None
+                else controllers[0]._parts_on(q, dq, model_list[0], q_ref, dq_ref, ddq_ref))
     solver = SolverStats(backend=backend, rtol=rtol, atol=atol, nfev=int(stats[0, 2]),
                          nsteps=int(stats[0, 3]), nrejected=int(stats[0, 4]),
                          message="The solver successfully reached the end of the integration interval.")
