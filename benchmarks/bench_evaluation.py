@@ -13,10 +13,11 @@ the best of 5 such loops divided by their number of calls. Its floor is what the
 cannot avoid, timed the same way in a compiled loop over the same states:
 
 - the transcendental calls it needs: the sine and cosine of :math:`\\alpha + q_3` once (the
-  displaced mass terms of A and B, shared by the feedforward and the plant), a sine and a cosine
-  of each harmonic of the reference with a non-zero amplitude (two for the ellipse), and the
-  controller's own (three arctangents for the bounded controller, two and a sine for the
-  cylindrical one, none for the others);
+  displaced mass terms of A and B, shared by the feedforward and the plant), the sine and cosine
+  of :math:`\\omega t` once for every distinct frequency of the reference (one pair for the
+  ellipse (4.2), whose two axes share :math:`\\omega = 1`), and the controller's own (three
+  arctangents for the bounded controller, two and a sine for the cylindrical one, none for the
+  others);
 - the arithmetic: the multiply-adds of the fused formulas (feedforward, stabilizing terms,
   gyroscopic and damping terms, the closed-form mass-matrix solve, the five integrands), counted
   by hand below (``ARITHMETIC``) and timed as a chain of that many independent multiply-adds.
@@ -72,7 +73,6 @@ def floor_calls(states, times, controller_calls, multiply_adds, repeats):
             t = times[k]
             x = 0.5235987755982988 + y[2]
             acc += math.sin(x) + math.cos(x) + math.sin(t) + math.cos(t)
-            acc += math.sin(t - 1.5707963267948966) + math.cos(t - 1.5707963267948966)
             for j in range(controller_calls):
                 acc += math.atan(y[j] - acc * 1e-300)
             a0, a1, a2, a3 = y[0], y[1], y[3], y[4]
@@ -118,7 +118,7 @@ def main(argv=None) -> int:
         t_eval = best_time(evaluations, states, times, loop, ref, controller.kind, gains, repeats) / calls
         t_floor = best_time(floor_calls, states, times, TRANSCENDENTAL[name], ARITHMETIC[name], repeats) / calls
         print(f"{name:<16} {t_eval * 1e9:8.1f} ns {t_floor * 1e9:6.1f} ns {t_eval / t_floor:5.2f}x   "
-              f"{6 + TRANSCENDENTAL[name]} calls + {ARITHMETIC[name]} multiply-adds")
+              f"{4 + TRANSCENDENTAL[name]} calls + {ARITHMETIC[name]} multiply-adds")
     return 0
 
 

@@ -13,10 +13,10 @@ Cases
     side of ``plain_solve_ivp.py``, beside this script), integrated by
     ``scipy.integrate.solve_ivp(method="DOP853")`` at the same tolerances, with the ISI as an
     extra state. Both ISI values must agree to 1e-6 relative (a correctness cross-check).
-    Ratio = baseline time / omnitrack time (best of N each); target >= 4x.
+    Ratio = baseline time / omnitrack time (best of N each); targets: at most 8 ms, and >= 4x.
 (b) batch: 1,000 seeded random initial conditions, T = 50 s, rtol = atol = 1e-8, through one
     ``omnitrack.simulate`` call with q_initial of shape (1000, 3). Reported as ms per trajectory
-    (target <= 2 ms on a 2-core machine); the ratio is the per-trajectory time of a loop of
+    (target <= 0.6 ms on a 2-core machine); the ratio is the per-trajectory time of a loop of
     single ``simulate`` calls on the first 20 initial conditions over that of the batch.
 
 (c) laws, Table 1's set-up: the built-in bounded controller against the same law written by a
@@ -30,6 +30,9 @@ Cases
 (f) growth, only with ``--growth``: the batch of (b) at 10^3, 10^4 and 10^5 runs (fresh seeded
     initial conditions), time per run and the peak resident memory the call adds per run, each size
     in a fresh process (so that one size's memory does not hide the next one's).
+(g) the atlas chapter, only with ``--atlas``: ``book/11_atlas.ipynb`` (40,000 runs and their
+    re-runs) executed by ``jupyter nbconvert --execute`` in a fresh process, into a temporary
+    directory; target: at most 40 s.
 (e) start-up, each in fresh processes (best of 3): the first ``simulate`` of a process beyond
     ``import numba`` and beyond its own integration, and what of that numba itself costs on its
     first use of any cached function (a one-line cached function's first call); and the whole
@@ -66,7 +69,9 @@ T_SINGLE = 120.0
 T_BATCH = 50.0
 TOL_BATCH = 1e-8
 SINGLE_TARGET = 4.0                    # baseline / omnitrack >= 4
-BATCH_TARGET_MS = 2.0                  # ms per trajectory <= 2
+SINGLE_TARGET_MS = 8.0                 # and at most 8 ms, output grid included
+BATCH_TARGET_MS = 0.6                  # ms per trajectory <= 0.6
+ATLAS_TARGET_S = 40.0                  # the atlas chapter's execution
 N_LOOP = 20
 LAW_TARGET = 3.0                       # compiled user law / built-in <= 3
 REFERENCE_TARGET = 3.0                 # sampled figure-eight / ellipse <= 3
@@ -238,6 +243,17 @@ GROWTH = textwrap.dedent("""
 """)
 
 
+def atlas_chapter() -> float:
+    """Wall time (s) of executing the atlas chapter in a fresh process (kernel start included)."""
+    notebook = HERE.parent / "book" / "11_atlas.ipynb"
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "jupyter", "nbconvert", "--to", "notebook", "--execute",
+                        "--ExecutePreprocessor.timeout=1800", "--output-dir", out, str(notebook)],
+                       check=True, capture_output=True, cwd=notebook.parent)
+        return time.perf_counter() - start
+
+
 def growth(sizes=(1_000, 10_000, 100_000)):
     """Time (s) and added peak memory (bytes) per run of a batch of each size, fresh processes."""
     rows = []
@@ -253,10 +269,17 @@ def main(argv=None) -> int:
                         help="smoke run: fewer repetitions, 200 batch trajectories")
     parser.add_argument("--growth", action="store_true",
                         help="only case (f): batches of 10^3, 10^4 and 10^5 runs (a few minutes)")
+    parser.add_argument("--atlas", action="store_true",
+                        help="only case (g): execute the atlas chapter in a fresh process (about a minute)")
     parser.add_argument("--python", metavar="PATH", default=sys.executable,
                         help="the interpreter of the whole-process comparison (e), e.g. one of an "
                              "environment with omnitrack's core dependencies only")
     args = parser.parse_args(argv)
+    if args.atlas:
+        seconds = atlas_chapter()
+        print(f"(g) book/11_atlas.ipynb executed in {seconds:.1f} s (target <= {ATLAS_TARGET_S:g} s): "
+              + ("PASS" if seconds <= ATLAS_TARGET_S else "FAIL") + f"; numba threads {_numba_threads()}")
+        return 0
     if args.growth:
         print("(f) growth: the batch of (b) (T = 50 s, rtol = atol = 1e-8) in fresh processes")
         print(f"{'runs':>8}  {'time per run':>12}  {'added peak memory per run':>26}  ok")
@@ -353,7 +376,8 @@ def main(argv=None) -> int:
     # report
     rows = [
         ("(a) single, Table 1, T=120 s", f"{t_omni * 1e3:9.2f} ms", f"{ratio_single:8.1f}x",
-         f">= {SINGLE_TARGET:g}x (baseline/omnitrack)", ratio_single >= SINGLE_TARGET),
+         f"<= {SINGLE_TARGET_MS:g} ms, >= {SINGLE_TARGET:g}x (baseline/omnitrack)",
+         t_omni * 1e3 <= SINGLE_TARGET_MS and ratio_single >= SINGLE_TARGET),
         (f"(b) batch {n_batch}, T=50 s, tol 1e-8", f"{per_batch * 1e3:9.3f} ms/traj",
          f"{ratio_batch:8.1f}x", f"<= {BATCH_TARGET_MS:g} ms/traj", per_batch * 1e3 <= BATCH_TARGET_MS),
         ("(c) compiled user law / built-in", f"{t_law * 1e3:9.2f} ms", f"{ratio_law:8.2f}x",
