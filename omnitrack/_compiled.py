@@ -18,7 +18,8 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
-from . import _kernels, _tableau
+from . import _kernels, _stages, _tableau
+from ._stages import dense_coefficients, error_norm, extra_stage_state, solution, stage_state
 from ._tableau import A, A_EXTRA, B, C, C_EXTRA, D, E3, E5, N_STAGES
 
 # The kernels the closed-loop right-hand side calls directly are inlined into it in numba's IR:
@@ -29,6 +30,8 @@ _INLINED = (_kernels.reference_at, _kernels.harmonic_reference,
             _kernels.closed_loop_derivative_sc, _kernels.stabilizing_forces_sc, _kernels.feedforward_sc)
 for _function in _kernels.KERNELS:
     register_jitable(inline="always" if _function in _INLINED else "never")(_function)
+for _function in (stage_state, solution, error_norm, extra_stage_state, dense_coefficients):
+    register_jitable(_function)
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
@@ -57,26 +60,6 @@ def _rhs(t, y, loop, ref, kind, gains, out):
                                            loop, kind, gains, sm, cm, sp, cp)
     for i in range(_kernels.N_AUG):
         out[i] = d[i]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _error_norm(K, h, scale):
-    n = scale.size
-    err5 = 0.0
-    err3 = 0.0
-    for i in range(n):
-        s5 = 0.0
-        s3 = 0.0
-        for j in range(N_STAGES + 1):
-            s5 += K[j, i] * E5[j]
-            s3 += K[j, i] * E3[j]
-        s5 /= scale[i]
-        s3 /= scale[i]
-        err5 += s5 * s5
-        err3 += s3 * s3
-    if err5 == 0.0 and err3 == 0.0:
-        return 0.0
-    return abs(h) * err5 / np.sqrt((err5 + 0.01 * err3) * n)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -164,22 +147,14 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
             for i in range(n):
                 K[0, i] = f[i]
             for s in range(1, N_STAGES):
-                for i in range(n):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += A[s, j] * K[j, i]
-                    ytmp[i] = y[i] + h * acc
+                stage_state(s, y, h, K, ytmp)
                 _rhs(t + C[s] * h, ytmp, par, ref, kind, gains, K[s])
-            for i in range(n):
-                acc = 0.0
-                for j in range(N_STAGES):
-                    acc += B[j] * K[j, i]
-                y_new[i] = y[i] + h * acc
+            solution(y, h, K, y_new)
             _rhs(t_new, y_new, par, ref, kind, gains, K[N_STAGES])
             nfev += N_STAGES
             for i in range(n):
                 scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-            err = _error_norm(K, h, scale)
+            err = error_norm(K, h, scale)
             if err < 1.0:
                 if err == 0.0:
                     factor = MAX_FACTOR
@@ -203,23 +178,10 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
         if i_eval < n_eval and t_eval[i_eval] <= t_new:
             for s in range(3):
                 stage = N_STAGES + 1 + s
-                for i in range(n):
-                    acc = 0.0
-                    for j in range(stage):
-                        acc += A_EXTRA[s, j] * K[j, i]
-                    ytmp[i] = y[i] + h * acc
+                extra_stage_state(s, y, h, K, ytmp)
                 _rhs(t + C_EXTRA[s] * h, ytmp, par, ref, kind, gains, K[stage])
             nfev += 3
-            for i in range(n):
-                dy = y_new[i] - y[i]
-                F[0, i] = dy
-                F[1, i] = h * f[i] - dy
-                F[2, i] = 2.0 * dy - h * (K[N_STAGES, i] + f[i])
-                for p in range(4):
-                    acc = 0.0
-                    for j in range(N_STAGES + 4):
-                        acc += D[p, j] * K[j, i]
-                    F[3 + p, i] = h * acc
+            dense_coefficients(y, y_new, f, h, K, F)
             while i_eval < n_eval and t_eval[i_eval] <= t_new:
                 x = (t_eval[i_eval] - t) / h
                 for i in range(n):
@@ -430,19 +392,20 @@ def law_integrators(law):
 
 
 def _drop_cache_of_older_kernels() -> None:
-    """Forget the cached machine code when ``_kernels.py`` or ``_tableau.py`` has changed since it
-    was compiled.
+    """Forget the cached machine code when ``_kernels.py``, ``_stages.py`` or ``_tableau.py`` has
+    changed since it was compiled.
 
     numba's cache checks the time stamp of the file that defines each compiled function (this
     one), not of the files it calls into or takes constants from, so an edit of those alone would
-    otherwise keep running the old code. The hash of the two files is kept beside the cache; when
+    otherwise keep running the old code. The hash of the three files is kept beside the cache; when
     it differs, the caches of this module's functions are flushed and they compile afresh.
     """
     import hashlib
     import pathlib
 
-    digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes() for m in (_kernels, _tableau))).hexdigest()
-    dispatchers = [f for f in (_rhs, _error_norm, integrate_one, integrate_batch,
+    digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes()
+                                     for m in (_kernels, _stages, _tableau))).hexdigest()
+    dispatchers = [f for f in (_rhs, integrate_one, integrate_batch,
                                _held_rhs, integrate_sampled)
                    if getattr(f, "_cache", None) is not None and f._cache.cache_path]
     if not dispatchers:

@@ -46,3 +46,59 @@ A_EXTRA = np.array([
 ])
 
 C_EXTRA = np.array([0.1, 0.2, 0.7777777777777778])
+
+
+def stage_source() -> str:
+    """The text of ``_stages.py``: the sums of the step written out term by term.
+
+    Each sum ``sum_j w_j K[j, i]`` of the integrator (the stages' states, the 8th-order solution,
+    the two error estimates, the dense output's extra stages and coefficients) becomes one
+    expression with the nonzero weights as literals, in the order of the loop it replaces, so
+    it gives the same floats for finite stages (a left-out ``0 * K`` adds zero) without loading a
+    coefficient or counting through zeros. Regenerate with ``python -m omnitrack._tableau``;
+    ``tests/core/test_integrator_tableau.py`` checks that ``_stages.py`` is this text.
+    """
+    def total(weights, rows):
+        terms = [f"{float(w)!r} * K[{j}, i]" for j, w in zip(rows, weights) if w != 0.0]
+        return " + ".join(terms)
+
+    def stage_function(name, doc, table, first, offset):
+        lines = [f"def {name}(s, y, h, K, out):", f'    """{doc}"""', "    n = y.size"]
+        for row in range(first, table.shape[0]):
+            lines += [f"    {'if' if row == first else 'elif'} s == {row}:", "        for i in range(n):",
+                      f"            out[i] = y[i] + h * ({total(table[row, :row + offset], range(row + offset))})"]
+        return lines
+
+    lines = ['"""The sums of one Dormand-Prince 8(5,3) step, written out by ``_tableau.stage_source()``.',
+             "",
+             "Generated: do not edit (``python -m omnitrack._tableau`` writes it again). Each function",
+             "takes the stage derivatives ``K`` (rows: stages, columns: components) of the step of size ``h``",
+             'from ``y``; the weights are those of ``_tableau.py`` with the zeros left out.', '"""',
+             "import numpy as np", "", ""]
+    lines += stage_function("stage_state", "``out = y + h sum_j A[s, j] K[j]``, the state of stage ``s`` (1-11).",
+                            A, 1, 0)
+    lines += ["", "", "def solution(y, h, K, out):", '    """``out = y + h sum_j B[j] K[j]``, the 8th-order solution."""',
+              "    for i in range(y.size):", f"        out[i] = y[i] + h * ({total(B, range(N_STAGES))})",
+              "", "", "def error_norm(K, h, scale):",
+              '    """The norm scipy\'s DOP853 accepts a step by: the 5th-order error estimate, corrected by',
+              '    the 3rd-order one, in the components scaled by ``scale``."""',
+              "    n = scale.size", "    err5 = 0.0", "    err3 = 0.0", "    for i in range(n):",
+              f"        s5 = ({total(E5, range(N_STAGES + 1))}) / scale[i]",
+              f"        s3 = ({total(E3, range(N_STAGES + 1))}) / scale[i]",
+              "        err5 += s5 * s5", "        err3 += s3 * s3", "    if err5 == 0.0 and err3 == 0.0:",
+              "        return 0.0", "    return abs(h) * err5 / np.sqrt((err5 + 0.01 * err3) * n)", "", ""]
+    lines += stage_function("extra_stage_state",
+                            "``out = y + h sum_j A_EXTRA[s, j] K[j]``, the state of the dense output's extra "
+                            "stage ``s`` (0-2).", A_EXTRA, 0, N_STAGES + 1)
+    lines += ["", "", "def dense_coefficients(y, y_new, f, h, K, F):",
+              '    """The seven rows ``F`` of the step\'s 7th-order interpolant (as scipy\'s ``Dop853DenseOutput``)."""',
+              "    for i in range(y.size):", "        dy = y_new[i] - y[i]", "        F[0, i] = dy",
+              "        F[1, i] = h * f[i] - dy", f"        F[2, i] = 2.0 * dy - h * (K[{N_STAGES}, i] + f[i])"]
+    lines += [f"        F[{3 + p}, i] = h * ({total(D[p], range(N_STAGES + 4))})" for p in range(4)]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    import pathlib
+
+    pathlib.Path(__file__).with_name("_stages.py").write_text(stage_source())

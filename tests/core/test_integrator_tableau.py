@@ -58,3 +58,42 @@ def test_explicit_and_error_estimators_vanish_on_constants():
 def test_dense_output_stages_lie_inside_the_step():
     assert np.all((_compiled.C_EXTRA > 0) & (_compiled.C_EXTRA < 1))
     assert _compiled.C[0] == 0.0 and _compiled.C[-1] == 1.0 and np.all((_compiled.C >= 0) & (_compiled.C <= 1))
+
+
+def test_written_out_sums_are_the_tableaus():
+    """``_stages.py`` is what ``_tableau.stage_source()`` writes from the coefficients above."""
+    import pathlib
+
+    from omnitrack import _stages, _tableau
+
+    assert pathlib.Path(_stages.__file__).read_text() == _tableau.stage_source()
+
+
+def test_written_out_sums_equal_the_loops_over_the_tableau():
+    """Each written-out sum equals the loop over the full row of coefficients, zeros included."""
+    from omnitrack import _stages
+
+    rng = np.random.default_rng(8)
+    n, h = 11, 0.37
+    K = rng.normal(size=(_compiled.N_STAGES + 4, n))
+    y = rng.normal(size=n)
+    out = np.empty(n)
+    for s in range(1, _compiled.N_STAGES):
+        _stages.stage_state(s, y, h, K, out)
+        np.testing.assert_array_equal(out, y + h * sum(_compiled.A[s, j] * K[j] for j in range(s)))
+    _stages.solution(y, h, K, out)
+    np.testing.assert_array_equal(out, y + h * sum(_compiled.B[j] * K[j] for j in range(_compiled.N_STAGES)))
+    for s in range(3):
+        stage = _compiled.N_STAGES + 1 + s
+        _stages.extra_stage_state(s, y, h, K, out)
+        np.testing.assert_array_equal(out, y + h * sum(_compiled.A_EXTRA[s, j] * K[j] for j in range(stage)))
+    scale = 1e-6 + np.abs(y) * 1e-6
+    e5 = sum(_compiled.E5[j] * K[j] for j in range(_compiled.N_STAGES + 1)) / scale
+    e3 = sum(_compiled.E3[j] * K[j] for j in range(_compiled.N_STAGES + 1)) / scale
+    err5, err3 = float(np.sum(e5**2)), float(np.sum(e3**2))
+    assert math.isclose(_stages.error_norm(K, h, scale), h * err5 / math.sqrt((err5 + 0.01 * err3) * n), rel_tol=1e-14)
+    F = np.empty((7, n))
+    y_new = rng.normal(size=n)
+    _stages.dense_coefficients(y, y_new, K[0], h, K, F)
+    for p in range(4):
+        np.testing.assert_array_equal(F[3 + p], h * sum(_compiled.D[p, j] * K[j] for j in range(_compiled.N_STAGES + 4)))

@@ -455,16 +455,16 @@ def test_compiled_cache_follows_the_kernels_source(monkeypatch):
     import hashlib
     import pathlib
 
-    from omnitrack import _compiled, _kernels, _tableau
+    from omnitrack import _compiled, _kernels, _stages, _tableau
 
-    functions = (_compiled._rhs, _compiled._error_norm,
+    functions = (_compiled._rhs,
                  _compiled.integrate_one, _compiled.integrate_batch, _compiled._held_rhs,
                  _compiled.integrate_sampled)
     flushed = []
     for f in functions:
         monkeypatch.setattr(f._cache, "flush", lambda f=f: flushed.append(f))
     stamp = pathlib.Path(_compiled.integrate_one._cache.cache_path) / "omnitrack-kernels.sha256"
-    digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes() for m in (_kernels, _tableau))).hexdigest()
+    digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes() for m in (_kernels, _stages, _tableau))).hexdigest()
     stamp.write_text("stale")
     _compiled._drop_cache_of_older_kernels()
     assert stamp.read_text() == digest and len(flushed) == len(functions)
