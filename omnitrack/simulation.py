@@ -91,7 +91,8 @@ class SimulationResult:
 
     The indices (``isi``, ``rmse_e``, ``rmse_de``, ...) and the final values come from the
     integrated state at ``t_final``; the inputs ``controls`` are recomputed on the grid from the
-    controller, as python-control does.
+    controller, as python-control does, when first read (a run read only for its indices or
+    states does not pay for them).
 
     Attributes
     ----------
@@ -103,7 +104,8 @@ class SimulationResult:
     q, dq, e, de : ndarray, shape (n, 3)
         State, its rate, and the tracking errors ``q - q0(t)``, ``q' - q0'(t)``.
     controls : ControlParts
-        ``U0``, ``U1``, ``U2`` and the wheel inputs ``controls.U`` on the grid.
+        ``U0``, ``U1``, ``U2`` and the wheel inputs ``controls.U`` on the grid (computed on
+        first access, then kept).
     running : ndarray, shape (n, 5)
         Running integrals of ``||U||^2, ||e||^2, ||e'||^2, ||P^-1 U0||^2, ||P^-1 (U1+U2)||^2``.
     q_final, dq_final, e_final, de_final : ndarray, shape (3,)
@@ -122,7 +124,7 @@ class SimulationResult:
     dq: np.ndarray
     e: np.ndarray
     de: np.ndarray
-    controls: ControlParts
+    _controls: object = dataclasses.field(repr=False, compare=False)  # ControlParts, or how to compute them
     running: np.ndarray
     q_final: np.ndarray
     dq_final: np.ndarray
@@ -142,6 +144,15 @@ class SimulationResult:
     controller: object
     reference: object
     stats: SolverStats
+
+    @property
+    def controls(self) -> ControlParts:
+        """``U0``, ``U1``, ``U2`` and the wheel inputs on the grid, computed on first access."""
+        parts = self._controls
+        if not isinstance(parts, ControlParts):
+            parts = parts()
+            object.__setattr__(self, "_controls", parts)
+        return parts
 
     @property
     def U(self) -> np.ndarray:
@@ -753,12 +764,17 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     yk = y_eval[0]
     q, dq = yk[:, :3], yk[:, 3:6]
     q_ref, dq_ref, ddq_ref = reference.evaluate(t_eval)
-    controls = (controllers[0].parts(t_eval, q, dq, model_list[0], reference) if law is not None
-                else controllers[0]._parts_on(q, dq, model_list[0], q_ref, dq_ref, ddq_ref))
+    controller, model = controllers[0], model_list[0]
+    if law is not None:
+        def controls():
+            return controller.parts(t_eval, q, dq, model, reference)
+    else:
+        def controls():
+            return controller._parts_on(q, dq, model, q_ref, dq_ref, ddq_ref)
     solver = SolverStats(backend=backend, rtol=rtol, atol=atol, nfev=int(stats[0, 2]),
                          nsteps=int(stats[0, 3]), nrejected=int(stats[0, 4]),
                          message="The solver successfully reached the end of the integration interval.")
-    return SimulationResult(t=t_eval, q=q, dq=dq, e=q - q_ref, de=dq - dq_ref, controls=controls,
+    return SimulationResult(t=t_eval, q=q, dq=dq, e=q - q_ref, de=dq - dq_ref, _controls=controls,
                             running=yk[:, 6:], **{k: (v[0] if v.ndim == 2 else float(v[0])) for k, v in finals.items()},
                             t_settle=float(t_settle[0]), settle_tol=settle_tol, t_final=t_final,
                             params=param_list[0], controller_params=model_list[0],
