@@ -22,12 +22,13 @@ from . import _kernels, _stages, _tableau
 from ._stages import dense_coefficients, error_norm, extra_stage_state, solution, stage_state
 from ._tableau import A, A_EXTRA, B, C, C_EXTRA, D, E3, E5, N_STAGES
 
-# The kernels the closed-loop right-hand side calls directly are inlined into it in numba's IR:
-# a call between compiled functions passes its tuples through memory and checks a status on
-# return, which made up about a third of an evaluation. Their own callees stay calls (inlining
-# those too would gain little and triple the compile time).
+# The reference and the closed loop are inlined into the right-hand side in numba's IR: a call
+# between compiled functions passes its tuples through memory and checks a status on return,
+# which made up about a third of an evaluation. Their own callees stay calls: inlining the
+# feedforward too measured no faster, and inlining every kernel tripled the compile time (and
+# _harmonic_axis, inlined, trips numba's IR checks).
 _INLINED = (_kernels.reference_at, _kernels.harmonic_reference,
-            _kernels.closed_loop_derivative_sc, _kernels.stabilizing_forces_sc, _kernels.feedforward_sc)
+            _kernels.closed_loop_derivative_sc, _kernels.stabilizing_forces_sc)
 for _function in _kernels.KERNELS:
     register_jitable(inline="always" if _function in _INLINED else "never")(_function)
 for _function in (stage_state, solution, error_norm, extra_stage_state, dense_coefficients):
