@@ -40,9 +40,11 @@ Cases
     ``benchmarks/plain_solve_ivp.py``, the same run written with numpy and ``solve_ivp``
     (target: at least 2x faster, imports included).
 
-Times are ``time.perf_counter`` wall clock, best of N repetitions, numba compilation (or
-loading its cache) excluded and reported separately. The script always exits with status 0
-unless a cross-check fails.
+Times are ``time.perf_counter`` wall clock, best of N repetitions (25 single runs, 7 batches),
+numba compilation (or loading its cache) excluded and reported separately. On a shared machine
+whose timings drift within minutes, the best of many short repetitions is the one least disturbed;
+compare two versions by running this script for each in turn, several times. The script always
+exits with status 0 unless a cross-check fails.
 """
 from __future__ import annotations
 
@@ -290,7 +292,7 @@ def main(argv=None) -> int:
         print(f"at {per_run * 1e3:.3f} ms per run, 10^6 runs would take about {per_run * 1e6 / 60:.0f} min "
               f"on this machine ({_numba_threads()} threads)")
         return 0
-    reps_omni, reps_base, reps_batch = (3, 1, 1) if args.quick else (15, 3, 3)
+    reps_omni, reps_base, reps_batch = (3, 1, 1) if args.quick else (25, 3, 7)
     n_batch = 200 if args.quick else 1000
 
     params = omnitrack.RobotParameters.paper()
