@@ -103,9 +103,6 @@ class SimulationResult:
     t : ndarray, shape (n,)
     q, dq, e, de : ndarray, shape (n, 3)
         State, its rate, and the tracking errors ``q - q0(t)``, ``q' - q0'(t)``.
-    controls : ControlParts
-        ``U0``, ``U1``, ``U2`` and the wheel inputs ``controls.U`` on the grid (computed on
-        first access, then kept).
     running : ndarray, shape (n, 5)
         Running integrals of ``||U||^2, ||e||^2, ||e'||^2, ||P^-1 U0||^2, ||P^-1 (U1+U2)||^2``.
     q_final, dq_final, e_final, de_final : ndarray, shape (3,)
@@ -147,7 +144,8 @@ class SimulationResult:
 
     @property
     def controls(self) -> ControlParts:
-        """``U0``, ``U1``, ``U2`` and the wheel inputs on the grid, computed on first access."""
+        """``U0``, ``U1``, ``U2`` and the wheel inputs ``controls.U`` on the grid, a
+        :class:`~omnitrack.controllers.ControlParts` computed on first access and then kept."""
         parts = self._controls
         if not isinstance(parts, ControlParts):
             parts = parts()
