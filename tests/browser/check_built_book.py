@@ -137,11 +137,11 @@ return (async () => {
   await Promise.all(imgs.map(i => i.complete ? null : new Promise(r => { i.onload = i.onerror = r; })));
   const broken = imgs.filter(i => !(i.naturalWidth > 0)).map(i => i.getAttribute('src'));
   // outputs that read as a test log: text outputs of code cells that are Python reprs
-  const reprPattern = /^(\[|\{|\(|holds[:\s]|[A-Z][A-Za-z]+\([a-z_]+=)/;
+  const reprPattern = /^(\\[|\\{|\\(|holds[:\\s]|[A-Z][A-Za-z]+\\([a-z_]+=)/;
   const outputs = Array.from(main.querySelectorAll('.cell_output pre, .output pre'));
   const reprs = outputs.map(o => o.textContent.trim()).filter(t => reprPattern.test(t)).map(t => t.slice(0, 80));
   const cut = Array.from(main.querySelectorAll('table td, table th')).map(c => c.textContent.trim())
-    .filter(t => /(\u2026|\.\.\.)$/.test(t)).map(t => t.slice(0, 80));
+    .filter(t => /(\u2026|\\.\\.\\.)$/.test(t)).map(t => t.slice(0, 80));
   const scrolling = Array.from(main.querySelectorAll('div.highlight pre, .cell_output pre'))
     .filter(p => p.scrollWidth > p.clientWidth + 2).map(p => p.textContent.trim().slice(0, 80));
   return {formulas: maths.length, untypeset, errors, raw, images: imgs.length, broken, reprs, cut, scrolling,
