@@ -405,7 +405,14 @@ def comparison(start="table1", *, settle_bracket=(1e-3, 10.0), peak_bracket=(1e-
 
     Examples
     --------
-    >>> frame = comparison("table2")  # doctest: +SKIP
+    On Table 2's start, computed torque tuned to settle when the bounded controller does:
+
+    >>> frame = comparison("table2")
+    >>> frame["name"].tolist()
+    ['unbounded', 'bounded', 'pdplus', 'cylindrical', 'ct_settle', 'ct_peak']
+    >>> t = frame.set_index("name")["t_settle"]
+    >>> bool(abs(t["ct_settle"] - t["bounded"]) < 1.0)
+    True
     """
     s = _start(start)
     rows = []
