@@ -37,6 +37,7 @@ import numpy as np
 
 import omnitrack
 from omnitrack import _compiled, _kernels
+from omnitrack.book import paper
 
 N_STATES = 4096
 # Multiply-adds of one evaluation, by hand: errors 6, feedforward A q0'' + B q0' 22, stabilizing
@@ -44,11 +45,11 @@ N_STATES = 4096
 # integrands 4 x 6; the reference's ramps and harmonics 15.
 ARITHMETIC = {"unbounded": 115, "bounded": 106, "pdplus": 106, "cylindrical": 106, "computed_torque": 150}
 TRANSCENDENTAL = {"unbounded": 0, "bounded": 3, "pdplus": 0, "cylindrical": 3, "computed_torque": 0}
-CONTROLLERS = {
-    "unbounded": omnitrack.UnboundedController((25.0, 25.0, 20.0), (35.0, 35.0, 20.0)),
-    "bounded": omnitrack.BoundedController((32.0, 32.0, 1.5)),
-    "pdplus": omnitrack.PDPlusController((1.0, 1.0, 0.4)),
-    "cylindrical": omnitrack.CylindricalController((32.0, 32.0, 1.5)),
+CONTROLLERS = {  # the gains of section 4 (omnitrack.book.paper); computed torque critically damped
+    "unbounded": omnitrack.UnboundedController(paper.GAMMA_UNBOUNDED, paper.MU_UNBOUNDED),
+    "bounded": omnitrack.BoundedController(paper.GAMMA_BOUNDED),
+    "pdplus": omnitrack.PDPlusController(paper.GAMMA_PDPLUS),
+    "cylindrical": omnitrack.CylindricalController(paper.GAMMA_BOUNDED),
     "computed_torque": omnitrack.ComputedTorqueController((4.0, 4.0, 4.0), (4.0, 4.0, 4.0)),
 }
 

@@ -20,7 +20,7 @@ from numba.extending import register_jitable
 
 from . import _kernels, _stages, _tableau
 from ._stages import dense_coefficients, error_norm, extra_stage_state, solution, stage_state
-from ._tableau import A, A_EXTRA, B, C, C_EXTRA, D, E3, E5, N_STAGES
+from ._tableau import C, C_EXTRA, N_STAGES
 
 # The reference and the closed loop are inlined into the right-hand side in numba's IR: a call
 # between compiled functions passes its tuples through memory and checks a status on return,

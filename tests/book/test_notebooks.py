@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 BOOK = Path(__file__).resolve().parents[2] / "book"
-CHAPTERS = sorted(BOOK.glob("[0-9][0-9]_*.ipynb"))
+CHAPTERS = [BOOK / "index.ipynb", *sorted(BOOK.glob("[0-9][0-9]_*.ipynb"))]  # the landing page too
 HIDDEN_INPUT = {"remove-cell", "remove-input", "hide-input", "remove_cell"}
 HIDDEN_OUTPUT = {"remove-cell", "remove-output", "hide-output", "remove_cell"}
 LONGEST_LINE = 100

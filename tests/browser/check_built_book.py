@@ -159,6 +159,13 @@ def test_pages_are_served_from_the_build():
     assert len(pages) >= 3, pages
 
 
+# What the page script lists that must be empty, and how a problem names it.
+PAGE_FINDINGS = (("untypeset", "formula(s) left untypeset"), ("errors", "MathJax error(s)"),
+                 ("raw", "text(s) with raw TeX"), ("broken", "image(s) not loaded"),
+                 ("reprs", "output(s) that are raw Python reprs"), ("cut", "table cell(s) cut short"),
+                 ("scrolling", "code block(s) scrolling sideways"))
+
+
 @pytest.mark.parametrize("page", built_pages() if (HTML / "index.html").exists() else [],
                          ids=lambda p: str(p.relative_to(HTML)))
 def test_page(page, server, browser):
@@ -174,20 +181,7 @@ def test_page(page, server, browser):
     problems = []
     if report["formulas"] and not report["mathjax"]:
         problems.append("MathJax did not load")
-    if report["untypeset"]:
-        problems.append(f"formulas left untypeset: {report['untypeset'][:3]}")
-    if report["errors"]:
-        problems.append(f"MathJax errors: {report['errors'][:3]}")
-    if report["raw"]:
-        problems.append(f"raw TeX in the text: {report['raw'][:3]}")
-    if report["broken"]:
-        problems.append(f"images not loaded: {report['broken'][:3]}")
-    if report["reprs"]:
-        problems.append(f"{len(report['reprs'])} output(s) that are raw Python reprs: {report['reprs'][:3]}")
-    if report["cut"]:
-        problems.append(f"{len(report['cut'])} table cell(s) cut short: {report['cut'][:3]}")
-    if report["scrolling"]:
-        problems.append(f"{len(report['scrolling'])} code block(s) scrolling sideways: {report['scrolling'][:3]}")
+    problems += [f"{len(report[key])} {what}: {report[key][:3]}" for key, what in PAGE_FINDINGS if report[key]]
     figures, tables = promised(page)
     ids = set(report["ids"])
     missing = [f for f in figures if f not in ids]

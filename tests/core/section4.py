@@ -8,7 +8,8 @@ with (4.8) for Figs 11-12; Table 2 with its "initial deviations" read as the ini
 """
 import dataclasses
 
-from omnitrack import BoundedController, CylindricalController, PDPlusController, UnboundedController
+from omnitrack import (BoundedController, ComputedTorqueController, CylindricalController, PDPlusController,
+                       UnboundedController)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,3 +30,13 @@ SETUPS = {
 TABLE2_INITIAL = ((10.0, -10.0, -3.0), (5.0, -5.0, 3.0))
 TABLE2_CONTROLLERS = {"bounded": BoundedController((32.0, 32.0, 1.5)),
                       "cylindrical": CylindricalController((32.0, 32.0, 1.5), third="sin_half")}
+
+# One controller of each built-in kind with the gains of section 4 (computed torque, which the
+# paper does not have, critically damped at Kp = Kd = 4), for tests that go through every kind.
+CONTROLLERS = {
+    "unbounded": SETUPS["fig2-4"].controller,
+    "bounded": SETUPS["fig5-7"].controller,
+    "pdplus": SETUPS["fig11-12"].controller,
+    "cylindrical": CylindricalController((32.0, 32.0, 1.5)),
+    "computed_torque": ComputedTorqueController((4.0, 4.0, 4.0), (4.0, 4.0, 4.0)),
+}

@@ -14,6 +14,7 @@ import pytest
 
 import omnitrack
 from omnitrack import _compiled, _kernels, model
+from section4 import CONTROLLERS
 
 P = omnitrack.RobotParameters.paper()
 MIXED = omnitrack.HarmonicReference(  # axis 2 shares axis 1's first frequency, axis 3 the second one's
@@ -84,15 +85,6 @@ def closed_loop_by_matrices(t, q, dq, reference, plant, controller_params, contr
     B = model.gyro_damping_matrix(q[2], dq[2], plant)
     Pm = model.input_matrix(q[2], plant)
     return np.linalg.solve(A, Pm @ U - B @ dq), U
-
-
-CONTROLLERS = {
-    "unbounded": omnitrack.UnboundedController((25.0, 25.0, 20.0), (35.0, 35.0, 20.0)),
-    "bounded": omnitrack.BoundedController((32.0, 32.0, 1.5)),
-    "pdplus": omnitrack.PDPlusController((1.0, 1.0, 0.4)),
-    "cylindrical": omnitrack.CylindricalController((32.0, 32.0, 1.5)),
-    "computed_torque": omnitrack.ComputedTorqueController((4.0, 4.0, 4.0), (4.0, 4.0, 4.0)),
-}
 
 
 @pytest.mark.parametrize("mismatch", [None, {"alpha": 0.9}, {"d": 0.08}, {"d": 0.08, "alpha": 0.9}],
