@@ -43,8 +43,10 @@ OK, STEP_TOO_SMALL, NONFINITE, BLOWUP, MAX_STEPS = (_kernels.OK, _kernels.STEP_T
                                                    _kernels.BLOWUP, _kernels.MAX_STEPS)
 
 # Columns of the per-trajectory statistics array.
-STAT_STATUS, STAT_T_END, STAT_NFEV, STAT_NSTEPS, STAT_NREJECTED, STAT_T_SETTLE = range(6)
-N_STATS = 6
+STAT_STATUS, STAT_T_END, STAT_NFEV, STAT_NSTEPS, STAT_NREJECTED, STAT_T_SETTLE, STAT_T_SETTLE_MODULO = range(7)
+N_STATS = 7
+# Bisection steps that locate a settling crossing inside a step: the step's fraction to 2^-48.
+CROSSING_BISECTIONS = 48
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -64,9 +66,61 @@ def _rhs(t, y, loop, ref, kind, gains, out):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _error_norm2(t, q1, q2, q3, ref, period):
+    """``||e||^2`` at time ``t`` for the pose ``(q1, q2, q3)``; with ``period > 0`` the angle error
+    is first reduced to ``[-period/2, period/2)``."""
+    r1, r2, r3 = _kernels.reference_at(t, ref)
+    e1 = q1 - r1[0]
+    e2 = q2 - r2[0]
+    e3 = q3 - r3[0]
+    if period > 0.0:
+        e3 = e3 - period * np.floor(e3 / period + 0.5)
+    return e1 * e1 + e2 * e2 + e3 * e3
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _dense_pose(x, y, F):
+    """The pose at the fraction ``x`` of a step, from its dense-output coefficients ``F``."""
+    q = np.empty(3)
+    for i in range(3):
+        acc = 0.0
+        for p in range(7):
+            acc += F[6 - p, i]
+            if p % 2 == 0:
+                acc *= x
+            else:
+                acc *= 1.0 - x
+        q[i] = y[i] + acc
+    return q[0], q[1], q[2]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _settling_crossing(t, h, y, F, ref, period, tol2):
+    """The time in ``(t, t + h]`` at which ``||e||^2`` falls to ``tol2`` on the step's dense output,
+    by bisection: the error is at or above the tolerance at ``t`` and below it at ``t + h``."""
+    lo = 0.0
+    hi = 1.0
+    for _ in range(CROSSING_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        q1, q2, q3 = _dense_pose(mid, y, F)
+        if _error_norm2(t + mid * h, q1, q2, q3, ref, period) >= tol2:
+            lo = mid
+        else:
+            hi = mid
+    return t + hi * h
+
+
+@numba.njit(cache=True, error_model="numpy")
 def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, kind, gains,
-                  settle_tol, max_steps, blowup, stats):
-    """Integrate one trajectory from ``t0`` to ``tf``; fills ``y_eval`` and ``stats``."""
+                  settle_tol, settle_period, max_steps, blowup, stats):
+    """Integrate one trajectory from ``t0`` to ``tf``; fills ``y_eval`` and ``stats``.
+
+    Settling (``settle_tol > 0``): after each step, ``||e||`` at its end is compared with the
+    tolerance. When it is below and was not at the step's start, the crossing is located on the
+    step's dense output (:func:`_settling_crossing`); ``t_settle`` is the last such crossing, or
+    the end time while the error is above. With ``settle_period > 0`` the same is done for the
+    error whose angle is reduced modulo ``settle_period`` (``t_settle_modulo``).
+    """
     n = y0.size
     K = np.empty((N_STAGES + 4, n))
     y = y0.copy()
@@ -81,11 +135,14 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
     nsteps = 0
     nrejected = 0
     status = OK
-    t_settle = t0
     # ||e(t)||: the square root of the derivative of the running integral of ||e||^2, which the
     # right-hand side has just computed at (t, y) (the same floats as evaluating e afresh)
-    if settle_tol > 0.0 and np.sqrt(f[7]) < settle_tol:
-        t_settle = -1.0  # never above the tolerance so far (the caller reports t0)
+    tol2 = settle_tol * settle_tol
+    above = settle_tol > 0.0 and np.sqrt(f[7]) >= settle_tol
+    t_settle = t0 if above else -1.0  # -1: never above the tolerance so far (the caller reports t0)
+    modulo = settle_tol > 0.0 and settle_period > 0.0
+    above_m = modulo and _error_norm2(t, y[0], y[1], y[2], ref, settle_period) >= tol2
+    t_settle_m = t0 if above_m else -1.0
 
     n_eval = t_eval.size
     i_eval = 0
@@ -175,26 +232,47 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
         if status != OK:
             break
 
-        # Dense output for the requested times inside (t, t_new].
-        if i_eval < n_eval and t_eval[i_eval] <= t_new:
+        # Settling: is ||e|| at or above the tolerance at t_new (plain, and modulo the period)?
+        if settle_tol > 0.0:
+            above_new = np.sqrt(K[N_STAGES, 7]) >= settle_tol  # the derivative at (t_new, y_new)
+            above_m_new = modulo and _error_norm2(t_new, y_new[0], y_new[1], y_new[2], ref,
+                                                  settle_period) >= tol2
+        else:
+            above_new = False
+            above_m_new = False
+        crossing = (above and not above_new) or (above_m and not above_m_new)
+
+        # Dense output for the requested times inside (t, t_new], and for a settling crossing.
+        if crossing or (i_eval < n_eval and t_eval[i_eval] <= t_new):
             for s in range(3):
                 stage = N_STAGES + 1 + s
                 extra_stage_state(s, y, h, K, ytmp)
                 _rhs(t + C_EXTRA[s] * h, ytmp, par, ref, kind, gains, K[stage])
             nfev += 3
             dense_coefficients(y, y_new, f, h, K, F)
-            while i_eval < n_eval and t_eval[i_eval] <= t_new:
-                x = (t_eval[i_eval] - t) / h
-                for i in range(n):
-                    acc = 0.0
-                    for p in range(7):
-                        acc += F[6 - p, i]
-                        if p % 2 == 0:
-                            acc *= x
-                        else:
-                            acc *= 1.0 - x
-                    y_eval[i_eval, i] = y[i] + acc
-                i_eval += 1
+        if crossing:
+            if above and not above_new:
+                t_settle = _settling_crossing(t, h, y, F, ref, 0.0, tol2)
+            if above_m and not above_m_new:
+                t_settle_m = _settling_crossing(t, h, y, F, ref, settle_period, tol2)
+        if above_new:
+            t_settle = t_new
+        if above_m_new:
+            t_settle_m = t_new
+        above = above_new
+        above_m = above_m_new
+        while i_eval < n_eval and t_eval[i_eval] <= t_new:
+            x = (t_eval[i_eval] - t) / h
+            for i in range(n):
+                acc = 0.0
+                for p in range(7):
+                    acc += F[6 - p, i]
+                    if p % 2 == 0:
+                        acc *= x
+                    else:
+                        acc *= 1.0 - x
+                y_eval[i_eval, i] = y[i] + acc
+            i_eval += 1
 
         t = t_new
         for i in range(n):
@@ -206,8 +284,6 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
                 status = NONFINITE
             elif abs(y[i]) > blowup:
                 status = BLOWUP
-        if settle_tol > 0.0 and np.sqrt(f[7]) >= settle_tol:  # f: the derivative at (t_new, y_new)
-            t_settle = t
         if status == OK and nsteps >= max_steps and t < tf:
             status = MAX_STEPS
 
@@ -217,17 +293,18 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
     stats[STAT_NSTEPS] = nsteps
     stats[STAT_NREJECTED] = nrejected
     stats[STAT_T_SETTLE] = t_settle
+    stats[STAT_T_SETTLE_MODULO] = t_settle_m
     for i in range(n):
         y0[i] = y[i]
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def integrate_batch(Y, t0, tf, rtol, atol, max_step, t_eval, Y_eval, PAR, ref, kind, GAINS,
-                    settle_tol, max_steps, blowup, STATS):
+                    settle_tol, settle_period, max_steps, blowup, STATS):
     """Integrate every row of ``Y`` (overwritten with the final states), in parallel."""
     for k in numba.prange(Y.shape[0]):
         integrate_one(Y[k], t0, tf, rtol, atol, max_step, t_eval, Y_eval[k], PAR[k], ref, kind,
-                      GAINS[k], settle_tol, max_steps, blowup, STATS[k])
+                      GAINS[k], settle_tol, settle_period, max_steps, blowup, STATS[k])
 
 
 # --------------------------------------------------------------------------- sampled-data control

@@ -112,8 +112,14 @@ class SimulationResult:
         ISI of the feedforward inputs alone and of the stabilizing inputs alone (the ISI of
         their sum is not the sum of these: a cross term remains).
     t_settle : float
-        Time after which ``||e||`` stays below ``settle_tol`` (judged at the integrator's step
-        points; ``inf`` if it is above at ``t_final``).
+        Time after which ``||e||`` stays below ``settle_tol``: the last time it falls below,
+        located on the step's dense output (``0`` if it never was above, ``inf`` if it is above at
+        ``t_final``). ``||e||`` is compared with the tolerance at the integrator's steps, so an
+        excursion above it between two steps goes unseen.
+    t_settle_modulo : float or None
+        With ``settle_period``: the same for the error whose angle is reduced to
+        ``[-P/2, P/2)`` modulo ``P = settle_period``, the settling onto the nearest
+        ``e = (0, 0, kP)``. ``None`` without it.
     """
 
     t: np.ndarray
@@ -134,6 +140,8 @@ class SimulationResult:
     isi_stabilizing: float
     t_settle: float
     settle_tol: float
+    t_settle_modulo: float | None
+    settle_period: float | None
     t_final: float
     params: RobotParameters
     controller_params: RobotParameters
@@ -208,6 +216,7 @@ class BatchResult:
     Every array has the batch as its first axis. A run that failed (``status != 0``, see
     ``messages``) has NaN in its indices and final values; ``ok`` masks the runs that reached
     ``t_final``. ``y`` holds the augmented states on the grid ``t`` when one was requested.
+    ``t_settle`` and ``t_settle_modulo`` are those of :class:`SimulationResult`, one per run.
     """
 
     q_initial: np.ndarray
@@ -223,6 +232,8 @@ class BatchResult:
     isi_stabilizing: np.ndarray
     t_settle: np.ndarray
     settle_tol: float
+    t_settle_modulo: np.ndarray | None
+    settle_period: float | None
     status: np.ndarray
     t_end: np.ndarray
     nfev: np.ndarray
@@ -264,7 +275,7 @@ class BatchResult:
 
         Columns: the initial state ``q1_initial, q2_initial, q3_initial, dq1_initial, ...``; the
         indices ``isi, rmse_e, rmse_de, isi_feedforward, isi_stabilizing``; ``t_settle`` (s,
-        ``inf`` if not settled); ``status`` (0 for a run that reached ``t_final``) and ``message``
+        ``inf`` if not settled; with ``settle_period`` also ``t_settle_modulo``); ``status`` (0 for a run that reached ``t_final``) and ``message``
         (``"ok"`` or what failed and when). A failed run has NaN indices.
 
         Examples
@@ -283,6 +294,8 @@ class BatchResult:
             columns.update({f"{name}{j + 1}_initial": values[:, j] for j in range(3)})
         for name in ("isi", "rmse_e", "rmse_de", "isi_feedforward", "isi_stabilizing", "t_settle", "status"):
             columns[name] = getattr(self, name)
+        if self.t_settle_modulo is not None:
+            columns["t_settle_modulo"] = self.t_settle_modulo
         columns["message"] = self.messages
         return pd.DataFrame(columns)
 
@@ -377,17 +390,18 @@ def _check_controllers(controller, n):
 
 # --------------------------------------------------------------------------- integration
 def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, atol, max_step,
-               settle_tol, max_steps, blowup, progress=False, law=None):
+               settle_tol, settle_period, max_steps, blowup, progress=False, law=None):
     """Integrate N augmented states; the one place that calls an integrator.
 
     ``law`` is a :class:`~omnitrack.controllers.ControlLaw` (with ``kind`` LAW), else None.
     Returns the final states (N, 11), states on ``t_eval`` (N, n_eval, 11), the statistics
-    (N, 6: status, t_end, nfev, nsteps, nrejected, t_settle) and the backend name.
+    (N, 7: status, t_end, nfev, nsteps, nrejected, t_settle, t_settle_modulo) and the backend name.
+    ``settle_period`` is 0 for no modulo settling.
     """
     n = y0.shape[0]
     y = np.ascontiguousarray(y0, dtype=float).copy()
     y_eval = np.full((n, t_eval.size, _kernels.N_AUG), np.nan)  # NaN past a failure
-    stats = np.zeros((n, 6))
+    stats = np.zeros((n, 7))
     if ref_vec is not None and (law is None or law.compiled):
         from . import _compiled
         if law is None:
@@ -398,7 +412,7 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
             if np.max(np.abs(y[0, :6])) <= blowup:
                 y_row = y[0].copy()
                 integrate_one(y_row, 0.0, t_final, rtol, atol, max_step, t_eval, y_eval[0], par[0], ref_vec,
-                              kind, gains[0], settle_tol, max_steps, blowup, stats[0])
+                              kind, gains[0], settle_tol, settle_period, max_steps, blowup, stats[0])
                 y[0] = y_row
             else:
                 stats[0, 0] = _BLOWUP
@@ -413,8 +427,8 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
             part = slice(start, start + chunk) if go.size == n else go[start:start + chunk]
             y_part, e_part, s_part = y[part], y_eval[part], stats[part]
             integrate_batch(y_part, 0.0, t_final, rtol, atol, max_step, t_eval, e_part,
-                                      par[part], ref_vec, kind, gains[part], settle_tol, max_steps,
-                                      blowup, s_part)
+                                      par[part], ref_vec, kind, gains[part], settle_tol, settle_period,
+                                      max_steps, blowup, s_part)
             y[part], y_eval[part], stats[part] = y_part, e_part, s_part
             if progress:
                 done = min(start + chunk, go.size)
@@ -422,11 +436,11 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
                       end="" if done < go.size else "\n", file=sys.stderr, flush=True)
         return y, y_eval, stats, "compiled DOP853"
     return _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                            settle_tol, max_steps, blowup, y_eval, stats, law)
+                            settle_tol, settle_period, max_steps, blowup, y_eval, stats, law)
 
 
 def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                     settle_tol, max_steps, blowup, y_eval, stats, law=None):
+                     settle_tol, settle_period, max_steps, blowup, y_eval, stats, law=None):
     """scipy's DOP853 for a :class:`CallableReference` or a Python law, stepped here so that ``max_steps`` holds and
     a failing run does not stop the others.
 
@@ -445,7 +459,12 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
                          "`third` reading.")
     n = y.shape[0]
     tally = dict(status=np.full(n, _OK), t_end=np.zeros(n), nfev=np.zeros(n), nsteps=np.zeros(n),
-               t_settle=np.full(n, -1.0))
+                 t_settle=np.full(n, -1.0), t_settle_modulo=np.full(n, -1.0))
+    # Settling as in the compiled integrator: which runs are at or above the tolerance now, and
+    # when they last fell below it
+    tally["above"], tally["above_modulo"] = _settle_flags(0.0, y[:, :3], reference, settle_tol, settle_period)
+    tally["t_settle"][tally["above"]] = 0.0
+    tally["t_settle_modulo"][tally["above_modulo"]] = 0.0
     if t_eval.size and t_eval[0] == 0.0:
         y_eval[:, 0, :] = y
     tally["status"][np.max(np.abs(y[:, :6]), axis=1) > blowup] = _BLOWUP  # past the bound at t = 0
@@ -453,18 +472,54 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
     pending = [(going, 0.0)] if going.size and t_final > 0.0 else []
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # failures get a status
         _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                      settle_tol, max_steps, blowup, y_eval, tally, pending, law)
+                      settle_tol, settle_period, max_steps, blowup, y_eval, tally, pending, law)
     stats[:, 0] = tally["status"]
     stats[:, 1] = tally["t_end"]
     stats[:, 2] = tally["nfev"]
     stats[:, 3] = tally["nsteps"]
     stats[:, 4] = 0
     stats[:, 5] = tally["t_settle"]
+    stats[:, 6] = tally["t_settle_modulo"]
     return y, y_eval, stats, "scipy DOP853"
 
 
+def _settle_errors2(t, q, reference, period):
+    """``||e||^2`` of the poses ``q`` (N, 3) at time ``t``, the angle error reduced modulo
+    ``period`` if it is positive (as ``_compiled._error_norm2``)."""
+    e = q - reference.evaluate(t)[0]
+    if period > 0.0:
+        e[:, 2] -= period * np.floor(e[:, 2] / period + 0.5)
+    return np.einsum("ij,ij->i", e, e)
+
+
+def _settle_flags(t, q, reference, settle_tol, settle_period):
+    """Which poses ``q`` (N, 3) have ``||e||`` at or above ``settle_tol`` at ``t``: plain, and modulo
+    ``settle_period`` (all False without one)."""
+    tol2 = settle_tol * settle_tol
+    above = _settle_errors2(t, q, reference, 0.0) >= tol2
+    above_m = (_settle_errors2(t, q, reference, settle_period) >= tol2 if settle_period > 0.0
+               else np.zeros(q.shape[0], bool))
+    return above, above_m
+
+
+def _settle_crossing(dense, t_old, t_new, k, width, reference, period, tol2):
+    """The time in ``(t_old, t_new]`` at which ``||e||^2`` of run ``k`` falls to ``tol2`` on the step's
+    dense output, by bisection (as ``_compiled._settling_crossing``)."""
+    lo, hi = 0.0, 1.0
+    h = t_new - t_old
+    for _ in range(48):
+        mid = 0.5 * (lo + hi)
+        t = t_old + mid * h
+        q = dense(t)[k * width:k * width + 3][None, :]
+        if _settle_errors2(t, q, reference, period)[0] >= tol2:
+            lo = mid
+        else:
+            hi = mid
+    return t_old + hi * h
+
+
 def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step, settle_tol,
-                  max_steps, blowup, y_eval, tally, pending, law=None):
+                  settle_period, max_steps, blowup, y_eval, tally, pending, law=None):
     """Integrate the groups of runs in ``pending`` (and the groups their failures leave) to the end."""
     from scipy.integrate import DOP853
 
@@ -475,13 +530,16 @@ def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, m
             t0 = 0.0
             y[group] = y_start[group]
             tally["nsteps"][group] = 0
-            tally["t_settle"][group] = -1.0
+            tally["above"][group], tally["above_modulo"][group] = _settle_flags(
+                0.0, y_start[group, :3], reference, settle_tol, settle_period)
+            tally["t_settle"][group] = np.where(tally["above"][group], 0.0, -1.0)
+            tally["t_settle_modulo"][group] = np.where(tally["above_modulo"][group], 0.0, -1.0)
             y_eval[group, t_eval > 0.0, :] = np.nan
         rhs = (_scipy_rhs(par[group], gains[group], reference, kind) if law is None
                else _scipy_law_rhs(par[group], reference, law))
         solver = DOP853(rhs, t0, y[group].ravel(), t_final, rtol=rtol, atol=atol, max_step=max_step)
-        pending += _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max_steps,
-                                  blowup, y_eval, tally)
+        pending += _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, settle_period,
+                                  max_steps, blowup, y_eval, tally)
 
 
 def _scipy_rhs(par, gains, reference, kind):
@@ -529,8 +587,8 @@ def _scipy_law_rhs(par, reference, law):
     return rhs
 
 
-def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max_steps, blowup,
-                   y_eval, tally):
+def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, settle_period, max_steps,
+                   blowup, y_eval, tally):
     """Step ``solver`` (the runs ``group``) until it finishes or some run fails; record each step
     in ``y``, ``y_eval`` and ``tally``. Returns the groups still to integrate, with their start times."""
     width = _kernels.N_AUG
@@ -562,8 +620,14 @@ def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, max
             values = dense(t_eval[inside]).T.reshape(inside.size, group.size, width)
             y_eval[np.ix_(group[good], inside)] = values[:, good, :].transpose(1, 0, 2)
         if settle_tol > 0.0:
-            err = np.linalg.norm(state[:, :3] - reference.evaluate(solver.t)[0], axis=1)
-            tally["t_settle"][group[good & (err >= settle_tol)]] = solver.t
+            now = _settle_flags(solver.t, state[:, :3], reference, settle_tol, settle_period)
+            for key, period, above_now in (("", 0.0, now[0]), ("_modulo", settle_period, now[1])):
+                was = tally["above" + key][group]
+                for k in np.flatnonzero(good & was & ~above_now):
+                    tally["t_settle" + key][group[k]] = _settle_crossing(
+                        dense, t_old, solver.t, k, width, reference, period, settle_tol * settle_tol)
+                tally["t_settle" + key][group[good & above_now]] = solver.t
+                tally["above" + key][group[good]] = above_now[good]
         y[group[good]] = state[good]
         tally["t_end"][group] = solver.t
         if not good.all():
@@ -591,7 +655,7 @@ def _bound_crossing(dense, t_old, t_new, k, width, blowup):
 def simulate(controller, q_initial, dq_initial, t_final: float, *, params: RobotParameters | Sequence | None = None,
              reference=None, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, t_eval=None,
              n_points: int | None = None, max_step: float = np.inf, settle_tol: float = 0.01,
-             max_steps: int = 10_000_000, blowup: float = DEFAULT_BLOWUP, on_failure: str = "raise",
+             settle_period: float | None = None, max_steps: int = 10_000_000, blowup: float = DEFAULT_BLOWUP, on_failure: str = "raise",
              controller_params: RobotParameters | Sequence | None = None,
              input_limit: float | Sequence | None = None, progress: bool = False):
     r"""Simulate the closed loop (2.6) from ``(q_initial, dq_initial)`` at ``t = 0`` until ``t_final``.
@@ -628,6 +692,10 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         Largest step the integrator may take.
     settle_tol : float
         Tolerance of ``||e||`` for the settling time ``t_settle``.
+    settle_period : float, optional
+        Also report ``t_settle_modulo``, the settling time of the error whose angle is reduced
+        modulo this period (e.g. ``2 * np.pi``): the settling onto the nearest equilibrium
+        ``e = (0, 0, k settle_period)`` of a controller whose angle term has that period.
     max_steps : int
         Step limit per run.
     blowup : float
@@ -669,6 +737,7 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     rtol, atol = _check_tolerances(rtol, atol)
     max_step = np.inf if max_step == np.inf else positive_float(max_step, "max_step")
     settle_tol = positive_float(settle_tol, "settle_tol")
+    settle_period = None if settle_period is None else positive_float(settle_period, "settle_period")
     blowup = positive_float(blowup, "blowup")
     max_steps = integer(max_steps, "max_steps", 1)
     if on_failure not in ("raise", "record"):
@@ -730,7 +799,7 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
                else None)
     y_final, y_eval, stats, backend = _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind,
                                                  gains, rtol, atol, max_step, settle_tol,
-                                                 int(max_steps), blowup, bool(progress) and batch, law)
+                                                 settle_period or 0.0, int(max_steps), blowup, bool(progress) and batch, law)
     status = stats[:, 0].astype(int)
     failed = np.flatnonzero(status != _OK)
     if failed.size and (not batch or on_failure == "raise"):
@@ -739,8 +808,10 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         raise SimulationError(f"simulation failed: {where}{_STATUS_TEXT[status[k]]} at t = {stats[k, 1]:.6g} s.")
 
     q0_T, dq0_T, _ = reference.evaluate(t_final)
-    t_settle = np.where(stats[:, 5] < 0, 0.0, stats[:, 5])
-    t_settle = np.where(stats[:, 5] >= t_final * (1 - 1e-15), np.inf, t_settle)
+    t_settle, t_settle_modulo = (np.where(column < 0, 0.0, np.where(column >= t_final * (1 - 1e-15), np.inf, column))
+                                 for column in (stats[:, 5], stats[:, 6]))
+    if settle_period is None:
+        t_settle_modulo = None
     finals = dict(q_final=y_final[:, :3], dq_final=y_final[:, 3:6],
                   e_final=y_final[:, :3] - q0_T, de_final=y_final[:, 3:6] - dq0_T,
                   isi=y_final[:, _I_ISI], rmse_e=np.sqrt(y_final[:, _I_E] / t_final),
@@ -752,6 +823,7 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
             for key, value in finals.items():
                 value[failed] = np.nan
         return BatchResult(q_initial=q_initial, dq_initial=dq_initial, **finals, t_settle=t_settle, settle_tol=settle_tol,
+                           t_settle_modulo=t_settle_modulo, settle_period=settle_period,
                            status=status, t_end=stats[:, 1], nfev=stats[:, 2].astype(int),
                            nsteps=stats[:, 3].astype(int), nrejected=stats[:, 4].astype(int),
                            t=t_eval, y=y_eval if t_eval.size else None, t_final=t_final,
@@ -774,7 +846,9 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
                          message="The solver successfully reached the end of the integration interval.")
     return SimulationResult(t=t_eval, q=q, dq=dq, e=q - q_ref, de=dq - dq_ref, _controls=controls,
                             running=yk[:, 6:], **{k: (v[0] if v.ndim == 2 else float(v[0])) for k, v in finals.items()},
-                            t_settle=float(t_settle[0]), settle_tol=settle_tol, t_final=t_final,
+                            t_settle=float(t_settle[0]), settle_tol=settle_tol,
+                            t_settle_modulo=None if t_settle_modulo is None else float(t_settle_modulo[0]),
+                            settle_period=settle_period, t_final=t_final,
                             params=param_list[0], controller_params=model_list[0],
                             input_limit=float(limits[0]), controller=controllers[0], reference=reference,
                             stats=solver)

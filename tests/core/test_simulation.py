@@ -219,24 +219,59 @@ def test_tracking_error_goes_to_zero(key, e_bound, de_bound):
     assert np.linalg.norm(res.e_final) < res.settle_tol
 
 
-def test_settling_time_is_last_step_time_above_tolerance():
-    """t_settle is the last integrator step time at which ||e|| >= settle_tol (as documented, it is
-    judged at step points, so the dense output may stay above the tolerance for part of the next
-    step). Checked on a dense grid; the compiled steps do not depend on the output grid.
-    Measured: t_settle = 14.2567 s, last grid time above 0.01 at 14.300 s (Figs 2-4 set-up)."""
+def test_settling_time_is_the_last_crossing_of_the_tolerance():
+    """t_settle is where ||e|| last falls to settle_tol, located on the dense output: on a grid of
+    1 ms the error is above the tolerance just before it and below it from it on, and the dense
+    output at t_settle has ||e|| = settle_tol to the bisection's resolution. The compiled steps do
+    not depend on the output grid. Measured (Figs 2-4 set-up): t_settle = 14.3035 s; the last
+    step point above 0.01 is at 14.2567 s, which is what t_settle was before the crossing was
+    located."""
     setup = SETUPS["fig2-4"]
-    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, 30.0, n_points=6001)
+    res = simulate(setup.controller, setup.q_initial, setup.dq_initial, 30.0, n_points=30001)
     t_s = res.t_settle
     norms = np.linalg.norm(res.e, axis=1)
     last_above = res.t[np.flatnonzero(norms >= res.settle_tol)[-1]]
-    assert t_s <= last_above < t_s + 0.2  # within the following step (steps here are < 0.2 s)
+    assert last_above < t_s <= last_above + 1e-3
+    assert 14.25 < t_s < 14.35
     at = simulate(setup.controller, setup.q_initial, setup.dq_initial, 30.0, t_eval=[t_s])
-    assert np.linalg.norm(at.e[0]) >= res.settle_tol * (1 - 1e-9)
+    assert np.linalg.norm(at.e[0]) == pytest.approx(res.settle_tol, rel=1e-9)
     never = simulate(setup.controller, setup.q_initial, setup.dq_initial, 1.0, n_points=0)
     assert never.t_settle == math.inf
     q0, dq0, _ = HarmonicReference.paper().evaluate(0.0)
     on_track = simulate(setup.controller, q0, dq0, 1.0, n_points=0)
     assert on_track.t_settle == 0.0 and np.abs(on_track.e_final).max() < 1e-9
+    assert res.t_settle_modulo is None and res.settle_period is None
+
+
+def _cylindrical_starts(turns):
+    """Starts 0.5 m, 1 m/s off the ellipse with angle errors 0.4 + 2 pi k, k in ``turns``."""
+    q0, dq0, _ = HarmonicReference.paper().evaluate(0.0)
+    q = np.array([q0 + (0.5, 0.0, 0.4 + 2 * math.pi * k) for k in turns])
+    return q, dq0 + (1.0, 2.0, 0.0)
+
+
+@pytest.mark.parametrize("reference", ["harmonic", "callable"])
+def test_settling_modulo_a_period_is_settling_of_the_shifted_run(reference):
+    """With settle_period = 2 pi the cylindrical controller's runs from angle errors 0.4 + 2 pi k
+    settle modulo 2 pi when the run from 0.4 settles onto 0 (they end k turns off, so their plain
+    t_settle is inf): the time agrees with the unshifted run's to the tolerance, on the compiled
+    path and on scipy's (a CallableReference)."""
+    ellipse = HarmonicReference.paper()
+    ref = ellipse if reference == "harmonic" else CallableReference(ellipse.evaluate)
+    q, dq = _cylindrical_starts([0, 1, -2])
+    ctrl = CylindricalController((32.0, 32.0, 1.5), third="sin")
+    batch = simulate(ctrl, q, dq, 60.0, reference=ref, rtol=1e-10, atol=1e-10, settle_period=2 * math.pi)
+    assert batch.settle_period == 2 * math.pi
+    assert batch.t_settle[0] == pytest.approx(30.0, abs=0.1) and np.isinf(batch.t_settle[1:]).all()
+    np.testing.assert_allclose(batch.t_settle_modulo, batch.t_settle[0], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(batch.e_final[:, 2], 2 * math.pi * np.array([0, 1, -2]), atol=1e-6)
+    assert "t_settle_modulo" in batch.to_frame().columns
+    one = simulate(ctrl, q[1], dq, 60.0, reference=ref, rtol=1e-10, atol=1e-10, n_points=0,
+                   settle_period=2 * math.pi)
+    assert one.t_settle_modulo == pytest.approx(batch.t_settle[0], abs=1e-6)
+    # a period of 4 pi does not see the run one turn off as settled
+    half = simulate(ctrl, q[1], dq, 60.0, reference=ref, n_points=0, settle_period=4 * math.pi)
+    assert half.t_settle_modulo == math.inf
 
 
 # ----------------------------------------------------------------------------- (f) failures
@@ -378,6 +413,8 @@ BAD_INPUTS = [
     (dict(max_step=math.nan), ValueError, r"`max_step` must be finite"),
     (dict(max_step=-math.inf), ValueError, r"`max_step` must be finite"),
     (dict(settle_tol=0.0), ValueError, r"`settle_tol` must be positive"),
+    (dict(settle_period=0.0), ValueError, r"`settle_period` must be positive"),
+    (dict(settle_period=math.nan), ValueError, r"`settle_period` must be finite"),
     (dict(blowup=-1.0), ValueError, r"`blowup` must be positive"),
     (dict(max_steps=0), ValueError, r"`max_steps` must be a positive integer"),
     (dict(max_steps=10.5), ValueError, r"`max_steps`"),
