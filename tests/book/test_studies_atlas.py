@@ -203,8 +203,14 @@ def test_run_batch_periodic_controller_other_equilibrium_and_wrapping():
     t = wrapped["t_settle_equilibrium"].to_numpy()
     # (the shifted starts differ from 0.4 by rounding only, so the step points nearly coincide)
     assert t[1] == pytest.approx(t[0], abs=1e-4) and np.isinf(wrapped["t_settle"].iloc[1])
-    np.testing.assert_allclose(raw["t_settle_equilibrium"], t, atol=1e-4)
+    # unwrapped, the last run settles modulo 2 pi from e3(0) = -4 pi - 0.4 in one run; at rtol 1e-6
+    # its poses differ from the reduced run's by ~1e-5 m, which moves the 1 cm crossing by ~1e-4 s
+    np.testing.assert_allclose(raw["t_settle_equilibrium"], t, atol=1e-3)
     np.testing.assert_allclose(wrapped["e3_final"], 2 * math.pi * np.array([0, 1, -2]), atol=0.01)
+    # and the crossings converge together as the tolerance tightens
+    tight = dict(rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(atlas.run_batch(ctrl, init, 40.0, wrap=False, **tight)["t_settle_equilibrium"],
+                               atlas.run_batch(ctrl, init, 40.0, **tight)["t_settle_equilibrium"], rtol=0, atol=1e-8)
 
 
 def test_run_batch_non_periodic_controller_unwinds():

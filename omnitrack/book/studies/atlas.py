@@ -27,9 +27,10 @@ The model (2.6) depends on :math:`q_3` only through :math:`\sin q_3, \cos q_3`; 
 feedforward :math:`U^{(0)}` of every controller. If the controller's angle term is periodic with
 period :math:`P` (:func:`omnitrack.book.studies.atlas.angle_period`), shifting :math:`q_3(0)` by a multiple of :math:`P`
 shifts :math:`e_3(t)` by the same multiple and changes nothing else. :func:`omnitrack.book.studies.atlas.run_batch` uses this
-twice: to simulate such runs from :math:`e_3(0)` reduced to :math:`[-P/2, P/2)` (``wrap=True``),
-and to measure the settling time onto the equilibrium :math:`2\pi k` a run went to (it re-runs
-those few runs shifted by :math:`2\pi k`).
+to simulate such runs from :math:`e_3(0)` reduced to :math:`[-P/2, P/2)` (``wrap=True``). The
+settling time onto the equilibrium :math:`e_3 = kP` a run went to is measured in the same run,
+on the error whose angle is reduced modulo :math:`P` (``settle_period`` of
+:func:`omnitrack.simulation.simulate`).
 """
 from __future__ import annotations
 
@@ -539,7 +540,8 @@ def _simulate_groups(controller, init, horizon, options):
     from ...simulation import simulate
 
     n = len(init)
-    out = {k: np.full(n, np.nan) for k in ("t_settle", "isi", "isi_feedforward", "isi_stabilizing")}
+    out = {k: np.full(n, np.nan) for k in ("t_settle", "t_settle_modulo", "isi", "isi_feedforward",
+                                           "isi_stabilizing")}
     out["status"] = np.zeros(n, int)
     out["nsteps"] = np.zeros(n, int)
     out["e_final"] = np.full((n, 3), np.nan)
@@ -548,6 +550,8 @@ def _simulate_groups(controller, init, horizon, options):
         idx = np.flatnonzero(horizon == T)
         res = simulate(controller, init.q_initial[idx], init.dq_initial[idx], float(T), on_failure="record", **options)
         out["t_settle"][idx] = np.where(res.ok, res.t_settle, np.nan)
+        if res.t_settle_modulo is not None:
+            out["t_settle_modulo"][idx] = np.where(res.ok, res.t_settle_modulo, np.nan)
         for key in ("isi", "isi_feedforward", "isi_stabilizing", "status", "nsteps"):
             out[key][idx] = getattr(res, key)
         out["e_final"][idx] = res.e_final
@@ -557,17 +561,18 @@ def _simulate_groups(controller, init, horizon, options):
 
 def run_batch(controller, init: InitialErrors, t_final, *, band_edges=None, wrap: bool = True,
               rtol: float = 1e-6, atol: float = 1e-6, settle_tol: float = 0.01,
-              equilibrium_tol: float | None = None, params: RobotParameters | None = None,
+              params: RobotParameters | None = None,
               max_steps: int | None = None, progress: bool = False):
     r"""Simulate a batch of initial errors and classify every run (see the module docstring).
 
     For a controller whose angle term has period :math:`P` (:func:`omnitrack.book.studies.atlas.angle_period`) the error
     dynamics are unchanged by :math:`e_3 \mapsto e_3 + P`. With ``wrap=True`` such runs are
     simulated from :math:`e_3(0) - 2\pi k_0`, :math:`2\pi k_0 = P\,\mathrm{round}(e_3(0)/P)`,
-    and the result is shifted back. A run that has not settled onto :math:`e = 0` but ends
-    within ``equilibrium_tol`` of :math:`e = (0, 0, 2\pi k_1)` (:math:`2\pi k_1` a multiple of
-    :math:`P`, :math:`\|\dot e(T)\|` below the same tolerance) is run once more shifted by
-    :math:`2\pi k_1`, which gives its settling time onto that equilibrium. The equilibrium
+    and the result is shifted back. Each such run also has its settling time with :math:`e_3`
+    reduced modulo :math:`P` (``settle_period`` of :func:`omnitrack.simulation.simulate`). A run
+    that has not settled onto :math:`e = 0` but has settled in this sense has settled onto
+    :math:`e = (0, 0, 2\pi k_1)`, :math:`2\pi k_1` the multiple of :math:`P` nearest to its
+    final angle error, and that is its settling time onto that equilibrium. The equilibrium
     index of the run is :math:`k = k_0 + k_1`.
 
     Parameters
@@ -586,8 +591,6 @@ def run_batch(controller, init: InitialErrors, t_final, *, band_edges=None, wrap
         Tolerances of the integrator (1e-6 by default: enough to classify, see the atlas).
     settle_tol : float
         The threshold of :math:`\|e\|` for settling, m (mixed with rad for the angle).
-    equilibrium_tol : float, optional
-        Distance from an equilibrium at T that triggers the shifted re-run (``settle_tol`` by default).
     params : RobotParameters, optional
         Plant parameters (the paper's (4.1) by default).
     max_steps : int, optional
@@ -622,7 +625,6 @@ def run_batch(controller, init: InitialErrors, t_final, *, band_edges=None, wrap
         raise TypeError(f"`init` must be an InitialErrors, got {type(init).__name__}.")
     period = angle_period(controller)
     settle_tol = positive_float(settle_tol, "settle_tol")
-    eq_tol = settle_tol if equilibrium_tol is None else positive_float(equilibrium_tol, "equilibrium_tol")
     horizon, _ = _horizons(t_final, band_edges, init.position_error)
     options = dict(rtol=rtol, atol=atol, settle_tol=settle_tol, progress=progress)
     if params is not None:
@@ -634,23 +636,18 @@ def run_batch(controller, init: InitialErrors, t_final, *, band_edges=None, wrap
     steps = None if period is None else int(round(period / _TWO_PI))
     if period is not None and wrap:
         k0 = steps * np.floor(init.angle_error / period + 0.5).astype(int)
+    if period is not None:
+        options["settle_period"] = period
     run = init.shift_angle(k0) if np.any(k0) else init
     out = _simulate_groups(controller, run, horizon, options)
     k1 = np.zeros(n, int)
     t_eq = out["t_settle"].copy()
     if period is not None:
-        e_fin, de_fin = out["e_final"], out["de_final"]
-        kk = steps * np.round(np.nan_to_num(e_fin[:, 2]) / period).astype(np.int64)
-        off = np.sqrt(e_fin[:, 0] ** 2 + e_fin[:, 1] ** 2 + (e_fin[:, 2] - _TWO_PI * kk) ** 2)
-        again = (out["status"] == 0) & ~np.isfinite(t_eq) & (kk != 0) & (off < eq_tol) \
-            & (np.linalg.norm(de_fin, axis=1) < eq_tol)
-        if np.any(again):
-            idx = np.flatnonzero(again)
-            second = _simulate_groups(controller, run.subset(idx).shift_angle(kk[idx]), horizon[idx],
-                                      dict(options, progress=False))
-            settled = np.isfinite(second["t_settle"])
-            k1[idx[settled]] = kk[idx[settled]]
-            t_eq[idx[settled]] = second["t_settle"][settled]
+        # settled modulo P but not onto e = 0: onto the multiple of P nearest the final angle error
+        kk = steps * np.round(np.nan_to_num(out["e_final"][:, 2]) / period).astype(np.int64)
+        other = (out["status"] == 0) & ~np.isfinite(t_eq) & (kk != 0) & np.isfinite(out["t_settle_modulo"])
+        k1[other] = kk[other]
+        t_eq[other] = out["t_settle_modulo"][other]
     ok = out["status"] == 0
     settled = ok & np.isfinite(t_eq)
     e3_final = out["e_final"][:, 2] + _TWO_PI * k0
