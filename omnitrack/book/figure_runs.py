@@ -704,7 +704,7 @@ def tracking_summary(result: SimulationResult, late_window: tuple | None = None)
     >>> run = figure_simulations(["fig2-4"], time_step=0.5)["fig2-4"]
     >>> s = tracking_summary(run, late_window=(40.0, 50.0))
     >>> bool(s.final_error < 1e-9), bool(s.late_max_error < 1e-6), round(s.t_settle, 2)
-    (True, True, 14.26)
+    (True, True, 14.3)
     """
     if late_window is None:
         late_window = (result.t_final * 5.0 / 6.0, result.t_final)
@@ -720,7 +720,8 @@ def settling_times(setup: Setup, tolerances: Iterable[float], t_final: float | N
     """Settling times of a set-up for several tolerances of :math:`\\|e\\|`.
 
     Each tolerance is one (cheap) run of :func:`omnitrack.simulation.simulate` with
-    ``settle_tol`` set; the settling time is judged at the integrator's step points.
+    ``settle_tol`` set (see ``SimulationResult.t_settle``: the last fall below the tolerance, located
+    on the dense output).
 
     Parameters
     ----------
@@ -740,7 +741,7 @@ def settling_times(setup: Setup, tolerances: Iterable[float], t_final: float | N
     --------
     >>> times = settling_times(SETUPS["fig5-7"], [1.0, 0.01])
     >>> {tol: round(t, 2) for tol, t in times.items()}
-    {1.0: 65.04, 0.01: 93.69}
+    {1.0: 65.05, 0.01: 93.71}
     """
     if not isinstance(setup, Setup):
         raise TypeError(f"`setup` must be an omnitrack.book.paper.Setup, got {setup!r}.")

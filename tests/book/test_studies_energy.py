@@ -47,8 +47,8 @@ def test_table1_decomposition_reproduces_table1(table1):
     assert bounded["relative difference"] == pytest.approx(ISI_BOUNDED / 20682479.0 - 1, rel=1e-6)
     for row in (bounded, pdplus):
         assert row["stabilizing share (%)"] == pytest.approx(100 * row.stabilizing / row.ISI)
-    # the bounded controller has settled (at 93.69 s, see the Figs 5-7 chapter); PD+ (4.8) has not
-    assert bounded["t_settle (s)"] == pytest.approx(93.69, abs=0.01)
+    # the bounded controller has settled (at 93.71 s, see the Figs 5-7 chapter); PD+ (4.8) has not
+    assert bounded["t_settle (s)"] == pytest.approx(93.714, abs=0.001)
     assert math.isinf(pdplus["t_settle (s)"]) and pdplus["|e(T)| (m)"] == pytest.approx(0.2686, abs=1e-3)
 
 

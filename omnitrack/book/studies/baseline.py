@@ -162,7 +162,7 @@ def settling_time(controller, start="table1") -> float:
     Examples
     --------
     >>> round(settling_time(critically_damped(4.0), "table2"), 1)
-    5.1
+    5.2
     """
     s = _start(start)
     run = simulate(controller, s.q_initial, s.dq_initial, SETTLE_HORIZON, n_points=2,
@@ -233,7 +233,7 @@ def match_settling(target: float, start="table1", bracket: Sequence = (1e-3, 10.
     --------
     >>> k = match_settling(10.0, "table2")
     >>> round(k, 2), round(settling_time(critically_damped(k), "table2"), 1)
-    (1.17, 10.0)
+    (1.18, 10.0)
     >>> match_settling(1000.0)
     Traceback (most recent call last):
     ...
