@@ -30,9 +30,9 @@ Cases
 (f) growth, only with ``--growth``: the batch of (b) at 10^3, 10^4 and 10^5 runs (fresh seeded
     initial conditions), time per run and the peak resident memory the call adds per run, each size
     in a fresh process (so that one size's memory does not hide the next one's).
-(g) the atlas chapter, only with ``--atlas``: ``book/11_atlas.ipynb`` (40,000 runs and their
-    re-runs) executed by ``jupyter nbconvert --execute`` in a fresh process, into a temporary
-    directory; target: at most 40 s.
+(g) the atlas chapter, only with ``--atlas``: ``book/11_atlas.ipynb`` (40,000 runs, and about
+    2,000 more in its later sections) executed by ``jupyter nbconvert --execute`` in a fresh
+    process, into a temporary directory; target: at most 40 s.
 (e) start-up, each in fresh processes (best of 3): the first ``simulate`` of a process beyond
     ``import numba`` and beyond its own integration, and what of that numba itself costs on its
     first use of any cached function (a one-line cached function's first call); and the whole

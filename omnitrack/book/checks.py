@@ -9,7 +9,7 @@ Examples
 >>> check("1 + 1 = 2", 1 + 1 == 2)
 holds: 1 + 1 = 2
 >>> check_close("pi", 3.14159, 3.14159265, rtol=1e-6)
-holds: pi: 3.14159 vs 3.14159265 (relative difference 8.4e-07 <= 1e-06)
+holds: pi: 3.14159 vs 3.141593 (relative difference at most 1e-06)
 >>> import sympy as sp
 >>> x = sp.Symbol("x")
 >>> check_identity("a matrix identity", sp.Matrix([[sp.sin(x)**2 + sp.cos(x)**2 - 1]]))
@@ -45,18 +45,38 @@ def check(name: str, holds, detail: str = "") -> Check:
     return Check(name, detail)
 
 
+def _digits_within(tolerance: float, scale: float) -> int:
+    """Significant digits that a tolerance ``tolerance`` on a value of size ``scale`` leaves
+    meaningful: one more than the decades between them, from 2 to 8."""
+    if not (tolerance > 0 and scale > 0):
+        return 8
+    return max(2, min(8, math.ceil(math.log10(scale / tolerance)) + 1))
+
+
 def check_close(name: str, value: float, expected: float, *, rtol: float = 1e-9,
                 atol: float = 0.0) -> Check:
-    """Require ``|value - expected| <= atol + rtol |expected|`` (both finite)."""
+    """Require ``|value - expected| <= atol + rtol |expected|`` (both finite).
+
+    A check that holds shows both numbers to the digits its tolerance leaves meaningful and the
+    bound it verified, not the difference itself: a difference far below the tolerance is
+    rounding noise, which another machine would print otherwise. A check that fails shows the
+    difference.
+    """
     value, expected = float(value), float(expected)
     if not (math.isfinite(value) and math.isfinite(expected)):
         raise CheckFailed(f"does not hold: {name}: non-finite value {value!r} vs {expected!r}")
     diff = abs(value - expected)
-    rel = diff / abs(expected) if expected else math.inf
-    ok = diff <= atol + rtol * abs(expected)
-    detail = (f"{value:.10g} vs {expected:.10g} (relative difference {rel:.2g} <= {rtol:g})" if rtol and expected
-              else f"{value:.10g} vs {expected:.10g} (difference {diff:.2g} <= {atol + rtol * abs(expected):g})")
-    return check(name, ok, detail if ok else detail.replace("<=", ">"))
+    bound = atol + rtol * abs(expected)
+    ok = diff <= bound
+    if not ok:
+        rel = diff / abs(expected) if expected else math.inf
+        detail = (f"{value:.10g} vs {expected:.10g} (relative difference {rel:.2g} > {rtol:g})" if rtol and expected
+                  and not atol else f"{value:.10g} vs {expected:.10g} (difference {diff:.2g} > {bound:g})")
+        return check(name, False, detail)
+    d = _digits_within(bound, max(abs(value), abs(expected)))
+    within = (f"relative difference at most {rtol:g}" if rtol and expected and not atol
+              else f"difference at most {bound:.2g}")
+    return check(name, True, f"{value:.{d}g} vs {expected:.{d}g} ({within})")
 
 
 def check_identity(name: str, lhs, rhs=0, *, simplify=None) -> Check:
