@@ -483,9 +483,9 @@ def _drop_cache_of_older_kernels() -> None:
 
     digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes()
                                      for m in (_kernels, _stages, _tableau))).hexdigest()
-    dispatchers = [f for f in (_rhs, integrate_one, integrate_batch,
-                               _held_rhs, integrate_sampled)
-                   if getattr(f, "_cache", None) is not None and f._cache.cache_path]
+    # every cached function of this module: each inlines or calls kernels
+    dispatchers = [f for f in globals().values() if isinstance(f, numba.core.dispatcher.Dispatcher)
+                   and getattr(f, "_cache", None) is not None and getattr(f._cache, "cache_path", None)]
     if not dispatchers:
         return
     stamp = pathlib.Path(dispatchers[0]._cache.cache_path) / "omnitrack-kernels.sha256"

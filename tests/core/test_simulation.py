@@ -486,17 +486,21 @@ def test_batch_records_what_it_ran_with():
 
 
 def test_compiled_cache_follows_the_kernels_source(monkeypatch):
-    """The compiled integrator's cache remembers the hash of _kernels.py and _tableau.py; a stale
-    hash (as after an edit of either) flushes the cache of every compiled function and is replaced
-    by the current hash; a current hash flushes nothing."""
+    """The compiled integrator's cache remembers the hash of _kernels.py, _stages.py and
+    _tableau.py; a stale hash (as after an edit of one) flushes the cache of every compiled
+    function of the module and is replaced by the current hash; a current hash flushes nothing.
+    (The settling functions were once left out, and kept the reference of an older kernel.)"""
     import hashlib
     import pathlib
 
+    import numba
+
     from omnitrack import _compiled, _kernels, _stages, _tableau
 
-    functions = (_compiled._rhs,
-                 _compiled.integrate_one, _compiled.integrate_batch, _compiled._held_rhs,
-                 _compiled.integrate_sampled)
+    names = ("_rhs", "_error_norm2", "_dense_pose", "_settling_crossing", "integrate_one",
+             "integrate_batch", "_held_rhs", "integrate_sampled")
+    assert {n for n, f in vars(_compiled).items() if isinstance(f, numba.core.dispatcher.Dispatcher)} == set(names)
+    functions = tuple(getattr(_compiled, n) for n in names)
     flushed = []
     for f in functions:
         monkeypatch.setattr(f._cache, "flush", lambda f=f: flushed.append(f))
