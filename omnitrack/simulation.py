@@ -275,7 +275,8 @@ class BatchResult:
 
         Columns: the initial state ``q1_initial, q2_initial, q3_initial, dq1_initial, ...``; the
         indices ``isi, rmse_e, rmse_de, isi_feedforward, isi_stabilizing``; ``t_settle`` (s,
-        ``inf`` if not settled; with ``settle_period`` also ``t_settle_modulo``); ``status`` (0 for a run that reached ``t_final``) and ``message``
+        ``inf`` if not settled; with ``settle_period`` also ``t_settle_modulo``); ``status`` (0 for
+        a run that reached ``t_final``) and ``message``
         (``"ok"`` or what failed and when). A failed run has NaN indices.
 
         Examples
@@ -655,7 +656,8 @@ def _bound_crossing(dense, t_old, t_new, k, width, blowup):
 def simulate(controller, q_initial, dq_initial, t_final: float, *, params: RobotParameters | Sequence | None = None,
              reference=None, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, t_eval=None,
              n_points: int | None = None, max_step: float = np.inf, settle_tol: float = 0.01,
-             settle_period: float | None = None, max_steps: int = 10_000_000, blowup: float = DEFAULT_BLOWUP, on_failure: str = "raise",
+             settle_period: float | None = None, max_steps: int = 10_000_000,
+             blowup: float = DEFAULT_BLOWUP, on_failure: str = "raise",
              controller_params: RobotParameters | Sequence | None = None,
              input_limit: float | Sequence | None = None, progress: bool = False):
     r"""Simulate the closed loop (2.6) from ``(q_initial, dq_initial)`` at ``t = 0`` until ``t_final``.
@@ -799,7 +801,8 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
                else None)
     y_final, y_eval, stats, backend = _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind,
                                                  gains, rtol, atol, max_step, settle_tol,
-                                                 settle_period or 0.0, int(max_steps), blowup, bool(progress) and batch, law)
+                                                 settle_period or 0.0, int(max_steps), blowup,
+                                                 bool(progress) and batch, law)
     status = stats[:, 0].astype(int)
     failed = np.flatnonzero(status != _OK)
     if failed.size and (not batch or on_failure == "raise"):
@@ -808,8 +811,9 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         raise SimulationError(f"simulation failed: {where}{_STATUS_TEXT[status[k]]} at t = {stats[k, 1]:.6g} s.")
 
     q0_T, dq0_T, _ = reference.evaluate(t_final)
-    t_settle, t_settle_modulo = (np.where(column < 0, 0.0, np.where(column >= t_final * (1 - 1e-15), np.inf, column))
-                                 for column in (stats[:, 5], stats[:, 6]))
+    # -1: never above the tolerance (settled from t = 0); t_final: above it at the end
+    t_settle, t_settle_modulo = (np.where(c < 0, 0.0, np.where(c >= t_final * (1 - 1e-15), np.inf, c))
+                                 for c in (stats[:, 5], stats[:, 6]))
     if settle_period is None:
         t_settle_modulo = None
     finals = dict(q_final=y_final[:, :3], dq_final=y_final[:, 3:6],
