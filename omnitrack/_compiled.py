@@ -45,8 +45,6 @@ OK, STEP_TOO_SMALL, NONFINITE, BLOWUP, MAX_STEPS = (_kernels.OK, _kernels.STEP_T
 # Columns of the per-trajectory statistics array.
 STAT_STATUS, STAT_T_END, STAT_NFEV, STAT_NSTEPS, STAT_NREJECTED, STAT_T_SETTLE, STAT_T_SETTLE_MODULO = range(7)
 N_STATS = 7
-# Bisection steps that locate a settling crossing inside a step: the step's fraction to 2^-48.
-CROSSING_BISECTIONS = 48
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -67,31 +65,23 @@ def _rhs(t, y, loop, ref, kind, gains, out):
 
 @numba.njit(cache=True, error_model="numpy")
 def _error_norm2(t, q1, q2, q3, ref, period):
-    """``||e||^2`` at time ``t`` for the pose ``(q1, q2, q3)``; with ``period > 0`` the angle error
-    is first reduced to ``[-period/2, period/2)``."""
+    """``||e||^2`` at time ``t`` for the pose ``(q1, q2, q3)`` (``_kernels.settle_error_norm2``)."""
     r1, r2, r3 = _kernels.reference_at(t, ref)
-    e1 = q1 - r1[0]
-    e2 = q2 - r2[0]
-    e3 = q3 - r3[0]
-    if period > 0.0:
-        e3 = e3 - period * np.floor(e3 / period + 0.5)
-    return e1 * e1 + e2 * e2 + e3 * e3
+    return _kernels.settle_error_norm2(q1 - r1[0], q2 - r2[0], q3 - r3[0], period)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _dense_pose(x, y, F):
-    """The pose at the fraction ``x`` of a step, from its dense-output coefficients ``F``."""
-    q = np.empty(3)
-    for i in range(3):
-        acc = 0.0
-        for p in range(7):
-            acc += F[6 - p, i]
-            if p % 2 == 0:
-                acc *= x
-            else:
-                acc *= 1.0 - x
-        q[i] = y[i] + acc
-    return q[0], q[1], q[2]
+def _dense_value(x, y, F, i):
+    """Component ``i`` of the state at the fraction ``x`` of a step, from its dense-output
+    coefficients ``F`` (scipy's DOP853 interpolant)."""
+    acc = 0.0
+    for p in range(7):
+        acc += F[6 - p, i]
+        if p % 2 == 0:
+            acc *= x
+        else:
+            acc *= 1.0 - x
+    return y[i] + acc
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -100,10 +90,10 @@ def _settling_crossing(t, h, y, F, ref, period, tol2):
     by bisection: the error is at or above the tolerance at ``t`` and below it at ``t + h``."""
     lo = 0.0
     hi = 1.0
-    for _ in range(CROSSING_BISECTIONS):
+    for _ in range(_kernels.SETTLE_BISECTIONS):
         mid = 0.5 * (lo + hi)
-        q1, q2, q3 = _dense_pose(mid, y, F)
-        if _error_norm2(t + mid * h, q1, q2, q3, ref, period) >= tol2:
+        if _error_norm2(t + mid * h, _dense_value(mid, y, F, 0), _dense_value(mid, y, F, 1),
+                        _dense_value(mid, y, F, 2), ref, period) >= tol2:
             lo = mid
         else:
             hi = mid
@@ -264,14 +254,7 @@ def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, ki
         while i_eval < n_eval and t_eval[i_eval] <= t_new:
             x = (t_eval[i_eval] - t) / h
             for i in range(n):
-                acc = 0.0
-                for p in range(7):
-                    acc += F[6 - p, i]
-                    if p % 2 == 0:
-                        acc *= x
-                    else:
-                        acc *= 1.0 - x
-                y_eval[i_eval, i] = y[i] + acc
+                y_eval[i_eval, i] = _dense_value(x, y, F, i)
             i_eval += 1
 
         t = t_new

@@ -102,6 +102,19 @@ def inverse_input(q3, v1, v2, v3, a):
     return u1, u2, u3
 
 
+# Bisection steps that locate a settling crossing inside a step (both integrators): the step's
+# fraction to 2^-48.
+SETTLE_BISECTIONS = 48
+
+
+def settle_error_norm2(e1, e2, e3, period):
+    """``||e||^2`` as the settling time judges it; with ``period > 0`` the angle error is first
+    reduced to ``[-period/2, period/2)`` (the settling onto the nearest ``e3 = k period``)."""
+    if period > 0.0:
+        e3 = e3 - period * np.floor(e3 / period + 0.5)
+    return e1 * e1 + e2 * e2 + e3 * e3
+
+
 def inverse_input_norm2(v1, v2, v3, a):
     """``||P^-1 v||^2 = (2/3)(v1^2 + v2^2) + v3^2 / (3 a^2)``; independent of q3."""
     return (2.0 / 3.0) * (v1 * v1 + v2 * v2) + v3 * v3 / (3.0 * a * a)
@@ -385,7 +398,7 @@ def driven_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, u1, u2, u3, loop):
 
 KERNELS = (displaced_mass_terms, solve_mass_matrix_sc, solve_mass_matrix, mass_matrix_times_sc, mass_matrix_times,
            gyro_damping_times_sc, gyro_damping_times, feedforward_sc, stabilizing_forces_sc,
-           inverse_input, inverse_input_norm2, _harmonic_axis, harmonic_reference, quintic_segment,
+           inverse_input, inverse_input_norm2, settle_error_norm2, _harmonic_axis, harmonic_reference, quintic_segment,
            sampled_reference, reference_at, feedforward, third_cylindrical,
            stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative_sc, closed_loop_derivative,
            driven_derivative, builtin_inputs)

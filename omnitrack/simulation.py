@@ -485,12 +485,9 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
 
 
 def _settle_errors2(t, q, reference, period):
-    """``||e||^2`` of the poses ``q`` (N, 3) at time ``t``, the angle error reduced modulo
-    ``period`` if it is positive (as ``_compiled._error_norm2``)."""
+    """``||e||^2`` of the poses ``q`` (N, 3) at time ``t`` (``_kernels.settle_error_norm2``)."""
     e = q - reference.evaluate(t)[0]
-    if period > 0.0:
-        e[:, 2] -= period * np.floor(e[:, 2] / period + 0.5)
-    return np.einsum("ij,ij->i", e, e)
+    return _kernels.settle_error_norm2(e[:, 0], e[:, 1], e[:, 2], period)
 
 
 def _settle_flags(t, q, reference, settle_tol, settle_period):
@@ -508,7 +505,7 @@ def _settle_crossing(dense, t_old, t_new, k, width, reference, period, tol2):
     dense output, by bisection (as ``_compiled._settling_crossing``)."""
     lo, hi = 0.0, 1.0
     h = t_new - t_old
-    for _ in range(48):
+    for _ in range(_kernels.SETTLE_BISECTIONS):
         mid = 0.5 * (lo + hi)
         t = t_old + mid * h
         q = dense(t)[k * width:k * width + 3][None, :]

@@ -497,7 +497,7 @@ def test_compiled_cache_follows_the_kernels_source(monkeypatch):
 
     from omnitrack import _compiled, _kernels, _stages, _tableau
 
-    names = ("_rhs", "_error_norm2", "_dense_pose", "_settling_crossing", "integrate_one",
+    names = ("_rhs", "_error_norm2", "_dense_value", "_settling_crossing", "integrate_one",
              "integrate_batch", "_held_rhs", "integrate_sampled")
     assert {n for n, f in vars(_compiled).items() if isinstance(f, numba.core.dispatcher.Dispatcher)} == set(names)
     functions = tuple(getattr(_compiled, n) for n in names)
