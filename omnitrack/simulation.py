@@ -463,7 +463,8 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
                  t_settle=np.full(n, -1.0), t_settle_modulo=np.full(n, -1.0))
     # Settling as in the compiled integrator: which runs are at or above the tolerance now, and
     # when they last fell below it
-    tally["above"], tally["above_modulo"] = _settle_flags(0.0, y[:, :3], reference, settle_tol, settle_period)
+    with np.errstate(over="ignore"):  # a start past the bound (a failure with a status below)
+        tally["above"], tally["above_modulo"] = _settle_flags(0.0, y[:, :3], reference, settle_tol, settle_period)
     tally["t_settle"][tally["above"]] = 0.0
     tally["t_settle_modulo"][tally["above_modulo"]] = 0.0
     if t_eval.size and t_eval[0] == 0.0:
