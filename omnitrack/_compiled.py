@@ -25,8 +25,7 @@ from ._tableau import C, C_EXTRA, N_STAGES
 # The reference and the closed loop are inlined into the right-hand side in numba's IR: a call
 # between compiled functions passes its tuples through memory and checks a status on return,
 # which made up about a third of an evaluation. Their own callees stay calls: inlining the
-# feedforward too measured no faster, and inlining every kernel tripled the compile time (and
-# _harmonic_axis, inlined, trips numba's IR checks).
+# feedforward too measured no faster, and inlining every kernel tripled the compile time.
 _INLINED = (_kernels.reference_at, _kernels.harmonic_reference,
             _kernels.closed_loop_derivative_sc, _kernels.stabilizing_forces_sc)
 for _function in _kernels.KERNELS:

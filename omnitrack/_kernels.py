@@ -8,7 +8,8 @@ Parameter vector ``par`` (see ``RobotParameters.kernel_vector``): ``m, m2, Is, m
 Closed-loop vector ``loop`` (15 floats): the plant's ``par`` (7), the ``par`` the
 controller's feedforward uses (7), and the bound on each wheel input ``|U_j|`` (``inf``: none).
 Reference vector ``ref``: its kind (``HARMONIC`` or ``SAMPLED``) and its data, see
-:func:`harmonic_reference` (component i is ``off_i + rate_i t + sum_k amp_ik cos(freq_ik t + phase_ik)``)
+:func:`harmonic_reference` (component i is ``off_i + rate_i t + sum_k amp_ik cos(freq_ik t + phase_ik)``,
+one cosine and one sine per distinct frequency)
 and :func:`sampled_reference` (a quintic per axis on each interval of a uniform grid).
 Controller gains ``gains`` (7 floats): ``gamma1..3, mu1..3, variant``.
 """
@@ -125,45 +126,57 @@ HARMONIC = 0
 SAMPLED = 1
 
 
-def _harmonic_axis(t, ref, i):
-    """Value, first and second derivative of component ``i`` of a harmonic reference vector."""
-    k_count = int(ref[1])
-    j = 8 + i * k_count
-    off = ref[2 + i]
-    rate = ref[5 + i]
-    amp = ref[j]
-    freq = ref[j + 3 * k_count]
-    phase = ref[j + 6 * k_count]
-    if freq == 0.0 and phase == 0.0:
-        # the argument is +0 at every finite t: cos = 1 and sin = +0 exactly, without calling them
-        zero = np.abs(0.0 * t)
-        cs = 1.0 + zero
-        sn = zero
-    else:
-        arg = freq * t + phase
-        cs = np.cos(arg)
-        sn = np.sin(arg)
-    q = off + rate * t + amp * cs
-    dq = rate - amp * freq * sn
-    ddq = -amp * freq * freq * cs
-    for k in range(1, k_count):
-        amp = ref[j + k]
-        freq = ref[j + 3 * k_count + k]
-        arg = freq * t + ref[j + 6 * k_count + k]
-        cs = np.cos(arg)
-        q = q + amp * cs
-        dq = dq - amp * freq * np.sin(arg)
-        ddq = ddq - amp * freq * freq * cs
-    return q, dq, ddq
-
-
 def harmonic_reference(t, ref):
     """Values, first and second derivatives of a harmonic reference at time ``t``.
 
-    ``ref = [HARMONIC, K, offsets (3), rates (3), amplitudes (3 K), frequencies (3 K), phases (3 K)]``,
-    the harmonics of axis i at ``[i K, (i + 1) K)`` of each block of 3 K.
+    ``ref = [HARMONIC, M, offsets (3), rates (3)]`` followed by M groups, one per distinct
+    frequency: ``w, n`` and n harmonics of that frequency, each ``axis, A, cos(phase), sin(phase)``.
+    Each group takes one cosine and one sine, of ``w t``; a harmonic turns them by its phase,
+    ``cos(w t + phase) = cos(w t) cos(phase) - sin(w t) sin(phase)``, and adds
+    ``A cos(w t + phase)`` and its derivatives to its axis. A group of frequency 0 needs no call.
     """
-    return _harmonic_axis(t, ref, 0), _harmonic_axis(t, ref, 1), _harmonic_axis(t, ref, 2)
+    zero = 0.0 * t
+    q1 = ref[2] + ref[5] * t
+    q2 = ref[3] + ref[6] * t
+    q3 = ref[4] + ref[7] * t
+    dq1 = ref[5] + zero
+    dq2 = ref[6] + zero
+    dq3 = ref[7] + zero
+    ddq1 = zero
+    ddq2 = zero
+    ddq3 = zero
+    j = 8
+    for _ in range(int(ref[1])):
+        w = ref[j]
+        count = int(ref[j + 1])
+        j += 2
+        if w == 0.0:
+            c = 1.0 + zero
+            s = zero
+        else:
+            c = np.cos(w * t)
+            s = np.sin(w * t)
+        for _ in range(count):
+            amp = ref[j + 1]
+            cs = c * ref[j + 2] - s * ref[j + 3]
+            sn = s * ref[j + 2] + c * ref[j + 3]
+            value = amp * cs
+            rate = -amp * w * sn
+            acc = -amp * w * w * cs
+            if ref[j] == 0.0:
+                q1 = q1 + value
+                dq1 = dq1 + rate
+                ddq1 = ddq1 + acc
+            elif ref[j] == 1.0:
+                q2 = q2 + value
+                dq2 = dq2 + rate
+                ddq2 = ddq2 + acc
+            else:
+                q3 = q3 + value
+                dq3 = dq3 + rate
+                ddq3 = ddq3 + acc
+            j += 4
+    return (q1, dq1, ddq1), (q2, dq2, ddq2), (q3, dq3, ddq3)
 
 
 def quintic_segment(c, b, s):
@@ -398,7 +411,7 @@ def driven_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, u1, u2, u3, loop):
 
 KERNELS = (displaced_mass_terms, solve_mass_matrix_sc, solve_mass_matrix, mass_matrix_times_sc, mass_matrix_times,
            gyro_damping_times_sc, gyro_damping_times, feedforward_sc, stabilizing_forces_sc,
-           inverse_input, inverse_input_norm2, settle_error_norm2, _harmonic_axis, harmonic_reference, quintic_segment,
+           inverse_input, inverse_input_norm2, settle_error_norm2, harmonic_reference, quintic_segment,
            sampled_reference, reference_at, feedforward, third_cylindrical,
            stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative_sc, closed_loop_derivative,
            driven_derivative, builtin_inputs)

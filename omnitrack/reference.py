@@ -100,10 +100,29 @@ class HarmonicReference:
         if len(set(shapes.values())) > 1:
             raise ValueError("`amplitude`, `frequency` and `phase` must have one shape, got "
                              + ", ".join(f"{k} {v}" for k, v in shapes.items()) + ".")
-        vector = np.concatenate([[_kernels.HARMONIC, self.harmonics], self.offset, self.rate,
-                                 *(self._table(name).ravel() for name in ("amplitude", "frequency", "phase"))])
+        vector = self._harmonic_vector()
         vector.flags.writeable = False
         object.__setattr__(self, "_vector", vector)
+
+    def _harmonic_vector(self) -> np.ndarray:
+        """The kernels' vector: the harmonics grouped by frequency (see ``_kernels.harmonic_reference``).
+
+        Groups are in the order their frequencies first appear (axis by axis, harmonic by
+        harmonic); harmonics of zero amplitude are left out.
+        """
+        amp, freq, phase = (self._table(name) for name in ("amplitude", "frequency", "phase"))
+        groups: dict = {}
+        for i in range(3):
+            for k in range(self.harmonics):
+                if amp[i, k] != 0.0:
+                    groups.setdefault(float(freq[i, k]), []).append(
+                        (float(i), float(amp[i, k]), math.cos(phase[i, k]), math.sin(phase[i, k])))
+        data = [float(_kernels.HARMONIC), float(len(groups)), *self.offset, *self.rate]
+        for w, members in groups.items():
+            data += [w, float(len(members))]
+            for member in members:
+                data += member
+        return np.array(data)
 
     @property
     def harmonics(self) -> int:
@@ -130,8 +149,8 @@ class HarmonicReference:
         return cls.ellipse()
 
     def kernel_vector(self) -> np.ndarray:
-        """The floats the kernels read: kind, K, offsets, rates, then amplitudes, frequencies and
-        phases axis by axis (see ``_kernels.harmonic_reference``)."""
+        """The floats the kernels read: kind, the number of distinct frequencies, offsets, rates,
+        then the harmonics grouped by frequency (see ``_kernels.harmonic_reference``)."""
         return self._vector
 
     def evaluate(self, t):

@@ -15,11 +15,28 @@ def test_paper_reference_is_4_2(reference, t):
     """Reference: (4.2) in closed form, q0 = (1 + 20 cos t, 2 + 30 sin t, pi/4 + 10 t), and its
     derivatives (-20 sin t, 30 cos t, 10), (-20 cos t, -30 sin t, 0) by hand."""
     q0, dq0, ddq0 = reference.evaluate(t)
-    scale = 1e-13 * (1.0 + abs(t))  # phase -pi/2 of the y-component carries the rounding of pi/2
+    scale = 8 * 32 * np.finfo(float).eps  # a few ulp of 2 + 30, at every t (see the test below)
     np.testing.assert_allclose(q0, [1 + 20 * math.cos(t), 2 + 30 * math.sin(t), math.pi / 4 + 10 * t],
-                               rtol=1e-14, atol=30 * scale)
-    np.testing.assert_allclose(dq0, [-20 * math.sin(t), 30 * math.cos(t), 10.0], rtol=1e-14, atol=30 * scale)
-    np.testing.assert_allclose(ddq0, [-20 * math.cos(t), -30 * math.sin(t), 0.0], rtol=1e-14, atol=30 * scale)
+                               rtol=1e-14, atol=scale)
+    np.testing.assert_allclose(dq0, [-20 * math.sin(t), 30 * math.cos(t), 10.0], rtol=1e-14, atol=scale)
+    np.testing.assert_allclose(ddq0, [-20 * math.cos(t), -30 * math.sin(t), 0.0], rtol=1e-14, atol=scale)
+
+
+@pytest.mark.parametrize("t", [0.5, 7.0, 123.456, 1000.0, 2400.0, 1e4])
+def test_paper_reference_error_does_not_grow_with_time(reference, t):
+    """Reference: each harmonic is cos(w t), sin(w t) turned by its phase, so the y-component of
+    (4.2), 30 cos(t + phase) with the float phase -pi/2, is within a few units in the last place
+    of its exact value at every t (40-digit mpmath). Evaluating cos(t + phase) directly would first
+    round t + phase, an error that grows with t (about 1e-11 m at t = 1e4)."""
+    import mpmath
+
+    q0, dq0, ddq0 = reference.evaluate(t)
+    with mpmath.workdps(40):
+        arg = mpmath.mpf(t) + mpmath.mpf(-math.pi / 2)  # both floats, added exactly
+        exact = (2 + 30 * mpmath.cos(arg), -30 * mpmath.sin(arg), -30 * mpmath.cos(arg))
+    bound = 4 * 32 * np.finfo(float).eps  # a few ulp of the largest term, 2 + 30
+    for got, want in zip((q0[1], dq0[1], ddq0[1]), exact):
+        assert abs(got - float(want)) <= bound, (t, got, float(want))
 
 
 def test_paper_reference_at_zero(reference):
