@@ -16,7 +16,8 @@ and chapter 09 on the claims of section 4:
 - :func:`convergence_study` and :func:`coarse_study`: how accurate our numbers are, and what
   coarse computations (loose tolerances, trapezoid rules on sampled inputs, fixed-step solvers of
   the ledger-only model :func:`omnitrack.book.ledger.ledger_simulate`) give instead;
-  :func:`coarse_pivot` and :func:`closest_methods` arrange the coarse study for display;
+  :func:`convergence_text`, :func:`coarse_pivot`, :func:`coarse_text` and :func:`closest_methods`
+  arrange them for display, to the digits the computations support;
 - :func:`tracking_summary`, :func:`energy_split` and :func:`compare_controllers`: the claims of
   section 4 on tracking, on Table 1's ISI and on the comparison of Table 2;
 - :func:`presentable`: a result frame formatted for display.
@@ -38,9 +39,9 @@ from ..simulation import simulate
 from .ledger import (QUANTITY_LABELS, TABLE1_SETUPS, fixed_step_simulate, grid_intervals, ledger_simulate,
                      table1_frame, table2_frame, table2_initial_state, table2_reading)
 
-__all__ = ["table1", "table2", "agreeing_digits", "convergence_study", "coarse_study", "isi_trapezoid",
-           "coarse_pivot", "closest_methods", "tracking_summary", "energy_split", "compare_controllers",
-           "presentable"]
+__all__ = ["table1", "table2", "agreeing_digits", "convergence_study", "convergence_text", "LOOSE_METHODS",
+           "coarse_study", "isi_trapezoid", "coarse_pivot", "coarse_text", "closest_methods", "tracking_summary",
+           "energy_split", "compare_controllers", "presentable"]
 
 
 # =========================================================================== the tables
@@ -189,6 +190,52 @@ def convergence_study(tight: float = 1e-12) -> pd.DataFrame:
                                        "agreeing_digits", "change"])
 
 
+def convergence_text(frame: pd.DataFrame, *, max_digits: int = 10, change_floor: float = 1e-10) -> pd.DataFrame:
+    """The output of :func:`convergence_study` as text, to the digits the two computations support.
+
+    Each value is written to the significant digits in which the two tolerances agree, but to
+    at most ``max_digits``: beyond that the comparison decides nothing, because a perturbation
+    of the reference of the size of its evaluation error (about 1e-13 m) moves both numbers by
+    parts in 1e12. For the same reason agreement in more digits is written ``"10 or more"``
+    and a relative change below ``change_floor`` as ``"below 1e-10"``.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The output of :func:`convergence_study`.
+    max_digits : int
+        Most significant digits shown.
+    change_floor : float
+        Relative changes below this are shown as a bound.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The columns of ``frame``; ``ours``, ``ours_tight``, ``agreeing_digits`` and ``change``
+        as text.
+
+    Examples
+    --------
+    >>> f = pd.DataFrame({"ours": [20766275.562, 26.50923438686], "ours_tight": [20766275.5746, 26.5092343872],
+    ...                   "agreeing_digits": [9, 10], "change": [-6.1e-10, -1.3e-11]})
+    >>> convergence_text(f)[["ours", "agreeing_digits", "change"]].values.tolist()
+    [['20766275.6', '9', '-6e-10'], ['26.50923439', '10 or more', 'below 1e-10']]
+    """
+    from .display import significant
+
+    if not (isinstance(max_digits, int) and max_digits >= 1):
+        raise ValueError(f"`max_digits` must be a positive integer, got {max_digits!r}.")
+    change_floor = positive_float(change_floor, "change_floor")
+    out = frame.copy()
+    digits = [min(int(d), max_digits) for d in frame["agreeing_digits"]]
+    for column in ("ours", "ours_tight"):
+        out[column] = [significant(v, max(d, 1)) for v, d in zip(frame[column], digits)]
+    out["agreeing_digits"] = [f"{max_digits} or more" if int(d) >= max_digits else str(int(d))
+                              for d in frame["agreeing_digits"]]
+    out["change"] = [f"{c:.0e}" if abs(c) >= change_floor else f"below {change_floor:.0e}" for c in frame["change"]]
+    return out
+
+
 def isi_trapezoid(controller, q_initial, dq_initial, t_final: float, dt: float, **options) -> float:
     r"""ISI as a trapezoid rule over :math:`\|U\|^2` sampled every ``dt`` from a converged solution.
 
@@ -234,7 +281,21 @@ def _isi_entries(third: str | None = None, initial: str | None = None, t_final: 
     return out
 
 
-def coarse_study(dts: Sequence[float] = (0.01, 0.05, 0.1)) -> pd.DataFrame:
+#: The loose adaptive methods of :func:`coarse_study`. Their ISI depends on the step sequence, so
+#: each is run several times with its relative tolerance changed by parts in ten thousand.
+LOOSE_METHODS = ("DOP853 rtol=1e-3 atol=1e-6", "ode45-like (RK45 rtol=1e-3 atol=1e-6, refine 4)")
+
+
+def _loose_isi(method: str, controller, q_initial, dq_initial, t_final: float, rtol: float) -> float:
+    """ISI of one loose adaptive run of :data:`LOOSE_METHODS` (atol = 1e-6)."""
+    if method == LOOSE_METHODS[0]:
+        return simulate(controller, q_initial, dq_initial, t_final, n_points=2, rtol=rtol, atol=1e-6).isi
+    return ledger_simulate(controller, q_initial, dq_initial, t_final, method="RK45", rtol=rtol, atol=1e-6,
+                           refine=4).isi_trapezoid
+
+
+def coarse_study(dts: Sequence[float] = (0.01, 0.05, 0.1), *, repeats: Sequence[int] = (300, 8),
+                 rtol_spread: float = 3e-4) -> pd.DataFrame:
     r"""The four published ISI values against coarse ways of computing them.
 
     Methods (one row each, for every ISI entry of Tables 1 and 2, the latter under
@@ -252,43 +313,70 @@ def coarse_study(dts: Sequence[float] = (0.01, 0.05, 0.1)) -> pd.DataFrame:
     - ``RK4 dt`` and ``Euler dt``: a fixed-step solution with step ``dt`` and the trapezoid rule
       over its grid (:func:`omnitrack.book.ledger.fixed_step_simulate`).
 
+    At rtol = 1e-3 the two loose adaptive methods (:data:`LOOSE_METHODS`) do not give one value:
+    whether a step is accepted can turn on the last bits of the rounding, and one step more or
+    less moves the whole run's ISI by a few tenths of a percent. Each loose method is therefore
+    run ``n`` times with ``rtol = 1e-3 (1 + rtol_spread j / n)``, ``j = 0, ..., n - 1`` (by
+    default 300 DOP853 runs, which are cheap, and 8 of the slower ode45-like ones, both spread
+    over rtol = 1e-3 to 1.0003e-3); its row
+    gives the mean over the runs (``value``, ``vs_converged``, ``vs_paper``) and their standard
+    deviation (``sd_vs_converged``, ``sd_vs_paper``). The other methods are run once (standard
+    deviation 0).
+
     Parameters
     ----------
     dts : sequence of float
         Grid steps of the sampled and fixed-step methods, s.
+    repeats : sequence of two int
+        Runs of each loose method (DOP853, ode45-like), at least 2.
+    rtol_spread : float
+        Relative width of the range of rtol over which the runs of a loose method are spread.
 
     Returns
     -------
     pandas.DataFrame
-        Columns ``method, table, controller, paper, converged, value, vs_converged, vs_paper``
-        (relative deviations of ``value`` from the converged value and from the paper's).
+        Columns ``method, table, controller, paper, converged, value, vs_converged, vs_paper,
+        sd_vs_converged, sd_vs_paper, distance, se_distance, runs``: the relative deviations of
+        ``value`` from the converged value and from the paper's, the standard deviations of the
+        runs' deviations, the mean over the runs of ``|run - paper| / paper`` and its standard
+        error, and the number of runs.
     """
+    repeats = tuple(int(n) for n in repeats)
+    if len(repeats) != len(LOOSE_METHODS) or min(repeats) < 2:
+        raise ValueError(f"`repeats` must be two integers of at least 2, got {repeats!r}.")
+    rtol_spread = positive_float(rtol_spread, "rtol_spread")
     rows = []
     for table, key, controller, q_initial, dq_initial, T, published in _isi_entries():
         exact = simulate(controller, q_initial, dq_initial, T, n_points=2).isi
 
-        def add(method, value):
+        def add(method, values):
+            values = np.asarray(values, dtype=float)
+            value = float(values.mean())
+            sd = float(values.std()) if values.size > 1 else 0.0
+            distance = np.abs(values - published) / published
+            se = float(distance.std() / math.sqrt(values.size)) if values.size > 1 else 0.0
             rows.append((method, table, key, published, exact, value, (value - exact) / exact,
-                         (value - published) / published))
+                         (value - published) / published, sd / exact, sd / published,
+                         float(distance.mean()), se, values.size))
 
-        add("converged", exact)
-        add("DOP853 rtol=1e-3 atol=1e-6", simulate(controller, q_initial, dq_initial, T, n_points=2,
-                                                   rtol=1e-3, atol=1e-6).isi)
-        add("ode45-like (RK45 rtol=1e-3 atol=1e-6, refine 4)",
-            ledger_simulate(controller, q_initial, dq_initial, T, method="RK45", rtol=1e-3, atol=1e-6,
-                            refine=4).isi_trapezoid)
+        add("converged", [exact])
+        for method, n in zip(LOOSE_METHODS, repeats):
+            rtols = 1e-3 * (1.0 + rtol_spread * np.arange(n) / n)
+            add(method, [_loose_isi(method, controller, q_initial, dq_initial, T, float(r)) for r in rtols])
         for dt in dts:
-            add(f"trapezoid of sampled U, dt={dt:g}", isi_trapezoid(controller, q_initial, dq_initial, T, dt))
+            add(f"trapezoid of sampled U, dt={dt:g}", [isi_trapezoid(controller, q_initial, dq_initial, T, dt)])
         for dt in dts:
-            add(f"RK4 dt={dt:g}, trapezoid", fixed_step_simulate(controller, q_initial, dq_initial, T, dt).isi_trapezoid)
+            add(f"RK4 dt={dt:g}, trapezoid",
+                [fixed_step_simulate(controller, q_initial, dq_initial, T, dt).isi_trapezoid])
         for dt in dts:
             try:
                 value = fixed_step_simulate(controller, q_initial, dq_initial, T, dt, method="Euler").isi_trapezoid
             except FloatingPointError:
                 value = math.inf
-            add(f"Euler dt={dt:g}, trapezoid", value)
+            add(f"Euler dt={dt:g}, trapezoid", [value])
     return pd.DataFrame(rows, columns=["method", "table", "controller", "paper", "converged", "value",
-                                       "vs_converged", "vs_paper"])
+                                       "vs_converged", "vs_paper", "sd_vs_converged", "sd_vs_paper",
+                                       "distance", "se_distance", "runs"])
 
 
 def coarse_pivot(frame: pd.DataFrame, column: str = "vs_paper") -> pd.DataFrame:
@@ -299,7 +387,8 @@ def coarse_pivot(frame: pd.DataFrame, column: str = "vs_paper") -> pd.DataFrame:
     frame : pandas.DataFrame
         The output of :func:`coarse_study`.
     column : {"vs_paper", "vs_converged", "value"}
-        What to show; relative deviations are shown in percent (three decimals).
+        What to show; relative deviations are shown in percent (three decimals). For the loose
+        methods this is the mean over their runs; :func:`coarse_text` shows their spread too.
 
     Returns
     -------
@@ -317,23 +406,90 @@ def coarse_pivot(frame: pd.DataFrame, column: str = "vs_paper") -> pd.DataFrame:
     return data.round(1) if column == "value" else (100.0 * data).round(3)
 
 
-def closest_methods(frame: pd.DataFrame) -> pd.DataFrame:
-    """For each ISI entry of :func:`coarse_study`, the method whose value is closest to the paper's.
+def _percent_text(value: float, sd: float, runs: int) -> str:
+    """A relative deviation in percent: 3 decimals for one run, ``mean ± sd`` to 2 decimals for several."""
+    if not math.isfinite(value):
+        return "∞" if value > 0 else "−∞"
+    if runs > 1:
+        return f"{100 * value:.2f} ± {100 * sd:.2f}"
+    return f"{100 * value:.3f}"
+
+
+def coarse_text(frame: pd.DataFrame, column: str = "vs_paper") -> pd.DataFrame:
+    """:func:`coarse_pivot` as text: a loose method's entry as ``mean ± standard deviation`` (%).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The output of :func:`coarse_study`.
+    column : {"vs_paper", "vs_converged"}
 
     Returns
     -------
     pandas.DataFrame
-        Columns ``table, controller, paper, method, value, vs_paper (%)`` and, for comparison,
-        ``converged vs_paper (%)``.
+        One row per method (column ``method``) and one text column per ISI entry, in percent:
+        three decimals for a method run once, two decimals of mean and standard deviation for a
+        loose method (a number that its runs do not share beyond the second decimal).
     """
+    if column not in ("vs_paper", "vs_converged"):
+        raise ValueError(f"`column` must be 'vs_paper' or 'vs_converged', got {column!r}.")
+    entries = (frame["table"] + ", " + frame["controller"]).tolist()
+    methods = list(dict.fromkeys(frame["method"]))
+    columns = list(dict.fromkeys(entries))
+    data = pd.DataFrame(index=pd.Index(methods, name="method"), columns=columns, dtype=object)
+    for method, entry, v, sd, n in zip(frame["method"], entries, frame[column], frame["sd_" + column],
+                                       frame["runs"]):
+        data.loc[method, entry] = _percent_text(v, sd, n)
+    # numbers written as text: the "string" dtype keeps them out of the id that
+    # omnitrack.book.display.table derives from the text columns (a mean of loose runs may vary)
+    return data.astype("string").reset_index()
+
+
+def closest_methods(frame: pd.DataFrame, *, errors: float = 3.0, resolution: float = 1e-8) -> pd.DataFrame:
+    """For each ISI entry of :func:`coarse_study`, the method or methods closest to the paper's value.
+
+    A method's distance from the paper is ``|value - paper| / paper``; for a loose method run
+    several times, the mean of that distance over its runs (the distance a single run lands at
+    on average), known to its standard error. A method is ruled out when another is closer by
+    more than ``errors`` standard errors (of the two combined) plus ``resolution`` (our
+    converged values are reproducible to 1e-9). The closest method is decided when one method
+    remains; otherwise the remaining methods are tied.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The output of :func:`coarse_study`.
+    errors : float
+        Margin in standard errors.
+    resolution : float
+        Relative differences of distance below this are not told apart.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per entry: ``table, controller, paper``, ``method`` (the closest method, or the
+        tied methods joined by " or ", nearest first), ``decided`` (one method only),
+        ``vs_paper (%)`` (the deviation of each, as text: a loose method's as ``mean ± sd`` of its
+        runs, joined by "; "), ``methods`` (the tuple of methods) and ``converged vs_paper (%)``.
+    """
+    errors = positive_float(errors, "errors")
+    resolution = positive_float(resolution, "resolution")
     rows = []
     for (table, controller), group in frame.groupby(["table", "controller"], sort=False):
-        best = group.loc[group["vs_paper"].abs().idxmin()]
+        distance, se = group["distance"].to_numpy(), group["se_distance"].to_numpy()
+        # a method is out if another is closer by more than the margin of the two
+        gap = distance[:, None] - distance[None, :]
+        beaten = (gap > errors * np.hypot(se[:, None], se[None, :]) + resolution).any(axis=1)
+        tied = [int(i) for i in np.argsort(distance, kind="stable") if not beaten[i]]
+        picked = group.iloc[tied]
         conv = group[group["method"] == "converged"].iloc[0]
-        rows.append((table, controller, best["paper"], best["method"], best["value"],
-                     round(100 * best["vs_paper"], 3), round(100 * conv["vs_paper"], 3)))
-    return pd.DataFrame(rows, columns=["table", "controller", "paper", "method", "value", "vs_paper (%)",
-                                       "converged vs_paper (%)"])
+        texts = [_percent_text(v, sd, n) for v, sd, n in zip(picked["vs_paper"], picked["sd_vs_paper"], picked["runs"])]
+        rows.append((table, controller, float(group["paper"].iloc[0]), " or ".join(picked["method"]),
+                     len(tied) == 1, "; ".join(texts), tuple(picked["method"]), round(100 * conv["vs_paper"], 3)))
+    out = pd.DataFrame(rows, columns=["table", "controller", "paper", "method", "decided", "vs_paper (%)",
+                                      "methods", "converged vs_paper (%)"])
+    out["vs_paper (%)"] = out["vs_paper (%)"].astype("string")  # numbers as text, see coarse_text
+    return out
 
 
 # =========================================================================== claims of section 4

@@ -161,3 +161,18 @@ def test_energy_figures():
         plots.isi_sweep_figure({})
     with pytest.raises(ValueError, match="`sweeps`"):
         plots.fair_comparison_figure({})
+
+
+def test_isi_to_digits_rounds_only_the_isi_columns():
+    """Six significant digits of every column named "... ISI"; other columns, inf and 0 untouched."""
+    frame = pd.DataFrame({"PD+ ISI": [21540225.5, 20778837.9046], "bounded stabilizing ISI": [85433.8955, 0.0],
+                          "PD+ scale": [4.5027172, 1.0], "PD+ t_settle": [math.inf, 64.63216]})
+    out = energy.isi_to_digits(frame)
+    assert out["PD+ ISI"].tolist() == [21540200.0, 20778800.0]
+    assert out["bounded stabilizing ISI"].tolist() == pytest.approx([85433.9, 0.0], rel=1e-15)
+    assert out["PD+ scale"].tolist() == frame["PD+ scale"].tolist()
+    assert out["PD+ t_settle"].tolist() == frame["PD+ t_settle"].tolist()
+    assert frame["PD+ ISI"].iloc[0] == 21540225.5  # a copy
+    assert energy.isi_to_digits(frame, 3)["PD+ ISI"].tolist() == [21500000.0, 20800000.0]
+    with pytest.raises(ValueError, match="`digits`"):
+        energy.isi_to_digits(frame, 0)

@@ -1,6 +1,7 @@
 """Tables 1 and 2 regenerated (omnitrack.book.tables): the frames, the readings they apply, the digits
 and quadratures of the accuracy study, and the claims of section 4 on the tables."""
 import numpy as np
+import pandas as pd
 import pytest
 
 from omnitrack import CylindricalController, simulate
@@ -95,3 +96,71 @@ def test_energy_split_adds_up():
 def test_tracking_summary_rejects_unknown_setup():
     with pytest.raises(ValueError, match="`setup`"):
         tables.tracking_summary("fig99")
+
+
+# ----------------------------------------------------------------------------- what the accuracy study supports
+def test_convergence_text_prints_the_supported_digits():
+    """Values to the agreeing digits, at most 10; agreement and changes beyond that as bounds."""
+    frame = pd.DataFrame({"ours": [20766275.5620149, 8673578.70027558],
+                          "ours_tight": [20766275.5746124, 8673578.70027837],
+                          "agreeing_digits": [9, 12], "change": [-6.066e-10, -3.2e-13]})
+    out = tables.convergence_text(frame)
+    assert out["ours"].tolist() == ["20766275.6", "8673578.700"]
+    assert out["ours_tight"].tolist() == ["20766275.6", "8673578.700"]
+    assert out["agreeing_digits"].tolist() == ["9", "10 or more"]
+    assert out["change"].tolist() == ["-6e-10", "below 1e-10"]
+    assert frame["agreeing_digits"].tolist() == [9, 12]  # a copy
+    with pytest.raises(ValueError, match="`max_digits`"):
+        tables.convergence_text(frame, max_digits=0)
+
+
+@pytest.fixture(scope="module")
+def small_coarse():
+    """The coarse study with few runs of the loose methods and one grid step (fast)."""
+    return tables.coarse_study(dts=(0.1,), repeats=(6, 2))
+
+
+def test_coarse_study_runs_the_loose_methods_several_times(small_coarse):
+    c = small_coarse
+    loose = c.method.isin(tables.LOOSE_METHODS)
+    assert c[loose].runs.tolist() == [6, 2] * 4
+    assert (c[~loose].runs == 1).all() and (c[~loose].sd_vs_paper == 0).all() and (c[~loose].se_distance == 0).all()
+    np.testing.assert_allclose(c[~loose].distance, c[~loose].vs_paper.abs(), rtol=1e-12)
+    # at rtol = 1e-3 the runs differ (the step sequence changes with rtol), by far less than 1 %
+    dop = c[c.method == tables.LOOSE_METHODS[0]]
+    assert (dop.sd_vs_converged > 0).any() and (dop.sd_vs_converged < 1e-2).all()
+    # the mean distance from the paper is at least the distance of the mean
+    assert (c[loose].distance >= c[loose].vs_paper.abs() - 1e-15).all()
+    with pytest.raises(ValueError, match="`repeats`"):
+        tables.coarse_study(repeats=(1, 2))
+
+
+def test_coarse_text_shows_loose_methods_as_mean_and_spread(small_coarse):
+    text = tables.coarse_text(small_coarse, "vs_converged")
+    assert text.method.tolist()[:3] == ["converged", *tables.LOOSE_METHODS]
+    assert text.iloc[0, 1] == "0.000"
+    assert " ± " in text.iloc[1, 1] and len(text.iloc[1, 1].split(" ± ")[1].split(".")[1]) == 2
+    with pytest.raises(ValueError, match="`column`"):
+        tables.coarse_text(small_coarse, "value")
+
+
+def _entry(rows):
+    """A one-entry frame in the shape of coarse_study: (method, vs_paper, sd, distance, se, runs)."""
+    return pd.DataFrame([("Table 1", "bounded", 1.0, m, v, s, d, e, n) for m, v, s, d, e, n in rows],
+                        columns=["table", "controller", "paper", "method", "vs_paper", "sd_vs_paper", "distance",
+                                 "se_distance", "runs"])
+
+
+def test_closest_methods_decides_only_what_the_errors_separate():
+    separated = _entry([("converged", 0.004, 0.0, 0.004, 0.0, 1), ("loose", 0.003, 0.001, 0.003, 1e-4, 300),
+                        ("sampled", 0.0041, 0.0, 0.0041, 0.0, 1)])
+    row = tables.closest_methods(separated).iloc[0]
+    assert row.decided and row.methods == ("loose",) and row["vs_paper (%)"] == "0.30 ± 0.10"
+    # within three standard errors: a tie, nearest first; a method another beats for certain is out
+    tied = _entry([("converged", 0.00090, 0.0, 0.00090, 0.0, 1), ("loose", -0.0009, 0.0003, 0.00088, 1.6e-5, 300),
+                   ("sampled", 0.00092, 0.0, 0.00092, 0.0, 1)])
+    row = tables.closest_methods(tied).iloc[0]
+    assert not row.decided and row.methods == ("loose", "converged")
+    assert row.method == "loose or converged" and row["vs_paper (%)"] == "-0.09 ± 0.03; 0.090"
+    with pytest.raises(ValueError, match="`errors`"):
+        tables.closest_methods(tied, errors=0)

@@ -44,7 +44,7 @@ from .sweeps import scaled_controller
 
 __all__ = ["CONTROLLER_LABELS", "isi_parts", "table1_decomposition", "difference_attribution",
            "peak_input", "run_metrics", "gain_sweep", "TunedGain", "tune_gain_scale",
-           "equal_settling_comparison", "equal_peak_comparison"]
+           "equal_settling_comparison", "equal_peak_comparison", "isi_to_digits"]
 
 #: The two controllers of Table 1, by the ``kind`` of :func:`omnitrack.book.studies.sweeps.scaled_controller`.
 CONTROLLER_LABELS = {"bounded": "bounded (3.16)-(3.17)", "pdplus": "PD+ (4.7)"}
@@ -378,3 +378,31 @@ def equal_peak_comparison(*, coarse: dict | None = None, **options) -> pd.DataFr
     rows = [_comparison_row(paper_bounded, p, f"peak of bounded (4.5) = {paper_bounded.target:.6g}"),
             _comparison_row(b, paper_pdplus, f"peak of PD+ (4.8) = {paper_pdplus.target:.6g}")]
     return pd.DataFrame(rows).set_index("target")
+
+
+def isi_to_digits(frame: pd.DataFrame, digits: int = 6) -> pd.DataFrame:
+    """A copy of a comparison table with its ISI columns rounded to ``digits`` significant digits.
+
+    The ISI of a tuned run follows its gain scale, which :func:`tune_gain_scale` finds to a
+    relative ``xtol`` (1e-5 in the chapter): that leaves the ISI good to about seven digits, and
+    its integer part (eight digits) partly decided by rounding. The columns rounded are those
+    whose name ends in ``"ISI"`` (``"bounded ISI"``, ``"PD+ stabilizing ISI"``, ...).
+
+    Examples
+    --------
+    >>> f = pd.DataFrame({"PD+ ISI": [21540225.5], "PD+ stabilizing ISI": [85433.8955], "PD+ scale": [4.5027172]})
+    >>> isi_to_digits(f).iloc[0].tolist()
+    [21540200.0, 85433.9, 4.5027172]
+    """
+    if not (isinstance(digits, int) and digits >= 1):
+        raise ValueError(f"`digits` must be a positive integer, got {digits!r}.")
+    out = frame.copy()
+    for column in out.columns:
+        if str(column).endswith("ISI"):
+            values = out[column].to_numpy(dtype=float)
+            finite = np.isfinite(values) & (values != 0)
+            exponent = np.zeros_like(values)
+            exponent[finite] = np.floor(np.log10(np.abs(values[finite])))
+            scale = 10.0 ** (digits - 1 - exponent)
+            out[column] = np.where(finite, np.round(values * scale) / scale, values)
+    return out
