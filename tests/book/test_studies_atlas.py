@@ -285,6 +285,32 @@ def test_compare_frames():
         atlas.compare_frames(a, a.iloc[:1])
 
 
+
+def test_settling_resolution_is_the_power_of_ten_above_twice_the_change():
+    assert [atlas.settling_resolution(d) for d in (0.0209, 0.1046, 1.787, 2.849, 0.0593, 2.06e-4)] == \
+        [0.1, 1.0, 10.0, 10.0, 1.0, 0.001]
+    # exactly half a power of ten: that power itself, not the next one
+    assert atlas.settling_resolution(0.05) == 0.1 and atlas.settling_resolution(5.0) == 10.0
+    for d in np.logspace(-6, 3, 37):
+        r = atlas.settling_resolution(d)
+        assert r >= 2 * d > r / 10 * (1 - 1e-12)
+        assert math.log10(r) == pytest.approx(round(math.log10(r)), abs=1e-12)
+    for bad in (0.0, -1.0, np.inf, np.nan):
+        with pytest.raises(ValueError):
+            atlas.settling_resolution(bad)
+
+
+def test_to_resolution_writes_the_decimals_of_the_resolution():
+    assert atlas.to_resolution(157.75445, 10.0) == "160"
+    assert atlas.to_resolution(212.15664, 10.0) == atlas.to_resolution(211.13495, 10.0) == "210"
+    assert atlas.to_resolution(18.4695, 0.1) == "18.5"
+    assert atlas.to_resolution(115.71368, 1.0) == "116"
+    assert atlas.to_resolution(12.14635, 0.001) == "12.146"
+    assert atlas.to_resolution(-0.2, 1.0) == "0"
+    assert atlas.to_resolution(np.nan, 1.0) == "–" and atlas.to_resolution(np.inf, 1.0) == "∞"
+    with pytest.raises(ValueError):
+        atlas.to_resolution(1.0, 0.0)
+
 # --------------------------------------------------------------------------- binning
 def test_bin_statistic_mean_median_count():
     x = np.array([0.5, 1.5, 1.5, 2.0, 5.0])       # 5.0 is outside the edges

@@ -49,7 +49,8 @@ from ...reference import HarmonicReference
 __all__ = ["InitialErrors", "initial_states", "sample_initial_errors", "grid_initial_errors",
            "ForceScales", "force_scales", "force_bound_horizon", "translational_decay_rate",
            "linear_horizon", "fitted_decay_rate", "approach_speed", "angle_period", "run_batch", "CATEGORIES", "summarize", "share_by",
-           "slip_turns", "compare_frames", "BinnedGrid", "bin_statistic"]
+           "slip_turns", "compare_frames", "settling_resolution", "to_resolution", "BinnedGrid",
+           "bin_statistic"]
 
 #: The outcome classes of :func:`omnitrack.book.studies.atlas.run_batch`, in the order the summaries list them.
 CATEGORIES = ("converged", "other_equilibrium", "not_settled", "failed")
@@ -830,6 +831,57 @@ def compare_frames(a, b) -> dict:
             "same k": int((a["k"].to_numpy() == b["k"].to_numpy()).sum()),
             "max dt": float(dt.max()) if dt.size else 0.0,
             "median dt": float(np.median(dt)) if dt.size else 0.0}
+
+
+def settling_resolution(change: float) -> float:
+    r"""The resolution a time known to within ``change`` can be written to: a power of ten.
+
+    .. math::
+
+        r = 10^{\lceil \log_{10}(2\,\delta) \rceil},
+
+    the smallest power of ten at least twice the uncertainty :math:`\delta` (e.g. the largest
+    change of a settling time between two tolerances, ``max dt`` of
+    :func:`omnitrack.book.studies.atlas.compare_frames`). A value written to a multiple of
+    :math:`r` is then off by at most :math:`r/2 + \delta \le r`.
+
+    Examples
+    --------
+    >>> settling_resolution(0.021), settling_resolution(0.105), settling_resolution(2.85)
+    (0.1, 1.0, 10.0)
+    >>> settling_resolution(0.5)
+    1.0
+    """
+    change = positive_float(change, "change")
+    exponent = math.ceil(math.log10(2.0 * change))
+    # 10.0 ** -1 is the double nearest 0.1; round away the error of log10 for exact powers
+    if 10.0 ** (exponent - 1) >= 2.0 * change:
+        exponent -= 1
+    return float(10.0 ** exponent) if exponent >= 0 else float(f"1e{exponent}")
+
+
+def to_resolution(value: float, resolution: float) -> str:
+    """``value`` rounded to a multiple of ``resolution`` and written with the decimals it has.
+
+    Meant for a power-of-ten ``resolution`` (:func:`omnitrack.book.studies.atlas.settling_resolution`);
+    a value half-way between two multiples goes to the even one. ``nan`` is written as an en dash
+    (as :func:`omnitrack.book.display.significant` does).
+
+    Examples
+    --------
+    >>> to_resolution(157.75, 10.0), to_resolution(12.146, 0.1), to_resolution(60.02, 1.0)
+    ('160', '12.1', '60')
+    >>> to_resolution(0.000206, 0.001), to_resolution(float("nan"), 1.0)
+    ('0.000', '–')
+    """
+    resolution = positive_float(resolution, "resolution")
+    value = float(value)
+    if math.isnan(value):
+        return "–"
+    if math.isinf(value):
+        return "∞" if value > 0 else "−∞"
+    decimals = max(0, math.ceil(-math.log10(resolution) - 1e-9))
+    return f"{round(value / resolution) * resolution:.{decimals}f}"
 
 
 # --------------------------------------------------------------------------- heat-map binning
