@@ -286,6 +286,44 @@ def test_tolerance_check_compares_verdicts():
         sweeps.tolerance_check("sim", [0], rtol=1e-9)
 
 
+def test_shifted_start_moves_the_first_axis_only():
+    ics = sweeps.demanding_initial_conditions(1)
+    moved = sweeps.shifted_start(ics, 1e-6)
+    np.testing.assert_allclose(moved.q_initial - ics.q_initial, [[1e-6, 0.0, 0.0]] * 3, atol=1e-12)
+    np.testing.assert_array_equal(moved.dq_initial, ics.dq_initial)
+    assert moved.labels == ics.labels
+    with pytest.raises(ValueError, match="`shift`"):
+        sweeps.shifted_start(ics, 0.0)
+    with pytest.raises(TypeError, match="`initial`"):
+        sweeps.shifted_start(ics.q_initial)
+
+
+def test_irregular_runs_regular_and_moved_runs():
+    """A regular run's settling time moves by far less than 1 s under a 1e-9 m shift of its start
+    (here by about 1e-8 s); a 10 m shift moves it by about 0.08 s."""
+    ics = sweeps.demanding_initial_conditions(0)
+    sim = sweeps.simulate_grid("unbounded", sweeps.gain_grid([9.0, 20.0], [1.0]), ics, 40.0)
+    assert sim.tracks.all()
+    regular = sweeps.irregular_runs(sim)
+    assert regular.shape == (2, 2) and not regular.any()
+    moved = sweeps.irregular_runs(sim, [1], shift=10.0, t_tol=0.05)
+    assert not moved[0].any() and moved[1].any()      # point 0 not simulated again
+    with pytest.raises(ValueError, match="`points`"):
+        sweeps.irregular_runs(sim, [2])
+    with pytest.raises(TypeError, match="`sim`"):
+        sweeps.irregular_runs("sim")
+
+
+def test_pivot_marks_points_with_irregular_runs():
+    ics = sweeps.demanding_initial_conditions(0)
+    sim = sweeps.simulate_grid("unbounded", sweeps.gain_grid([9.0, 20.0], [1.0]), ics, 40.0)
+    mask = np.array([[False, True], [False, False]])
+    assert sim.pivot()[1.0].tolist() == ["2/2", "2/2"]
+    assert sim.pivot(mask, label="?")[1.0].tolist() == ["?", "2/2"]
+    with pytest.raises(ValueError, match="`irregular`"):
+        sim.pivot(mask[:1])
+
+
 # --------------------------------------------------------------------------- summaries
 def test_conservativeness():
     assert sweeps.conservativeness(64.0, 0.5) == 128.0

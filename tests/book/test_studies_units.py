@@ -180,3 +180,19 @@ def test_damping_runs_set_the_damping_of_each_run():
     assert frame.e_final.iloc[3] == pytest.approx(np.linalg.norm(single.e_final), rel=1e-6)
     with pytest.raises(ValueError, match="`h_values` must be non-negative"):
         units.damping_runs([-1.0], q, dq, 5.0, reference=reference)
+
+
+def test_irregular_runs_of_the_damping_runs():
+    """Regular runs do not move under a 1e-9 m shift of the start; a 0.5 m shift moves the settling time."""
+    reference = units.realistic_reference()
+    q, dq = units.rest_starts(reference, directions=[0.0, math.pi])
+    frame = units.damping_runs([2.0, 4.0], q, dq, 200.0, reference=reference)
+    assert np.isfinite(frame.t_settle).all()
+    tiny = units.damping_runs([2.0], q + [1e-9, 0.0, 0.0], dq, 200.0, reference=reference)
+    assert not units.irregular_runs(frame, tiny).any()
+    large = units.damping_runs([4.0], q + [0.5, 0.0, 0.0], dq, 200.0, reference=reference)
+    flagged = units.irregular_runs(frame, large)
+    assert flagged.index.equals(frame.index)
+    assert not flagged[frame.h == 2.0].any() and flagged[frame.h == 4.0].any()
+    with pytest.raises(ValueError, match="missing"):
+        units.irregular_runs(frame.drop(columns="e_final"), tiny)

@@ -47,7 +47,7 @@ __all__ = ["KINDS", "InitialConditions", "demanding_initial_conditions",
            "scaled_controller", "condition_report", "conditions_over_grid", "condition_boundary",
            "least_condition_scale", "classify_tracking", "GridSimulation", "simulate_grid",
            "grid_bracket", "Threshold", "bisect_threshold", "damping_threshold",
-           "recheck_failures", "tolerance_check",
+           "recheck_failures", "tolerance_check", "shifted_start", "irregular_runs",
            "conservativeness", "conservativeness_table", "trajectory"]
 
 #: The controllers the sweeps know, and the gains their scale multiplies.
@@ -403,11 +403,22 @@ class GridSimulation:
         """Per grid point: every run tracked (:func:`classify_tracking`)."""
         return classify_tracking(self.t_settle, self.status)
 
-    def pivot(self) -> pd.DataFrame:
-        """Runs tracked out of runs, as text, with h down and the gain scale across."""
+    def pivot(self, irregular=None, label: str = "irregular") -> pd.DataFrame:
+        """Runs tracked out of runs, as text, with h down and the gain scale across.
+
+        With ``irregular`` (a bool array of shape (n_points, n_runs), e.g. from
+        :func:`irregular_runs`), a grid point with any irregular run shows ``label`` instead of
+        its count, since how many of its runs track is then not decided by the computation.
+        """
         table = self.grid.copy()
         n = self.t_settle.shape[1]
-        table["tracked"] = [f"{k}/{n}" for k in self.tracked.sum(axis=1)]
+        text = [f"{k}/{n}" for k in self.tracked.sum(axis=1)]
+        if irregular is not None:
+            irregular = np.asarray(irregular, dtype=bool)
+            if irregular.shape != self.t_settle.shape:
+                raise ValueError(f"`irregular` has shape {irregular.shape}, the runs {self.t_settle.shape}.")
+            text = [label if bad else t for t, bad in zip(text, irregular.any(axis=1))]
+        table["tracked"] = text
         return table.pivot(index="h", columns="scale", values="tracked")
 
     def summary(self) -> pd.DataFrame:
@@ -682,6 +693,62 @@ def tolerance_check(sim: GridSimulation, points: Sequence[int], *, rtol: float, 
     out[f"tracked (rtol {sim.rtol:g})"] = sim.tracked[idx].sum(axis=1)
     out[f"tracked (rtol {rtol:g})"] = again.tracked.sum(axis=1)
     out["runs changed"] = (sim.tracked[idx] != again.tracked).sum(axis=1)
+    return out
+
+
+def shifted_start(initial: InitialConditions, shift: float = 1e-9) -> InitialConditions:
+    """The same starts with every initial position moved by ``shift`` m along the first axis.
+
+    Examples
+    --------
+    >>> ics = demanding_initial_conditions(0)
+    >>> (shifted_start(ics, 1e-6).e0 - ics.e0).round(9).tolist()
+    [[1e-06, 0.0, 0.0], [1e-06, 0.0, 0.0]]
+    """
+    if not isinstance(initial, InitialConditions):
+        raise TypeError(f"`initial` must be InitialConditions, got {initial!r}.")
+    shift = float(shift)
+    if not math.isfinite(shift) or shift == 0.0:
+        raise ValueError(f"`shift` must be finite and nonzero, got {shift!r}.")
+    return dataclasses.replace(initial, q_initial=initial.q_initial + np.array([shift, 0.0, 0.0]))
+
+
+def irregular_runs(sim: GridSimulation, points: Sequence[int] | None = None, *, shift: float = 1e-9,
+                   t_tol: float = 1.0, e_rtol: float = 0.1, **options) -> np.ndarray:
+    """Runs whose outcome is not decided: it moves when the start moves by ``shift`` m.
+
+    The grid points ``points`` (indices, default all) are simulated again from
+    :func:`shifted_start` with ``sim``'s horizon and tolerances. A run is *irregular* when the two
+    copies disagree on tracking, or both track but their settling times differ by more than
+    ``t_tol`` s, or neither tracks and their final error norms differ by more than ``e_rtol`` of
+    the larger. A run in a regular motion (a transient that settles, a slow convergence) moves by
+    far less under such a shift; a run caught in an irregular motion forgets the shift's size
+    within the horizon, and which of its outcomes a computation finds is decided by rounding.
+    ``options`` (``gamma``, ``mu``, ``params``) must be those ``sim`` was made with.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_points, n_runs)
+        ``False`` at the grid points not simulated again.
+    """
+    if not isinstance(sim, GridSimulation):
+        raise TypeError(f"`sim` must be a GridSimulation, got {sim!r}.")
+    idx = np.arange(len(sim.grid)) if points is None else np.asarray(points, dtype=int)
+    if idx.ndim != 1 or np.any((idx < 0) | (idx >= len(sim.grid))):
+        raise ValueError(f"`points` must be indices of grid points (0..{len(sim.grid) - 1}), got {points!r}.")
+    t_tol = nonnegative_float(t_tol, "t_tol")
+    e_rtol = nonnegative_float(e_rtol, "e_rtol")
+    out = np.zeros(sim.t_settle.shape, dtype=bool)
+    if idx.size == 0:
+        return out
+    again = simulate_grid(sim.kind, sim.grid.iloc[idx], shifted_start(sim.initial, shift), sim.t_final,
+                          rtol=sim.rtol, atol=sim.atol, settle_tol=sim.settle_tol, **options)
+    a, b = sim.tracked[idx], again.tracked
+    both = a & b
+    dt = np.abs(np.where(both, sim.t_settle[idx], 0.0) - np.where(both, again.t_settle, 0.0))
+    ea, eb = sim.e_final[idx], again.e_final
+    de = np.abs(ea - eb) > e_rtol * np.maximum(ea, eb)
+    out[idx] = (a != b) | (both & (dt > t_tol)) | (~a & ~b & de)
     return out
 
 

@@ -42,7 +42,7 @@ from .mismatch import robot_parameters
 
 __all__ = ["Motor", "ASSUMED_MOTOR", "rpm", "wheel_quantities", "run_summary", "motor_summary",
            "units_table", "realistic_reference", "rest_starts", "compare_controllers", "isi_orderings",
-           "damping_runs", "DEFAULT_DIRECTIONS"]
+           "damping_runs", "irregular_runs", "DEFAULT_DIRECTIONS"]
 
 #: Directions of the initial position error in :func:`rest_starts`: +x, +y, -x, -y (rad).
 DEFAULT_DIRECTIONS = (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi)
@@ -418,3 +418,44 @@ def damping_runs(h_values: Sequence[float], q_initial, dq_initial, t_final: floa
                      input_limit=input_limit, settle_tol=settle_tol)
     return pd.DataFrame({"h": np.repeat(h_values, n), "start": np.tile(np.arange(n), len(h_values)),
                          "t_settle": batch.t_settle, "e_final": np.linalg.norm(batch.e_final, axis=1)})
+
+
+def irregular_runs(runs: pd.DataFrame, shifted: pd.DataFrame, *, t_tol: float = 1.0,
+                   e_rtol: float = 0.1) -> pd.Series:
+    """Which runs of :func:`damping_runs` are irregular: their outcome moves with a tiny change of the start.
+
+    ``shifted`` holds the same runs (all of them or those of some dampings) from starts moved by a
+    tiny distance (e.g. 10⁻⁹ m). A run is irregular when the two copies disagree on settling, or
+    both settle but more than ``t_tol`` s apart, or neither settles and their final error norms
+    differ by more than ``e_rtol`` of the larger. Whether such a run settles within the horizon is
+    decided by rounding, not by the closed loop.
+
+    Returns
+    -------
+    pandas.Series of bool
+        Aligned with ``runs``; ``False`` for the runs ``shifted`` does not hold.
+
+    Examples
+    --------
+    >>> a = pd.DataFrame({"h": [1.0, 1.0], "start": [0, 1], "t_settle": [10.0, np.inf], "e_final": [0.0, 5.0]})
+    >>> b = a.assign(t_settle=[10.5, np.inf], e_final=[0.0, 2.0]).iloc[1:]
+    >>> irregular_runs(a, b).tolist()
+    [False, True]
+    """
+    t_tol = nonnegative_float(t_tol, "t_tol")
+    e_rtol = nonnegative_float(e_rtol, "e_rtol")
+    missing = {"h", "start", "t_settle", "e_final"} - set(runs.columns) | ({"h", "start", "t_settle", "e_final"} - set(shifted.columns))
+    if missing:
+        raise ValueError(f"`runs` and `shifted` need the columns of damping_runs; missing {sorted(missing)}.")
+    other = runs[["h", "start"]].merge(shifted[["h", "start", "t_settle", "e_final"]], on=["h", "start"],
+                                       how="left", validate="one_to_one")
+    checked = other.t_settle.notna().to_numpy()
+    t_a, t_b = runs.t_settle.to_numpy(dtype=float), other.t_settle.to_numpy(dtype=float)
+    e_a, e_b = runs.e_final.to_numpy(dtype=float), other.e_final.to_numpy(dtype=float)
+    a, b = np.isfinite(t_a), np.isfinite(t_b)
+    both = a & b
+    dt = np.abs(np.where(both, t_a, 0.0) - np.where(both, t_b, 0.0))
+    with np.errstate(invalid="ignore"):
+        de = np.abs(e_a - e_b) > e_rtol * np.maximum(e_a, e_b)
+    irregular = checked & ((a != b) | (both & (dt > t_tol)) | (~a & ~b & de))
+    return pd.Series(irregular, index=runs.index, name="irregular")
