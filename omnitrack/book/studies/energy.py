@@ -264,9 +264,10 @@ def tune_gain_scale(kind: str, metric: str, target: float, *, scales=None, coars
     counts as settling at ``t_final``); ``metric="peak"``: the peak input
     :math:`\max_t\max_j|U_j|`. A coarse batch over ``scales`` (default 25 values from 0.1 to 10,
     geometric) finds the first bracket where ``metric - target`` changes sign, and
-    ``scipy.optimize.brentq`` narrows it to ``xtol`` (relative). The settling time, judged
-    at the integrator's steps, moves in small jumps, so brentq then finds the scale where it
-    crosses the target to within one jump; :attr:`TunedGain.achieved` tells by how much.
+    ``scipy.optimize.brentq`` narrows it to ``xtol`` (relative). The settling time is located on
+    the dense output between steps, so it changes continuously with the scale except where the
+    error touches the 1 cm level once more (a jump, which brentq then brackets);
+    :attr:`TunedGain.achieved` tells how close the run came.
     A ``coarse`` table from :func:`run_metrics` or :func:`gain_sweep` (same ``options``) replaces
     the coarse batch. ``options`` go to :func:`run_metrics`.
 
