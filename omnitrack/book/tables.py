@@ -194,9 +194,9 @@ def convergence_text(frame: pd.DataFrame, *, max_digits: int = 10, change_floor:
     """The output of :func:`convergence_study` as text, to the digits the two computations support.
 
     Each value is written to the significant digits in which the two tolerances agree, but to
-    at most ``max_digits``: beyond that the comparison decides nothing, because a perturbation
-    of the reference of the size of its evaluation error (about 1e-13 m) moves both numbers by
-    parts in 1e12. For the same reason agreement in more digits is written ``"10 or more"``
+    at most ``max_digits``: beyond that the comparison decides nothing, because a change of
+    the reference at the level of its rounding (about 1e-13 m) moves both numbers by parts in
+    1e12. For the same reason agreement in more digits is written ``"10 or more"``
     and a relative change below ``change_floor`` as ``"below 1e-10"``.
 
     Parameters

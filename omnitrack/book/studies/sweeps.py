@@ -47,7 +47,7 @@ __all__ = ["KINDS", "InitialConditions", "demanding_initial_conditions",
            "scaled_controller", "condition_report", "conditions_over_grid", "condition_boundary",
            "least_condition_scale", "classify_tracking", "GridSimulation", "simulate_grid",
            "grid_bracket", "Threshold", "bisect_threshold", "damping_threshold",
-           "recheck_failures", "tolerance_check", "shifted_start", "irregular_runs",
+           "recheck_failures", "tolerance_check", "shifted_start", "irregular_runs", "outcomes_differ",
            "conservativeness", "conservativeness_table", "trajectory"]
 
 #: The controllers the sweeps know, and the gains their scale multiplies.
@@ -743,13 +743,31 @@ def irregular_runs(sim: GridSimulation, points: Sequence[int] | None = None, *, 
         return out
     again = simulate_grid(sim.kind, sim.grid.iloc[idx], shifted_start(sim.initial, shift), sim.t_final,
                           rtol=sim.rtol, atol=sim.atol, settle_tol=sim.settle_tol, **options)
-    a, b = sim.tracked[idx], again.tracked
-    both = a & b
-    dt = np.abs(np.where(both, sim.t_settle[idx], 0.0) - np.where(both, again.t_settle, 0.0))
-    ea, eb = sim.e_final[idx], again.e_final
-    de = np.abs(ea - eb) > e_rtol * np.maximum(ea, eb)
-    out[idx] = (a != b) | (both & (dt > t_tol)) | (~a & ~b & de)
+    out[idx] = outcomes_differ(sim.tracked[idx], again.tracked, sim.t_settle[idx], again.t_settle,
+                               sim.e_final[idx], again.e_final, t_tol=t_tol, e_rtol=e_rtol)
     return out
+
+
+def outcomes_differ(tracked_a, tracked_b, t_a, t_b, e_a, e_b, *, t_tol: float, e_rtol: float) -> np.ndarray:
+    """Where two copies of the same runs disagree: on tracking, on the settling time of two
+    tracking copies by more than ``t_tol`` s, or on the final error norm of two failing copies by
+    more than ``e_rtol`` of the larger (the test of :func:`irregular_runs` and of
+    :func:`omnitrack.book.studies.units.irregular_runs`).
+
+    Examples
+    --------
+    >>> outcomes_differ(np.array([True, True, False, False]), np.array([True, False, False, False]),
+    ...                 np.array([10.0, 10.0, np.inf, np.inf]), np.array([10.5, np.inf, np.inf, np.inf]),
+    ...                 np.array([0.0, 0.0, 5.0, 5.0]), np.array([0.0, 3.0, 4.8, 2.0]), t_tol=1.0, e_rtol=0.1).tolist()
+    [False, True, False, True]
+    """
+    a, b = np.asarray(tracked_a, dtype=bool), np.asarray(tracked_b, dtype=bool)
+    e_a, e_b = np.asarray(e_a, dtype=float), np.asarray(e_b, dtype=float)
+    both = a & b
+    dt = np.abs(np.where(both, t_a, 0.0) - np.where(both, t_b, 0.0))
+    with np.errstate(invalid="ignore"):  # the final error of a run some other copy lacks is NaN
+        de = np.abs(e_a - e_b) > e_rtol * np.maximum(e_a, e_b)
+    return (a != b) | (both & (dt > t_tol)) | (~a & ~b & de)
 
 
 # --------------------------------------------------------------------------- summaries

@@ -39,6 +39,7 @@ from ...parameters import RobotParameters
 from ...reference import HarmonicReference
 from ...simulation import simulate
 from .mismatch import robot_parameters
+from .sweeps import outcomes_differ
 
 __all__ = ["Motor", "ASSUMED_MOTOR", "rpm", "wheel_quantities", "run_summary", "motor_summary",
            "units_table", "realistic_reference", "rest_starts", "compare_controllers", "isi_orderings",
@@ -452,10 +453,6 @@ def irregular_runs(runs: pd.DataFrame, shifted: pd.DataFrame, *, t_tol: float = 
     checked = other.t_settle.notna().to_numpy()
     t_a, t_b = runs.t_settle.to_numpy(dtype=float), other.t_settle.to_numpy(dtype=float)
     e_a, e_b = runs.e_final.to_numpy(dtype=float), other.e_final.to_numpy(dtype=float)
-    a, b = np.isfinite(t_a), np.isfinite(t_b)
-    both = a & b
-    dt = np.abs(np.where(both, t_a, 0.0) - np.where(both, t_b, 0.0))
-    with np.errstate(invalid="ignore"):
-        de = np.abs(e_a - e_b) > e_rtol * np.maximum(e_a, e_b)
-    irregular = checked & ((a != b) | (both & (dt > t_tol)) | (~a & ~b & de))
+    irregular = checked & outcomes_differ(np.isfinite(t_a), np.isfinite(t_b), t_a, t_b, e_a, e_b,
+                                          t_tol=t_tol, e_rtol=e_rtol)
     return pd.Series(irregular, index=runs.index, name="irregular")
