@@ -395,6 +395,15 @@ def integrate_sampled(y, period, n_samples, substeps, loop, ref, kind, gains, no
 # --------------------------------------------------------------------------- a user's law
 _LAW_INTEGRATORS: dict = {}
 
+# Slots of a compiled law's ``gains`` row (``LAW_SLOTS`` floats per run): the reference it is handed
+# (q0, dq0, ddq0 at ``LAW_REF``), the copies of q and dq it is handed (a write into them cannot reach
+# the integrator's state), and the record of its first non-finite output: a flag, the time, the
+# state and what it returned. Once the flag is set the right-hand side is NaN, so the integrator
+# stops within a few rejected steps; ``simulation.py`` then reports the run as LAW_OUTPUT.
+LAW_REF, LAW_Q, LAW_DQ = 0, 9, 12
+LAW_FAILED, LAW_T, LAW_AT_Q, LAW_AT_DQ, LAW_AT_U = 15, 16, 17, 20, 23
+LAW_SLOTS = 26
+
 
 def law_integrators(law):
     """``(integrate_one, integrate_batch, on_grid)`` with the right-hand side driven by ``law``, a
@@ -404,8 +413,8 @@ def law_integrators(law):
     They are :func:`integrate_one` and :func:`integrate_batch` themselves (the same source, read
     back with :mod:`inspect`) with ``_rhs`` replaced by one that calls ``law`` and
     ``_kernels.driven_derivative``, compiled once per law and process (numba cannot cache code
-    that calls a function passed at run time). Their ``gains`` rows are 9 floats of scratch space
-    that hold the reference handed to the law.
+    that calls a function passed at run time). Their ``gains`` rows are ``LAW_SLOTS`` floats of
+    scratch space (see the slots above).
     """
     import inspect
 
@@ -416,19 +425,42 @@ def law_integrators(law):
 
     @numba.njit(error_model="numpy")
     def rhs(t, y, loop, ref, kind, gains, out):
+        if gains[LAW_FAILED] != 0.0:
+            for i in range(_kernels.N_AUG):
+                out[i] = np.nan
+            return
         r1, r2, r3 = _kernels.reference_at(t, ref)
-        gains[0] = r1[0]
-        gains[1] = r2[0]
-        gains[2] = r3[0]
-        gains[3] = r1[1]
-        gains[4] = r2[1]
-        gains[5] = r3[1]
-        gains[6] = r1[2]
-        gains[7] = r2[2]
-        gains[8] = r3[2]
-        u = law(t, y[0:3], y[3:6], (gains[0:3], gains[3:6], gains[6:9]))
+        gains[LAW_REF] = r1[0]
+        gains[LAW_REF + 1] = r2[0]
+        gains[LAW_REF + 2] = r3[0]
+        gains[LAW_REF + 3] = r1[1]
+        gains[LAW_REF + 4] = r2[1]
+        gains[LAW_REF + 5] = r3[1]
+        gains[LAW_REF + 6] = r1[2]
+        gains[LAW_REF + 7] = r2[2]
+        gains[LAW_REF + 8] = r3[2]
+        for i in range(3):
+            gains[LAW_Q + i] = y[i]
+            gains[LAW_DQ + i] = y[3 + i]
+        u = law(t, gains[LAW_Q:LAW_Q + 3], gains[LAW_DQ:LAW_DQ + 3],
+                (gains[LAW_REF:LAW_REF + 3], gains[LAW_REF + 3:LAW_REF + 6], gains[LAW_REF + 6:LAW_REF + 9]))
+        u1 = u[0]
+        u2 = u[1]
+        u3 = u[2]
+        if not (np.isfinite(u1) and np.isfinite(u2) and np.isfinite(u3)):
+            gains[LAW_FAILED] = 1.0
+            gains[LAW_T] = t
+            for i in range(3):
+                gains[LAW_AT_Q + i] = y[i]
+                gains[LAW_AT_DQ + i] = y[3 + i]
+            gains[LAW_AT_U] = u1
+            gains[LAW_AT_U + 1] = u2
+            gains[LAW_AT_U + 2] = u3
+            for i in range(_kernels.N_AUG):
+                out[i] = np.nan
+            return
         d = _kernels.driven_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
-                                       u[0], u[1], u[2], loop)
+                                       u1, u2, u3, loop)
         for i in range(_kernels.N_AUG):
             out[i] = d[i]
 

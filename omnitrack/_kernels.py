@@ -37,6 +37,7 @@ STEP_TOO_SMALL = 1
 NONFINITE = 2
 BLOWUP = 3
 MAX_STEPS = 4
+LAW_OUTPUT = 5  # a user's law returned something other than three finite numbers
 
 N_AUG = 11  # q (3), q' (3), and five running integrals, see ``closed_loop_derivative``
 

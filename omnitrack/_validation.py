@@ -77,3 +77,39 @@ def states(value, name: str) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise ValueError(f"`{name}` must be finite; it contains NaN or infinite values.")
     return array
+
+
+#: The share of the machine's physical memory an output grid may take by default.
+DEFAULT_MEMORY_SHARE = 0.5
+
+
+def memory_share(value) -> float:
+    """Return ``value`` as a share of memory in ``(0, 1]``, or raise naming `memory_share`."""
+    share = positive_float(value, "memory_share")
+    if share > 1.0:
+        raise ValueError(f"`memory_share` must be in (0, 1] (a share of the machine's memory), got {share!r}.")
+    return share
+
+
+def physical_memory() -> int | None:
+    """The machine's physical memory in bytes (``None`` where the system does not say)."""
+    import os
+
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _gib(n_bytes: float) -> str:
+    return f"{n_bytes / 2**30:.3g} GiB"
+
+
+def check_memory(n_bytes: float, share: float, what: str, remedy: str) -> None:
+    """Refuse, before it is allocated, an output estimated at ``n_bytes`` that exceeds ``share`` of
+    the machine's memory: ``what`` names the argument and its size, ``remedy`` what to change."""
+    total = physical_memory()
+    if total is None or n_bytes <= share * total:
+        return
+    raise ValueError(f"{what} would need about {_gib(n_bytes)} of memory, more than `memory_share` = {share:g} "
+                     f"of this machine's {_gib(total)}; {remedy}, or raise `memory_share`.")

@@ -105,7 +105,11 @@ class ControlParts:
         return self.U1 + self.U2
 
     def _inputs(self, v):
-        return np.einsum("...ij,...j->...i", self.P_inverse, v)
+        # written out rather than einsum, whose sums may round differently with the arrays' memory
+        # layout (a result unpickled has contiguous copies) or the processor's vector loops
+        P = self.P_inverse
+        return np.stack([P[..., i, 0] * v[..., 0] + P[..., i, 1] * v[..., 1] + P[..., i, 2] * v[..., 2]
+                         for i in range(3)], axis=-1)
 
     @property
     def U(self) -> np.ndarray:
@@ -318,6 +322,27 @@ class ComputedTorqueController(BuiltinController):
         return np.array(self.kp + self.kd + (0.0,))
 
 
+def read_only(values) -> np.ndarray:
+    """A read-only float array of ``values`` (a view where ``values`` is already a float array)."""
+    view = np.asarray(values, dtype=float).view()
+    view.flags.writeable = False
+    return view
+
+
+class LawFailure(Exception):
+    """A user's law failed at one evaluation: it raised, or returned non-finite inputs.
+
+    The simulator turns it into a :class:`~omnitrack.simulation.SimulationError` (or, for the
+    non-finite output in a batch with ``on_failure="record"``, a failure status).
+    """
+
+    def __init__(self, law, t, q, dq, what: str, output: bool = False):
+        self.law_name, self.t, self.output = law.name, float(t), output
+        self.text = (f"the control law `{law.name}` {what} at t = {float(t):.6g} s "
+                     f"(q = {np.asarray(q, dtype=float).tolist()}, dq = {np.asarray(dq, dtype=float).tolist()})")
+        super().__init__(self.text)
+
+
 def _is_compiled(function) -> bool:
     """Whether ``function`` is a numba dispatcher (``numba.njit``), without importing numba."""
     return type(function).__module__.startswith("numba.") and hasattr(function, "py_func")
@@ -329,8 +354,25 @@ class ControlLaw:
     ``law`` receives the time ``t`` (s), the configuration ``q`` and its rate ``dq`` (arrays of
     shape (3,)), and ``ref = (q0, dq0, ddq0)``, the reference and its first two derivatives at
     ``t`` (arrays of shape (3,)); it returns the three wheel inputs :math:`U` (N) as an array or a
-    sequence of three floats. It must not modify its arguments. The plant's parameters are not
-    passed: a law that needs a model of the robot carries its own.
+    sequence of three floats. The plant's parameters are not passed: a law that needs a model of
+    the robot carries its own.
+
+    What a law must not do, and what happens if it does:
+
+    - **Return anything but three finite numbers.** Its output is checked at every evaluation, on
+      both paths: the run stops with :class:`~omnitrack.simulation.SimulationError` naming the law
+      and giving ``t``, ``q``, ``dq`` and what it returned (in a batch with
+      ``on_failure="record"``, with the status "the control law returned non-finite inputs").
+    - **Modify its arguments.** They are read-only: a write raises :class:`ValueError`. A compiled
+      law is first compiled and called for read-only arrays, for which numba refuses any write, and
+      inside the integrator it receives copies, so a write could not reach the integrator's state.
+    - **Read past its arrays** (``q[5]``). Compiled code does not check indices, so such a read
+      would return whatever lies in memory; the plain-Python run above raises :class:`IndexError`
+      for it, and :func:`~omnitrack.simulation.simulate` refuses the law with that message. An
+      index computed from the state, which that one run may not reach, is not caught: develop a
+      law with ``NUMBA_BOUNDSCHECK=1`` in the environment (numba then checks every index).
+    - **Raise.** The run stops with a :class:`~omnitrack.simulation.SimulationError` that names the
+      law and the time, chained from the law's exception.
 
     A plain Python function runs in scipy's DOP853; a function compiled with ``numba.njit`` runs
     inside omnitrack's compiled integrator, at close to the built-in controllers' speed, after one
@@ -381,20 +423,73 @@ class ControlLaw:
     def __repr__(self) -> str:
         return f"ControlLaw({self.name!r}, compiled={self.compiled})"
 
+    def __eq__(self, other) -> bool:
+        return isinstance(other, ControlLaw) and other.law is self.law and other.name == self.name
+
+    __hash__ = object.__hash__
+
     def inputs(self, t, q, dq, reference) -> np.ndarray:
-        """``U`` at one time ``t`` and state ``q, dq`` (shape (3,)), checked: three finite numbers."""
-        ref = tuple(np.ascontiguousarray(v, dtype=float) for v in reference.evaluate(float(t)))
+        """``U`` at one time ``t`` and state ``q, dq`` (shape (3,)), checked: three finite numbers.
+
+        Raises :class:`TypeError` for a wrong signature or output shape, :class:`ValueError` for a
+        write into an argument, and :class:`LawFailure` (which the simulator reports as a failed
+        run) for a non-finite output or any other exception of the law's.
+        """
+        ref = tuple(read_only(v) for v in reference.evaluate(float(t)))
+        return self.evaluate(float(t), read_only(q), read_only(dq), ref)
+
+    def evaluate(self, t: float, q, dq, ref) -> np.ndarray:
+        """The law at ``(t, q, dq, ref)``, its arguments already arrays of shape (3,) that it may not
+        write, checked as :meth:`inputs` says."""
         try:
-            out = self.law(float(t), np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float), ref)
-            U = np.asarray(out, dtype=float)
-        except (TypeError, ValueError) as exc:
-            if isinstance(exc, TypeError) and "argument" in str(exc):
+            out = self.law(t, q, dq, ref)
+        except ValueError as exc:
+            if "read-only" in str(exc):
+                raise ValueError(f"`controller` {self.name} must not modify its arguments q, dq or ref "
+                                 f"(they are read-only): {exc}") from None
+            raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
+        except TypeError as exc:
+            if "argument" in str(exc) and t == 0.0:
                 raise TypeError(f"`controller` {self.name} must take (t, q, dq, ref): {exc}") from exc
-            raise
-        if U.shape != (3,):
+            raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
+        except Exception as exc:  # the law's own failure, reported with where it happened
+            if "Cannot modify readonly array" in str(exc):  # numba, compiling it for read-only arrays
+                raise ValueError(f"`controller` {self.name} must not modify its arguments q, dq or ref "
+                                 "(they are read-only, and numba refuses to compile the law's write "
+                                 "into them).") from None
+            raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
+        try:
+            U = np.asarray(out, dtype=float)
+        except (TypeError, ValueError):
+            U = None
+        if U is None or U.shape != (3,):
             raise TypeError(f"`controller` {self.name} must return the three wheel inputs U (shape (3,)), "
-                            f"got shape {U.shape} at t = {float(t):g} s.")
+                            f"got {'shape ' + str(U.shape) if U is not None else repr(out)} at t = {t:g} s.")
+        if not np.all(np.isfinite(U)):
+            raise LawFailure(self, t, q, dq, f"returned U = {U.tolist()}", output=True)
         return U
+
+    def precheck(self, t, q, dq, reference) -> None:
+        """Run a compiled law once as plain Python (its ``py_func``) on read-only arrays of shape (3,),
+        which catches what compiled code would not: a read past an array (:class:`IndexError`) and a
+        write into an argument. Any other exception of that run (plain Python may refuse what numba
+        compiles) is left to the compiled law's own run."""
+        function = getattr(self.law, "py_func", None)
+        if not self.compiled or function is None:
+            return
+        ref = tuple(read_only(v) for v in reference.evaluate(float(t)))
+        try:
+            function(float(t), read_only(q), read_only(dq), ref)
+        except IndexError as exc:
+            raise ValueError(f"`controller` {self.name} reads past its arrays ({exc}); q, dq and each "
+                             "array of ref have three entries, and compiled code would read memory "
+                             "beyond them silently.") from None
+        except ValueError as exc:
+            if "read-only" in str(exc):
+                raise ValueError(f"`controller` {self.name} must not modify its arguments q, dq or ref "
+                                 f"(they are read-only): {exc}") from None
+        except Exception:  # plain Python is stricter than numba about some code: not a finding
+            pass
 
     def __call__(self, t, q, dq, params: RobotParameters, reference) -> np.ndarray:
         """Wheel inputs :math:`U` at times ``t`` and states ``q, dq`` (shape (..., 3)); ``params`` is unused."""
@@ -411,22 +506,35 @@ class ControlLaw:
         t_all = np.broadcast_to(np.asarray(t, dtype=float), shape[:-1]).ravel()
         q_all = np.broadcast_to(q, shape).reshape(-1, 3)
         dq_all = np.broadcast_to(dq, shape).reshape(-1, 3)
-        if self.compiled and t_all.size > 1:
-            from . import _compiled
-
-            self.inputs(t_all[0], q_all[0], dq_all[0], reference)  # checks its output once
-            refs = [np.ascontiguousarray(np.broadcast_to(v, (t_all.size, 3))) for v in reference.evaluate(t_all)]
-            U = np.empty((t_all.size, 3))
-            _compiled.law_integrators(self.law)[2](np.ascontiguousarray(t_all), np.ascontiguousarray(q_all),
-                                                   np.ascontiguousarray(dq_all), *refs, U)
-        else:
-            U = np.array([self.inputs(tk, qk, dqk, reference) for tk, qk, dqk in zip(t_all, q_all, dq_all)])
+        try:
+            U = self._on_rows(t_all, q_all, dq_all, reference)
+        except LawFailure as failure:
+            from .simulation import SimulationError
+            raise SimulationError(f"the inputs of the run could not be evaluated: {failure.text}.") from failure.__cause__
         U = U.reshape(shape)
         q3 = np.broadcast_to(q[..., 2], shape[:-1])
         U0 = feedforward_at(t, q3, params, reference)
         U0 = np.broadcast_to(U0, shape)
         force = np.einsum("...ij,...j->...i", input_matrix(q3, params), U)
         return ControlParts(U0=U0, U1=force - U0, U2=np.zeros(shape), P_inverse=input_matrix_inverse(q3, params))
+
+    def _on_rows(self, t_all, q_all, dq_all, reference) -> np.ndarray:
+        """The law at every row of ``t_all`` (n,), ``q_all`` and ``dq_all`` (n, 3), checked."""
+        if self.compiled and t_all.size > 1:
+            from . import _compiled
+
+            self.inputs(t_all[0], q_all[0], dq_all[0], reference)  # checks its signature once
+            refs = [np.ascontiguousarray(np.broadcast_to(v, (t_all.size, 3))) for v in reference.evaluate(t_all)]
+            U = np.empty((t_all.size, 3))
+            # copies: a law that writes into its arguments cannot reach the caller's arrays
+            _compiled.law_integrators(self.law)[2](np.array(t_all), np.array(q_all), np.array(dq_all), *refs, U)
+            bad = np.flatnonzero(~np.all(np.isfinite(U), axis=1))
+            if bad.size:
+                k = bad[0]
+                raise LawFailure(self, float(t_all[k]), q_all[k], dq_all[k], f"returned U = {U[k].tolist()}",
+                                 output=True)
+            return U
+        return np.array([self.inputs(tk, qk, dqk, reference) for tk, qk, dqk in zip(t_all, q_all, dq_all)]).reshape(-1, 3)
 
     def describe(self) -> dict:
         """Name and kind as a plain dict (for records and JSON)."""

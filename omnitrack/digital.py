@@ -40,7 +40,7 @@ from ._validation import nonnegative_float, positive_float, states
 from .controllers import BuiltinController
 from .parameters import RobotParameters
 from .reference import HarmonicReference, SampledReference
-from .simulation import DEFAULT_BLOWUP, SimulationError
+from .simulation import DEFAULT_BLOWUP, SimulationError, _pandas, _Value
 
 __all__ = ["SampledRun", "simulate_sampled", "VELOCITY_ESTIMATES"]
 
@@ -52,8 +52,8 @@ _STATUS_TEXT = {
 }
 
 
-@dataclasses.dataclass(frozen=True)
-class SampledRun:
+@dataclasses.dataclass(frozen=True, eq=False)
+class SampledRun(_Value):
     """One run of a sampled controller, at its sample times ``t`` (s).
 
     Attributes
@@ -70,6 +70,9 @@ class SampledRun:
     t_settle : float
         The first sample time after which ``||e||`` stays below ``settle_tol`` at every sample
         (``inf`` if it is above at ``t_final``).
+    q_final, dq_final, e_final, de_final : ndarray, shape (3,)
+        The true state and the errors at ``t_final`` (properties), as in
+        :class:`~omnitrack.simulation.SimulationResult`.
     """
 
     t: np.ndarray
@@ -91,6 +94,74 @@ class SampledRun:
     controller: BuiltinController
     params: RobotParameters
     input_limit: float
+
+    @property
+    def t_final(self) -> float:
+        """The horizon, s (the last sample time)."""
+        return float(self.t[-1])
+
+    @property
+    def q_final(self) -> np.ndarray:
+        return self.q[-1]
+
+    @property
+    def dq_final(self) -> np.ndarray:
+        return self.dq[-1]
+
+    @property
+    def e_final(self) -> np.ndarray:
+        return self.e[-1]
+
+    @property
+    def de_final(self) -> np.ndarray:
+        return self.de[-1]
+
+    def to_frame(self):
+        """The run at its sample times as a pandas DataFrame, one row per sample time.
+
+        Columns: ``t`` (s); ``q1, q2, q3`` (m, m, rad), ``dq1, ...``, ``e1, ...``, ``de1, ...`` of the
+        true state; ``q1_measured, ...`` and ``dq1_estimated, ...``, what the controller read at that
+        sample; ``U1, U2, U3`` (N), the inputs it held from that sample to the next. No sample is
+        taken at ``t_final``, so the last row has NaN in those columns.
+
+        Examples
+        --------
+        >>> from omnitrack import BoundedController
+        >>> run = simulate_sampled(BoundedController((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 0.1,
+        ...                        rate=100.0)
+        >>> frame = run.to_frame()
+        >>> frame.shape, list(frame.columns[-3:])
+        ((11, 22), ['U1', 'U2', 'U3'])
+        """
+        pd = _pandas("to_frame")
+        last = np.full((1, 3), np.nan)
+        columns = {"t": self.t}
+        for name, values in (("q", self.q), ("dq", self.dq), ("e", self.e), ("de", self.de),
+                             ("q_measured", self.q_measured), ("dq_estimated", self.dq_estimated), ("U", self.U)):
+            if values.shape[0] < self.t.size:
+                values = np.concatenate([values, last])
+            if "_" in name:
+                base, suffix = name.split("_")
+                columns.update({f"{base}{j + 1}_{suffix}": values[:, j] for j in range(3)})
+            else:
+                columns.update({f"{name}{j + 1}": values[:, j] for j in range(3)})
+        return pd.DataFrame(columns)
+
+    def summary(self) -> dict:
+        """The final values and indices as plain Python numbers, as
+        :meth:`~omnitrack.simulation.SimulationResult.summary` gives them, with the sampling."""
+        return {
+            "controller": self.controller.describe(),
+            "t_final": self.t_final,
+            "q_final": self.q_final.tolist(), "dq_final": self.dq_final.tolist(),
+            "e_final": self.e_final.tolist(), "de_final": self.de_final.tolist(),
+            "isi": self.isi, "rmse_e": self.rmse_e, "rmse_de": self.rmse_de,
+            "t_settle": self.t_settle if math.isfinite(self.t_settle) else None,
+            "settle_tol": self.settle_tol,
+            "h": self.params.h,
+            "input_limit": self.input_limit if math.isfinite(self.input_limit) else None,
+            "rate": self.rate, "velocity": self.velocity, "pose_noise": list(self.noise),
+        }
 
 
 def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:

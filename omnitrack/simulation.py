@@ -33,13 +33,13 @@ import numpy as np
 import sys
 
 from . import _kernels
-from ._validation import integer, positive_float, states
-from .controllers import ControlLaw, ControlParts
+from ._validation import DEFAULT_MEMORY_SHARE, check_memory, integer, memory_share as _memory_share, positive_float, states
+from .controllers import ControlLaw, ControlParts, LawFailure, read_only
 from .parameters import RobotParameters
 from .reference import CallableReference, HarmonicReference, SampledReference
 
 __all__ = ["simulate", "SimulationResult", "BatchResult", "SolverStats", "SimulationError",
-           "DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_BLOWUP"]
+           "DEFAULT_RTOL", "DEFAULT_ATOL", "DEFAULT_BLOWUP", "DEFAULT_MAX_STEPS", "DEFAULT_MAX_STEPS_SCIPY"]
 
 #: Default tolerances. They converge ISI, RMSE(e) and RMSE(e') of the paper's set-ups to about
 #: 9 significant digits (``tests/core/test_simulation.py`` checks at least 6 against 1e-12).
@@ -47,16 +47,26 @@ DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-10
 #: Default blow-up bound: a state component past it in magnitude ends the run.
 DEFAULT_BLOWUP = 1e12
+#: Default step limits per run: in the compiled integrator, and in scipy's DOP853 (a Python law or a
+#: CallableReference), whose steps under a Python law take about a millisecond each.
+DEFAULT_MAX_STEPS = 10_000_000
+DEFAULT_MAX_STEPS_SCIPY = 10_000
 
 _OK, _STEP_TOO_SMALL, _NONFINITE, _BLOWUP, _MAX_STEPS = (_kernels.OK, _kernels.STEP_TOO_SMALL, _kernels.NONFINITE,
                                                         _kernels.BLOWUP, _kernels.MAX_STEPS)
+_LAW_OUTPUT = _kernels.LAW_OUTPUT
 _STATUS_TEXT = {
     _STEP_TOO_SMALL: "the step size fell below 10 ulp of t (the solution varies too fast to follow)",
     _NONFINITE: "the state became non-finite (NaN or inf)",
     _BLOWUP: "the state exceeded the blow-up bound `blowup` in magnitude",
     _MAX_STEPS: "the step limit `max_steps` was reached",
+    _LAW_OUTPUT: "the control law returned non-finite inputs (NaN or inf)",
 }
 _I_ISI, _I_E, _I_DE, _I_FF, _I_STAB = range(6, 11)
+# Bytes an output time costs: in a batch, its augmented state; in one run also the reference on
+# the grid (9 floats), the errors (6) and, when read, the inputs U0, U1, U2, U and P^-1 (21).
+_GRID_BYTES = 8 * _kernels.N_AUG
+_GRID_BYTES_ONE = _GRID_BYTES + 8 * (9 + 6 + 21)
 
 
 class SimulationError(RuntimeError):
@@ -85,8 +95,37 @@ def _pandas(method: str):
     return pandas
 
 
-@dataclasses.dataclass(frozen=True)
-class SimulationResult:
+def _same(a, b) -> bool:
+    """Whether two values of a result are the same: arrays of one shape and dtype, element by element
+    (NaN equal to NaN), floats likewise, sequences and dicts item by item, anything else by ``==``."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape
+                and a.dtype == b.dtype and bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc")))
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (a != a and b != b)
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
+        return type(a) is type(b) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name))
+                                          for f in dataclasses.fields(a))
+    return bool(a == b)
+
+
+class _Value:
+    """Results are values: equal when every field is the same (:func:`_same`), and pickled whole."""
+
+    __hash__ = None  # they hold arrays
+
+    def __eq__(self, other):
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SimulationResult(_Value):
     """One closed-loop run, on the output grid ``t`` (dense output of the integrator).
 
     The indices (``isi``, ``rmse_e``, ``rmse_de``, ...) and the final values come from the
@@ -150,6 +189,14 @@ class SimulationResult:
     reference: object
     stats: SolverStats
 
+    def __eq__(self, other):
+        same = _Value.__eq__(self, other)
+        return same if same is not True else _same(self.controls, other.controls)
+
+    def __getstate__(self):
+        """The run with its inputs computed: an unpickled result needs neither the law nor its code."""
+        return dict(self.__dict__, _controls=self.controls)
+
     @property
     def controls(self) -> ControlParts:
         """``U0``, ``U1``, ``U2`` and the wheel inputs ``controls.U`` on the grid, a
@@ -209,8 +256,8 @@ class SimulationResult:
         }
 
 
-@dataclasses.dataclass(frozen=True)
-class BatchResult:
+@dataclasses.dataclass(frozen=True, eq=False)
+class BatchResult(_Value):
     """N closed-loop runs from N initial conditions, integrated in one call.
 
     Every array has the batch as its first axis. A run that failed (``status != 0``, see
@@ -310,14 +357,22 @@ def _check_tolerances(rtol, atol):
     return rtol, atol
 
 
-def _check_t_eval(t_eval, n_points, t_final, default_points):
+def _check_t_eval(t_eval, n_points, t_final, default_points, n_runs, bytes_per_time, share):
+    """The output grid, refused before it is allocated when ``n_runs * bytes_per_time`` times its
+    size exceeds ``share`` of the machine's memory."""
     if t_eval is not None and n_points is not None:
         raise ValueError("give either `t_eval` or `n_points`, not both.")
+    bytes_per_time *= n_runs
+    runs = f" for {n_runs:,} runs" if n_runs > 1 else ""
     if t_eval is None:
         n = default_points if n_points is None else n_points
         n = integer(n, "n_points", 0)
+        check_memory(n * bytes_per_time, share, f"`n_points` = {n:,} output times{runs}",
+                     "ask for fewer output times")
         return np.linspace(0.0, t_final, int(n)) if n >= 2 else np.array([t_final] * int(n))
     t_eval = np.asarray(t_eval, dtype=float)
+    check_memory(t_eval.size * bytes_per_time, share, f"`t_eval` of {t_eval.size:,} output times{runs}",
+                 "ask for fewer output times")
     if t_eval.ndim != 1:
         raise ValueError(f"`t_eval` must be one-dimensional, got shape {t_eval.shape}.")
     if not np.all(np.isfinite(t_eval)):
@@ -396,7 +451,8 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
 
     ``law`` is a :class:`~omnitrack.controllers.ControlLaw` (with ``kind`` LAW), else None.
     Returns the final states (N, 11), states on ``t_eval`` (N, n_eval, 11), the statistics
-    (N, 7: status, t_end, nfev, nsteps, nrejected, t_settle, t_settle_modulo) and the backend name.
+    (N, 7: status, t_end, nfev, nsteps, nrejected, t_settle, t_settle_modulo), the backend name
+    and, for the runs whose law returned non-finite inputs, what it returned where (run -> text).
     ``settle_period`` is 0 for no modulo settling.
     """
     n = y0.shape[0]
@@ -417,7 +473,7 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
                 y[0] = y_row
             else:
                 stats[0, 0] = _BLOWUP
-            return y, y_eval, stats, "compiled DOP853"
+            return y, y_eval, stats, "compiled DOP853", _compiled_law_failures(law, gains, stats)
         # A run that starts past the bound has blown up at t = 0 (as on the scipy path); the
         # integrator would otherwise fail on its first step, or take the step at all.
         go = np.flatnonzero(np.max(np.abs(y[:, :6]), axis=1) <= blowup)
@@ -435,9 +491,28 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
                 done = min(start + chunk, go.size)
                 print(f"\rsimulate: {done}/{go.size} runs ({100 * done // go.size}%)",
                       end="" if done < go.size else "\n", file=sys.stderr, flush=True)
-        return y, y_eval, stats, "compiled DOP853"
+        return y, y_eval, stats, "compiled DOP853", _compiled_law_failures(law, gains, stats)
     return _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
                             settle_tol, settle_period, max_steps, blowup, y_eval, stats, law)
+
+
+def _compiled_law_failures(law, gains, stats):
+    """The runs of the compiled integrator whose law returned non-finite inputs (the record in their
+    ``gains`` rows, see ``_compiled.LAW_SLOTS``): their status becomes LAW_OUTPUT, their end time that
+    of the evaluation; returns run -> what the law returned where."""
+    if law is None:
+        return {}
+    from . import _compiled as c
+
+    details = {}
+    for k in np.flatnonzero(gains[:, c.LAW_FAILED] != 0.0):
+        row = gains[k]
+        stats[k, 0] = _LAW_OUTPUT
+        stats[k, 1] = row[c.LAW_T]
+        details[int(k)] = (f"the control law `{law.name}` returned U = {row[c.LAW_AT_U:c.LAW_AT_U + 3].tolist()} "
+                           f"at t = {row[c.LAW_T]:.6g} s (q = {row[c.LAW_AT_Q:c.LAW_AT_Q + 3].tolist()}, "
+                           f"dq = {row[c.LAW_AT_DQ:c.LAW_AT_DQ + 3].tolist()})")
+    return details
 
 
 def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
@@ -460,7 +535,7 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
                          "`third` reading.")
     n = y.shape[0]
     tally = dict(status=np.full(n, _OK), t_end=np.zeros(n), nfev=np.zeros(n), nsteps=np.zeros(n),
-                 t_settle=np.full(n, -1.0), t_settle_modulo=np.full(n, -1.0))
+                 t_settle=np.full(n, -1.0), t_settle_modulo=np.full(n, -1.0), details={})
     # Settling as in the compiled integrator: which runs are at or above the tolerance now, and
     # when they last fell below it
     with np.errstate(over="ignore"):  # a start past the bound (a failure with a status below)
@@ -482,7 +557,7 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
     stats[:, 4] = 0
     stats[:, 5] = tally["t_settle"]
     stats[:, 6] = tally["t_settle_modulo"]
-    return y, y_eval, stats, "scipy DOP853"
+    return y, y_eval, stats, "scipy DOP853", tally["details"]
 
 
 def _settle_errors2(t, q, reference, period):
@@ -536,7 +611,11 @@ def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, m
             y_eval[group, t_eval > 0.0, :] = np.nan
         rhs = (_scipy_rhs(par[group], gains[group], reference, kind) if law is None
                else _scipy_law_rhs(par[group], reference, law))
-        solver = DOP853(rhs, t0, y[group].ravel(), t_final, rtol=rtol, atol=atol, max_step=max_step)
+        try:  # the solver evaluates the right-hand side at t0 to choose its first step
+            solver = DOP853(rhs, t0, y[group].ravel(), t_final, rtol=rtol, atol=atol, max_step=max_step)
+        except LawFailure as failure:
+            pending += _law_failed(failure, group, t0, tally)
+            continue
         pending += _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, settle_period,
                                   max_steps, blowup, y_eval, tally)
 
@@ -558,27 +637,37 @@ def _scipy_rhs(par, gains, reference, kind):
 
 def _scipy_law_rhs(par, reference, law):
     """The closed-loop right-hand side of the runs with parameters ``par`` under a user's ``law``
-    (called once per run and evaluation)."""
+    (called once per run and evaluation, on read-only views of the state and the reference; a
+    :class:`~omnitrack.controllers.LawFailure` it raises carries the run's place in the group as
+    ``run``)."""
     n = par.shape[0]
     par_t = [par[:, i] for i in range(14)] + [float(par[0, 14])]
-    function = law.law
     if n == 1:  # one run: plain floats, several times faster than arrays of one element
         par_1 = [float(v) for v in par[0]]
 
         def rhs_one(t, y):
-            ref = tuple(np.ascontiguousarray(v) for v in reference.evaluate(t))
-            u1, u2, u3 = (float(v) for v in function(t, y[0:3], y[3:6], ref))
+            ref = tuple(read_only(v) for v in reference.evaluate(t))
+            try:
+                U = law.evaluate(t, read_only(y[0:3]), read_only(y[3:6]), ref)
+            except LawFailure as exc:
+                exc.run = 0
+                raise
             rows = tuple((float(ref[0][i]), float(ref[1][i]), float(ref[2][i])) for i in range(3))
-            return np.array(_kernels.driven_derivative(*(float(v) for v in y[:6]), *rows, u1, u2, u3, par_1))
+            return np.array(_kernels.driven_derivative(*(float(v) for v in y[:6]), *rows,
+                                                       float(U[0]), float(U[1]), float(U[2]), par_1))
 
         return rhs_one
 
     def rhs(t, flat):
         s = flat.reshape(n, _kernels.N_AUG)
-        ref = tuple(np.ascontiguousarray(v) for v in reference.evaluate(t))
+        ref = tuple(read_only(v) for v in reference.evaluate(t))
         U = np.empty((n, 3))
         for k in range(n):
-            U[k] = function(t, s[k, 0:3], s[k, 3:6], ref)
+            try:
+                U[k] = law.evaluate(t, read_only(s[k, 0:3]), read_only(s[k, 3:6]), ref)
+            except LawFailure as exc:
+                exc.run = k
+                raise
         rows = _kernels.axis_triples(*ref)
         d = _kernels.driven_derivative(*(s[:, i] for i in range(6)), *rows, U[:, 0], U[:, 1], U[:, 2], par_t)
         return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
@@ -601,7 +690,11 @@ def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, set
             tally["status"][group] = _MAX_STEPS
             return []
         t_old = solver.t
-        solver.step()
+        try:
+            solver.step()
+        except LawFailure as failure:
+            tally["nfev"][group] += solver.nfev
+            return _law_failed(failure, group, t_old, tally)
         if solver.status == "failed":
             tally["nfev"][group] += solver.nfev
             if group.size > 1:  # find the run at fault: go on one by one from the last good step
@@ -641,6 +734,19 @@ def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, set
     return []
 
 
+def _law_failed(failure, group, t_restart, tally):
+    """Record the run of ``group`` whose law returned non-finite inputs (``failure.run``) as failed;
+    the others go on from ``t_restart``. A law that raised is not a run's failure: it propagates."""
+    if not failure.output:
+        raise failure
+    k = group[failure.run]
+    tally["status"][k] = _LAW_OUTPUT
+    tally["t_end"][k] = failure.t
+    tally["details"][int(k)] = failure.text
+    rest = group[group != k]
+    return [(rest, t_restart)] if rest.size else []
+
+
 def _bound_crossing(dense, t_old, t_new, k, width, blowup):
     """The time in ``[t_old, t_new]`` at which run ``k`` of a step's dense output reaches ``blowup``."""
     from scipy.optimize import brentq
@@ -654,10 +760,11 @@ def _bound_crossing(dense, t_old, t_new, k, width, blowup):
 def simulate(controller, q_initial, dq_initial, t_final: float, *, params: RobotParameters | Sequence | None = None,
              reference=None, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, t_eval=None,
              n_points: int | None = None, max_step: float = np.inf, settle_tol: float = 0.01,
-             settle_period: float | None = None, max_steps: int = 10_000_000,
+             settle_period: float | None = None, max_steps: int | None = None,
              blowup: float = DEFAULT_BLOWUP, on_failure: str = "raise",
              controller_params: RobotParameters | Sequence | None = None,
-             input_limit: float | Sequence | None = None, progress: bool = False):
+             input_limit: float | Sequence | None = None, progress: bool = False,
+             memory_share: float = DEFAULT_MEMORY_SHARE):
     r"""Simulate the closed loop (2.6) from ``(q_initial, dq_initial)`` at ``t = 0`` until ``t_final``.
 
     Parameters
@@ -696,8 +803,12 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         Also report ``t_settle_modulo``, the settling time of the error whose angle is reduced
         modulo this period (e.g. ``2 * np.pi``): the settling onto the nearest equilibrium
         ``e = (0, 0, k settle_period)`` of a controller whose angle term has that period.
-    max_steps : int
-        Step limit per run.
+    max_steps : int, optional
+        Step limit per run. By default 10,000,000 in the compiled integrator and
+        ``DEFAULT_MAX_STEPS_SCIPY`` (10,000, some 7 times what Table 1's 120 s take) in scipy's
+        DOP853, whose steps under a Python law cost a millisecond or more: a law that spins the
+        robot ever faster (its steps shrink with the spin) then fails within about half a minute
+        instead of running for hours. Give it to integrate longer.
     blowup : float
         A state component larger than this in magnitude counts as a blow-up.
     on_failure : {"raise", "record"}
@@ -712,6 +823,10 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         :math:`u_j = r U_j / c_u`). ``None``: no saturation. ISI then integrates the applied inputs.
     progress : bool
         For a batch, report progress on standard error while it runs (in chunks of about 5%).
+    memory_share : float
+        The largest share, in ``(0, 1]``, of the machine's physical memory that the output grid
+        (the states on ``t_eval`` and, for one run, the errors and inputs derived from them) may
+        take. A grid estimated above it is refused before any work, with the estimate.
 
     Returns
     -------
@@ -739,7 +854,7 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     settle_tol = positive_float(settle_tol, "settle_tol")
     settle_period = None if settle_period is None else positive_float(settle_period, "settle_period")
     blowup = positive_float(blowup, "blowup")
-    max_steps = integer(max_steps, "max_steps", 1)
+    max_steps = None if max_steps is None else integer(max_steps, "max_steps", 1)
     if on_failure not in ("raise", "record"):
         raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
     q_initial = states(q_initial, "q_initial")
@@ -770,7 +885,9 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     if isinstance(reference, SampledReference) and not (reference.span[0] <= 0.0 and t_final <= reference.span[1]):
         raise ValueError(f"`t_final` {t_final!r} lies beyond the sampled reference's span {reference.span}; "
                          "sample it over [0, t_final] (SampledReference.from_function(..., t_final)).")
-    t_eval = _check_t_eval(t_eval, n_points, t_final, 0 if batch else 2001)
+    memory_share = _memory_share(memory_share)
+    t_eval = _check_t_eval(t_eval, n_points, t_final, 0 if batch else 2001, n,
+                           _GRID_BYTES if batch else _GRID_BYTES_ONE, memory_share)
 
     if controller_params is None:
         model_list = param_list
@@ -786,8 +903,18 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         if controller_params is not None:
             raise TypeError("`controller_params` sets the model of a built-in controller; a law of your own "
                             "carries its own model (leave `controller_params` out).")
-        law.inputs(0.0, q_initial[0], dq_initial[0], reference)  # its signature and output, before any work
-        gains = np.zeros((n, 9))  # scratch space of the compiled law's right-hand side
+        # its signature, its output and (compiled) what plain Python catches, before any work
+        law.precheck(0.0, q_initial[0], dq_initial[0], reference)
+        try:
+            law.inputs(0.0, q_initial[0], dq_initial[0], reference)
+        except LawFailure as failure:
+            if not failure.output or not batch or on_failure == "raise":
+                raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+        if law.compiled:
+            from ._compiled import LAW_SLOTS
+            gains = np.zeros((n, LAW_SLOTS))  # scratch space of the compiled law's right-hand side
+        else:
+            gains = np.zeros((n, 9))  # unused by a Python law's right-hand side
         kind = _kernels.LAW
     else:
         gains = np.array([c.gains_vector() for c in controllers])
@@ -797,16 +924,26 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     y0[:, 3:6] = dq_initial
     ref_vec = (np.array(reference.kernel_vector()) if isinstance(reference, (HarmonicReference, SampledReference))
                else None)
-    y_final, y_eval, stats, backend = _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind,
-                                                 gains, rtol, atol, max_step, settle_tol,
-                                                 settle_period or 0.0, int(max_steps), blowup,
-                                                 bool(progress) and batch, law)
+    scipy_path = ref_vec is None or (law is not None and not law.compiled)
+    default_steps = DEFAULT_MAX_STEPS_SCIPY if scipy_path else DEFAULT_MAX_STEPS
+    try:
+        y_final, y_eval, stats, backend, details = _integrate(
+            y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, atol, max_step, settle_tol,
+            settle_period or 0.0, default_steps if max_steps is None else max_steps, blowup,
+            bool(progress) and batch, law)
+    except LawFailure as failure:  # the law raised: its own exception is the cause
+        raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
     status = stats[:, 0].astype(int)
     failed = np.flatnonzero(status != _OK)
     if failed.size and (not batch or on_failure == "raise"):
         k = failed[0]
         where = "" if not batch else f"run {k} of {n} (q_initial={q_initial[k].tolist()}, dq_initial={dq_initial[k].tolist()}; {failed.size} runs failed): "
-        raise SimulationError(f"simulation failed: {where}{_STATUS_TEXT[status[k]]} at t = {stats[k, 1]:.6g} s.")
+        what = details.get(int(k), f"{_STATUS_TEXT[status[k]]} at t = {stats[k, 1]:.6g} s")
+        if status[k] == _MAX_STEPS and max_steps is None:
+            what += (f" ({default_steps:,} steps, the default of {backend}"
+                     + ("; a Python law's steps are slow: compile it with numba.njit, or" if scipy_path else ";")
+                     + " give max_steps to go on; a law that spins the robot up needs ever more steps)")
+        raise SimulationError(f"simulation failed: {where}{what}.")
 
     q0_T, dq0_T, _ = reference.evaluate(t_final)
     # -1: never above the tolerance (settled from t = 0); t_final: above it at the end
