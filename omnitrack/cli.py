@@ -11,7 +11,7 @@ Commands
             --gamma G1,G2,G3 [--mu M1,M2,M3] --q-initial X,Y,PSI --dq-initial VX,VY,W --t-final T
             [--h H] [--param NAME=VALUE ...] [--reference SPEC] [--input-limit L]
             [--third {sin,sin_half,two_sin_half}] [--rtol R] [--atol A] [--max-steps N]
-            [--csv FILE [--n-points N]] [--json]
+            [--memory-share F] [--csv FILE [--n-points N]] [--json]
 
     ``--mu`` is required by ``unbounded`` and ``computed_torque`` and refused by the others;
     ``--third`` (the reading of the garbled angle term of (4.10)) applies to ``cylindrical``
@@ -29,7 +29,7 @@ Commands
         python -m omnitrack batch --controller ... --gamma ... [--mu ...] --initial-states FILE.csv
             --t-final T --out FILE.csv [--h H] [--param NAME=VALUE ...] [--reference SPEC]
             [--input-limit L] [--third ...] [--rtol R] [--atol A] [--max-steps N]
-            [--on-failure {record,raise}] [--progress | --no-progress]
+            [--memory-share F] [--on-failure {record,raise}] [--progress | --no-progress]
 
     The controller, gain, parameter, reference, input-limit and solver options are those of
     ``simulate``. ``--initial-states`` has a header row naming the columns ``q1,q2,q3,dq1,dq2,dq3``
@@ -48,7 +48,8 @@ Commands
 
 ``reproduce``
     Regenerate the paper's figures and tables into a directory (``--out DIR``, ``--quiet``);
-    provided by :mod:`omnitrack.book.export`, which needs the ``book`` extra.
+    provided by :mod:`omnitrack.book.export`, which needs the ``book`` extra. Every file is
+    written as the outputs of the other commands are (below): whole or not at all.
 
 Options of the runs
 -------------------
@@ -77,6 +78,23 @@ Options of the runs
     ``--input-limit``, ``U1_applied, U2_applied, U3_applied`` (the columns of
     :meth:`omnitrack.simulation.SimulationResult.to_frame`). Numbers are written in full
     precision (they read back as the same floats).
+``--memory-share F``
+    The largest share ``0 < F <= 1`` of the machine's physical memory an output grid may take
+    (``simulate(..., memory_share=F)``, default 0.5): a grid estimated above it (``--n-points``
+    too large) is refused before the run, with the estimate, and exit status 2.
+
+Output files
+------------
+``--csv FILE``, ``--out FILE`` and the files of ``reproduce`` are written atomically
+(:mod:`omnitrack._files`): into a hidden temporary file ``.FILE.XXXXXXXX.tmp`` in the same
+directory, created before the simulation runs (which proves the directory takes a new file),
+flushed to the disk and renamed onto ``FILE`` only once complete. Whatever stops the command
+before that (a full disk, a file size limit, an error, Ctrl-C, SIGTERM) removes the temporary file
+and leaves an existing ``FILE`` byte for byte as it was; a process killed with SIGKILL may leave
+the hidden temporary file, never a partial ``FILE``. Only regular files are replaced: an output
+that exists as a directory, a device (``/dev/null``, ``/dev/full``), a FIFO or a socket is refused
+before any work. A symbolic link to a file is followed (the file is replaced, the link stays); a
+replaced file keeps its mode, a new one gets ``0o666 & ~umask`` as from ``open``.
 
 Errors
 ------
@@ -86,8 +104,20 @@ missing, lacks a column or holds a value that is not a finite number (the messag
 its line and the column), and an output that would overwrite one of the command's input files.
 Every input is checked before any simulation runs. A failed simulation
 (:class:`omnitrack.simulation.SimulationError`), and an output file (``--csv``, ``--out``) that
-cannot be written, print one such line and exit with status 1; the output's directory is checked
-before the simulation runs.
+cannot be written, print one such line and exit with status 1; the output is checked, and its
+temporary file created, before the simulation runs, and a write that fails says what was not
+written and that the previous file is unchanged (``cannot write --out 'o.csv': File too large;
+the previous file is unchanged``).
+
+Ctrl-C (SIGINT) and SIGTERM stop a command the same way: one line on stderr, no traceback, no
+temporary file left, and the exit status 130 (SIGINT) or 143 (SIGTERM), ``128 +`` the signal's
+number. The line says what was written and what was not, e.g. ``omnitrack: error: interrupted by
+SIGTERM after 8 of 20 runs; --out 'o.csv' not written (the previous file is unchanged)``; for
+``reproduce``, how many of its files were written (the first ones, in the order figures,
+animations, tables) and that the rest were not.
+
+Exit statuses: 0 success; 1 a failed simulation or an output that cannot be written; 2 a bad
+command line; 130 Ctrl-C (SIGINT); 143 SIGTERM.
 
 Examples
 --------
@@ -127,17 +157,20 @@ omnitrack: error: --param got the unknown name 'mass'; expected NAME=VALUE with 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import json
 import math
 import os
 import re
+import signal
 import sys
 from typing import Sequence
 
 import numpy as np
 
+from . import _files
 from . import controllers as _controllers
 from ._validation import finite_float, integer, nonnegative_float, positive_float, vector3
 from .parameters import RobotParameters
@@ -158,13 +191,13 @@ _PARAM_NAMES = tuple(f.name for f in dataclasses.fields(RobotParameters)) + ("h"
 _OPTION_OF = {"gamma": "--gamma", "mu": "--mu", "kp": "--gamma", "kd": "--mu", "q_initial": "--q-initial", "dq_initial": "--dq-initial",
               "t_final": "--t-final", "h": "--h", "rtol": "--rtol", "atol": "--atol",
               "third": "--third", "max_steps": "--max-steps", "input_limit": "--input-limit",
-              "n_points": "--n-points"}
+              "n_points": "--n-points", "memory_share": "--memory-share", "out_dir": "--out"}
 
 # Options that take a value; a value that starts with a minus sign is attached to them
 # before argparse sees it (argparse would take "-25,15,20" or "-1e-3" for an option).
 _VALUE_OPTIONS = ("--controller", "--gamma", "--mu", "--q-initial", "--dq-initial", "--t-final", "--h",
                   "--param", "--reference", "--input-limit", "--third", "--rtol", "--atol", "--max-steps",
-                  "--csv", "--n-points", "--initial-states", "--on-failure", "--out")
+                  "--csv", "--n-points", "--initial-states", "--on-failure", "--out", "--memory-share")
 
 # Columns of the CSV files: the initial states of a batch, a sampled reference, and the outputs.
 _STATE_COLUMNS = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
@@ -177,6 +210,14 @@ _BATCH_COLUMNS = (tuple(f"{c}_initial" for c in _STATE_COLUMNS) + _INDEX_COLUMNS
 
 # The batch is integrated in about this many chunks, so a progress bar can follow it.
 _BATCH_CHUNKS = 20
+
+
+# The exit statuses, as --help of every command states them.
+_EXIT_STATUS = ("Exit status: 0 success; 1 a simulation failed or an output could not be written (an "
+                "existing file is then unchanged: outputs are written to a hidden temporary file "
+                ".NAME.XXXXXXXX.tmp beside NAME and renamed onto it only when complete); 2 a bad "
+                "command line; 130 interrupted by Ctrl-C (SIGINT); 143 terminated by SIGTERM. An "
+                "interruption prints one line saying what was written and what was not.")
 
 
 class UsageError(Exception):
@@ -336,12 +377,21 @@ def _read_table(path: str, columns: tuple, label: str, bound: float | None = Non
     return np.array(rows, dtype=float), lines
 
 
-def _check_output(path: str, option: str, inputs: Sequence[str] = ()) -> None:
+def _unchanged(target) -> str:
+    """What became of the file a failed or interrupted write of ``target`` would have replaced."""
+    return "the previous file is unchanged" if target.existed else "no file was created"
+
+
+def _check_output(path: str, option: str, inputs: Sequence[str] = ()) -> _files.AtomicFile:
     """Refuse, before any work, an output file that cannot be created or overwritten.
 
     Raises :class:`UsageError` for an output that is one of the ``inputs`` files, and
-    :class:`_OutputError` (status 1) for a path that is a directory, in a directory that does not
-    exist, or not writable.
+    :class:`_OutputError` (status 1) for a path that is a directory or another file that is not
+    a regular one (a device such as ``/dev/full``, a FIFO), in a directory that does not exist or
+    takes no new file, or an existing file that is not writable. The proof that the directory takes
+    the file is the file itself: the returned :class:`omnitrack._files.AtomicFile` has created its
+    hidden temporary file ``.NAME.XXXXXXXX.tmp`` beside the target, into which the output is later
+    written (:func:`_write_csv`); the caller discards it if the command ends otherwise.
     """
     for source in inputs:
         if os.path.exists(path) and os.path.exists(source) and os.path.samefile(path, source):
@@ -351,8 +401,22 @@ def _check_output(path: str, option: str, inputs: Sequence[str] = ()) -> None:
     directory = os.path.dirname(path) or "."
     if not os.path.isdir(directory):
         raise _OutputError(f"cannot write {option} {path!r}: the directory {directory!r} does not exist")
-    if not os.access(directory, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        raise _OutputError(f"cannot write {option} {path!r}: permission denied")
+    try:
+        _files.check_target(path, option)
+    except OSError as exc:  # not a regular file, not writable, or a path that cannot be looked up
+        raise _OutputError(_one_line(exc) if exc.strerror is None
+                           else f"cannot write {option} {path!r}: {exc.strerror}") from None
+    target = _files.AtomicFile(path, "w", newline="", encoding="utf-8", label=option)
+    try:
+        target.prepare()
+    except OSError as exc:
+        if exc.strerror is None:
+            raise _OutputError(_one_line(exc)) from None
+        where = os.path.dirname(os.path.realpath(path)) if os.path.islink(path) else directory
+        previous = "the previous file is unchanged" if os.path.exists(path) else "no file was created"
+        raise _OutputError(f"cannot write {option} {path!r}: no file can be created in the directory {where!r} "
+                           f"({exc.strerror}); {previous}") from None
+    return target
 
 
 def _cell(value) -> str:
@@ -360,14 +424,73 @@ def _cell(value) -> str:
     return repr(float(value))
 
 
-def _write_csv(path: str, option: str, header: Sequence[str], rows) -> None:
+def _write_csv(target: _files.AtomicFile, header: Sequence[str], rows) -> None:
+    """Write the CSV file into the prepared ``target`` and put it in place (all or nothing)."""
     try:
-        with open(path, "w", newline="", encoding="utf-8") as handle:
+        with target as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(header)
             writer.writerows(rows)
+    except _files.TargetError as exc:
+        raise _OutputError(f"{_one_line(exc)}; {target.label} not written") from None
     except OSError as exc:
-        raise _OutputError(f"cannot write {option} {path!r}: {exc.strerror or exc}") from None
+        raise _OutputError(f"cannot write {target.name}: {exc.strerror or _one_line(exc)}; "
+                           f"{_unchanged(target)}") from None
+
+
+# --------------------------------------------------------------------------- interruptions
+_SIGNAL_NAMES = {signal.SIGINT: "SIGINT (Ctrl-C)", signal.SIGTERM: "SIGTERM"}
+
+
+class _Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM during a command; ``detail`` says what was written and what was not.
+
+    A :class:`KeyboardInterrupt`, so that whatever handles Ctrl-C (the atomic writes among them)
+    handles SIGTERM the same way; :func:`main` prints one line and returns ``128 + signum``.
+    """
+
+    def __init__(self, signum: int = signal.SIGINT, detail: str | None = None):
+        super().__init__(signum, detail)
+        self.signum, self.detail = signum, detail
+
+
+def _interrupted(exc: KeyboardInterrupt, detail: str) -> _Interrupted:
+    """``exc`` (Ctrl-C, or SIGTERM) again, with what the command had written when it came."""
+    return _Interrupted(getattr(exc, "signum", signal.SIGINT), detail)
+
+
+def _on_terminate(signum, frame):
+    raise _Interrupted(signum)
+
+
+@contextlib.contextmanager
+def _interruptible():
+    """SIGTERM raises :class:`_Interrupted` for the duration, as Ctrl-C raises KeyboardInterrupt.
+
+    The handlers of SIGINT and SIGTERM are restored afterwards (the command line also runs
+    inside other programs and the tests). Outside the main thread signals cannot be handled;
+    nothing changes there.
+    """
+    saved = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        saved[signum] = signal.getsignal(signum)
+    try:
+        signal.signal(signal.SIGTERM, _on_terminate)
+    except (ValueError, OSError):      # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+
+
+def _ignore_interruptions() -> None:
+    """No second Ctrl-C or SIGTERM while the first one is reported (undone by :func:`_interruptible`)."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(ValueError, OSError):
+            signal.signal(signum, signal.SIG_IGN)
 
 
 # --------------------------------------------------------------------------- the parser
@@ -405,6 +528,9 @@ def _add_run_options(parser) -> None:
     parser.add_argument("--atol", metavar="A", help="absolute tolerance (default: 1e-10)")
     parser.add_argument("--max-steps", metavar="N", dest="max_steps",
                         help="step limit of the integrator, per run (default: 10000000)")
+    parser.add_argument("--memory-share", metavar="F", dest="memory_share",
+                        help="largest share 0 < F <= 1 of the physical memory an output grid may take; "
+                             "a larger estimate is refused before the run (default: 0.5)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -422,7 +548,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = _Parser(prog=f"python -m {PROG}", allow_abbrev=False,
                      description="Trajectory tracking of an omnidirectional robot with a displaced "
-                                 "center of mass (Andreev & Peregudova 2020).")
+                                 "center of mass (Andreev & Peregudova 2020).",
+                     epilog=_EXIT_STATUS)
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
                                 parser_class=_Parser)
@@ -432,7 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate the robot (2.6) with the parameters (4.1) tracking the ellipse (4.2) "
                     "(or the --reference) under one controller, and print the final errors and the "
                     "indices of Sect. 4.",
-        epilog="Vectors are three comma-separated numbers, e.g. --q-initial 101,-98,-2.21.")
+        epilog="Vectors are three comma-separated numbers, e.g. --q-initial 101,-98,-2.21. " + _EXIT_STATUS)
     _add_controller_options(sim)
     sim.add_argument("--q-initial", required=True, metavar="X,Y,PSI",
                      help="initial configuration q(0): m, m, rad")
@@ -451,7 +578,8 @@ def build_parser() -> argparse.ArgumentParser:
         "batch", allow_abbrev=False, help="run one simulation per row of a CSV file of initial states",
         description="Simulate the robot from every initial state of a CSV file under one controller "
                     "and write the indices of Sect. 4 of each run to a CSV file.",
-        epilog="The controller, gain, parameter, reference and solver options are those of simulate.")
+        epilog="The controller, gain, parameter, reference and solver options are those of simulate. "
+               + _EXIT_STATUS)
     _add_controller_options(bat)
     bat.add_argument("--initial-states", required=True, metavar="FILE.csv", dest="initial_states",
                      help="CSV file with the header q1,q2,q3,dq1,dq2,dq3 and one run per row")
@@ -471,7 +599,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce", allow_abbrev=False,
                          help="regenerate the paper's figures and tables",
-                         description="Regenerate the figures and tables of section 4 into DIR.")
+                         description="Regenerate the figures and tables of section 4 into DIR.",
+                         epilog=_EXIT_STATUS)
     rep.add_argument("--out", required=True, metavar="DIR", help="output directory")
     rep.add_argument("--quiet", action="store_true", help="print no progress")
     rep.set_defaults(handler=_run_reproduce)
@@ -618,6 +747,8 @@ def _run_inputs(args) -> dict:
         raise UsageError(f"--rtol must be at least 100 * machine epsilon (2.2e-14), got {solver['rtol']!r}")
     if args.max_steps is not None:
         solver["max_steps"] = _count(args.max_steps, "max_steps")
+    if args.memory_share is not None:
+        solver["memory_share"] = _memory_share(args.memory_share)
     input_limit = None
     if args.input_limit is not None:
         if args.input_limit.strip().lstrip("+").lower() in ("inf", "infinity"):
@@ -628,6 +759,17 @@ def _run_inputs(args) -> dict:
     return dict(name=name, gamma=gamma, mu=mu, controller=controller, t_final=t_final, params=params,
                 param_changes=changes, reference=reference, reference_record=reference_record,
                 input_limit=input_limit, solver=solver)
+
+
+def _memory_share(text: str) -> float:
+    """The share ``0 < F <= 1`` of the physical memory given to ``--memory-share``."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise UsageError(f"--memory-share must be a number, got {text!r}") from None
+    if not 0.0 < value <= 1.0:   # also refuses nan
+        raise UsageError(f"--memory-share must be a share of the physical memory, 0 < F <= 1, got {text!r}")
+    return value
 
 
 def _input_files(inputs: dict) -> list:
@@ -749,20 +891,35 @@ def _run_simulate(args) -> int:
 
     inputs = _simulate_inputs(args)
     inputs["csv"] = args.csv
-    if args.csv is not None:
-        _check_output(args.csv, "--csv", _input_files(inputs))
+    target = _check_output(args.csv, "--csv", _input_files(inputs)) if args.csv is not None else None
+    try:
+        return _simulate_into(args, inputs, target, simulate, SimulationError)
+    except KeyboardInterrupt as exc:
+        if target is None:
+            raise
+        if target.committed:
+            raise _interrupted(exc, f"after the run; {target.name} was written") from None
+        raise _interrupted(exc, f"during the run; {target.name} not written ({_unchanged(target)})") from None
+    finally:
+        if target is not None:
+            target.discard()
+
+
+def _simulate_into(args, inputs, target, simulate, SimulationError) -> int:
+    """The run of ``simulate``, its ``--csv`` written into the prepared ``target`` (or None)."""
     try:
         result = simulate(inputs["controller"], inputs["q_initial"], inputs["dq_initial"], inputs["t_final"],
                           n_points=inputs["n_points"] if inputs["n_points"] is not None else 0,
                           **_simulate_keywords(inputs))
     except SimulationError as exc:
-        print(f"{PROG}: error: {_cli_message(exc)}", file=sys.stderr)
+        unwritten = f" ({target.label} not written; {_unchanged(target)})" if target is not None else ""
+        print(f"{PROG}: error: {_cli_message(exc)}{unwritten}", file=sys.stderr)
         return 1
     except (ValueError, TypeError) as exc:
         raise UsageError(_cli_message(exc)) from None
-    if args.csv is not None:
+    if target is not None:
         header, rows = _series_rows(result)
-        _write_csv(args.csv, "--csv", header, rows)
+        _write_csv(target, header, rows)
     summary = result.summary()
     if args.json:
         record = dict(summary, q_initial=list(inputs["q_initial"]), dq_initial=list(inputs["dq_initial"]),
@@ -796,7 +953,7 @@ def _batch_rows(states, results, messages):
 
 
 def _run_batch(args) -> int:
-    from .simulation import DEFAULT_BLOWUP, simulate
+    from .simulation import DEFAULT_BLOWUP
 
     inputs = _run_inputs(args)
     on_failure = args.on_failure.strip()
@@ -804,7 +961,24 @@ def _run_batch(args) -> int:
         raise UsageError(f"--on-failure must be record or raise, got {args.on_failure!r}")
     label = f"--initial-states {args.initial_states}"
     states, lines = _read_table(args.initial_states, _STATE_COLUMNS, label, bound=DEFAULT_BLOWUP)
-    _check_output(args.out, "--out", [args.initial_states] + _input_files(inputs))
+    target = _check_output(args.out, "--out", [args.initial_states] + _input_files(inputs))
+    n = states.shape[0]
+    done = [0]   # runs finished, for the message of an interruption
+    try:
+        return _batch_into(args, inputs, states, lines, label, on_failure, target, done)
+    except KeyboardInterrupt as exc:
+        if target.committed:
+            raise _interrupted(exc, f"after all {n} runs; {target.name} was written") from None
+        when = f"while writing {target.label}, after all {n} runs" if done[0] == n else f"after {done[0]} of {n} runs"
+        raise _interrupted(exc, f"{when}; {target.name} not written ({_unchanged(target)})") from None
+    finally:
+        target.discard()
+
+
+def _batch_into(args, inputs, states, lines, label, on_failure, target, done) -> int:
+    """The runs of ``batch``, written into the prepared ``target``; ``done[0]`` counts the runs."""
+    from .simulation import simulate
+
     stream = sys.stderr
     progress = args.progress
     if progress is None:
@@ -833,24 +1007,39 @@ def _run_batch(args) -> int:
                     progress = False
                 print(f"{PROG}: error: simulation failed: {label} row {row + 1} (line {lines[row]}; "
                       f"q_initial={part[k, :3].tolist()}, dq_initial={part[k, 3:].tolist()}): "
-                      f"{chunk_messages[k]} (--on-failure raise: no --out written)", file=sys.stderr)
+                      f"{chunk_messages[k]} (--on-failure raise: no --out written, {_unchanged(target)})",
+                      file=sys.stderr)
                 return 1
             results += zip(batch.isi, batch.rmse_e, batch.rmse_de, batch.isi_feedforward,
                            batch.isi_stabilizing, batch.t_settle, batch.status)
             messages += chunk_messages
+            done[0] = start + part.shape[0]
             if progress:
-                done = start + part.shape[0]
-                print("\r" + _progress_bar(done, n), end="\n" if done == n else "", file=stream, flush=True)
+                print("\r" + _progress_bar(done[0], n), end="\n" if done[0] == n else "", file=stream, flush=True)
     finally:
         if progress and len(messages) < n:  # interrupted: end the bar's line
             print(file=stream)
-    _write_csv(args.out, "--out", _BATCH_COLUMNS, _batch_rows(states, results, messages))
+    _write_csv(target, _BATCH_COLUMNS, _batch_rows(states, results, messages))
     failed = sum(1 for m in messages if m != "ok")
     print(f"{PROG}: wrote {n} run(s) to {args.out} ({n - failed} ok, {failed} failed)")
     return 0
 
 
 # --------------------------------------------------------------------------- reproduce
+def _files_written(written: list, planned: list, out: str) -> str:
+    """``"wrote 4 of 27 files to 'out' (fig02.png to fig03.svg); the other 23 were not written ..."``"""
+    names = [os.path.basename(path) for path in written]
+    total = max(len(planned), len(names))
+    rest = total - len(names)
+    if not names:
+        return f"none of its {total} files was written to {out!r} (any previous versions are unchanged)"
+    span = names[0] if len(names) == 1 else f"{names[0]} to {names[-1]}"
+    if not rest:
+        return f"wrote all {total} files to {out!r}"
+    return (f"wrote {len(names)} of {total} files to {out!r} ({span}); the other {rest} "
+            f"were not written (any previous versions are unchanged)")
+
+
 def _run_reproduce(args) -> int:
     import importlib
     import importlib.util
@@ -872,10 +1061,16 @@ def _run_reproduce(args) -> int:
         return 1
     from .simulation import SimulationError
 
+    planned = list(reproduce.file_names())
+    written: list = []   # filled by run() as each file is put in place
     try:
-        written = reproduce.run(args.out, progress=not args.quiet)
+        reproduce.run(args.out, progress=not args.quiet, written=written)
+    except KeyboardInterrupt as exc:
+        raise _interrupted(exc, "; " + _files_written(written, planned, args.out)) from None
     except (OSError, SimulationError) as exc:
-        print(f"{PROG}: error: {_cli_message(exc)}", file=sys.stderr)
+        # what became of the files, unless --out is no directory at all (refused before any work)
+        status = f"; {_files_written(written, planned, args.out)}" if os.path.isdir(args.out) else ""
+        print(f"{PROG}: error: {_cli_message(exc)}{status}", file=sys.stderr)
         return 1
     except (ValueError, TypeError) as exc:
         raise UsageError(_cli_message(exc)) from None
@@ -897,8 +1092,10 @@ def main(argv: list[str] | None = None) -> int:
     -------
     int
         The exit status: 0 on success (and for ``--help``/``--version``), 1 when a simulation
-        or a reproduction fails or an output file cannot be written, 2 for a bad command line.
-        Errors are reported as one line ``omnitrack: error: ...`` on stderr.
+        or a reproduction fails or an output file cannot be written, 2 for a bad command line,
+        130 after Ctrl-C (SIGINT) and 143 after SIGTERM (which, while :func:`main` runs, is
+        handled as Ctrl-C is). Errors and interruptions are reported as one line
+        ``omnitrack: error: ...`` on stderr.
 
     Examples
     --------
@@ -908,6 +1105,11 @@ def main(argv: list[str] | None = None) -> int:
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
+    with _interruptible():
+        return _main(parser, argv)
+
+
+def _main(parser, argv) -> int:
     try:
         args = parser.parse_args(_attach_negative_values(argv))
         return int(args.handler(args))
@@ -924,9 +1126,13 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version
         code = exc.code
         return code if isinstance(code, int) else (0 if code is None else 1)
-    except KeyboardInterrupt:
-        print(f"{PROG}: error: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (_Interrupted): one line, no traceback
+        _ignore_interruptions()
+        signum = getattr(exc, "signum", signal.SIGINT)
+        detail = getattr(exc, "detail", None)
+        detail = "" if not detail else (detail if detail.startswith(";") else " " + detail)
+        print(f"{PROG}: error: interrupted by {_SIGNAL_NAMES.get(signum, signum)}{detail}", file=sys.stderr)
+        return 128 + int(signum)
     except BrokenPipeError:
         # the reader of stdout went away (``... | head``): nothing more to say, and no traceback
         # when Python flushes stdout at exit

@@ -43,6 +43,23 @@ def test_every_figure_file_is_written(output):
         assert (out / name).stat().st_size > 1000, name
 
 
+def test_every_file_is_written_whole_and_nothing_else(output):
+    """The files are put in place by renaming their temporary files: none of those is left, and the
+    directory holds exactly the files run() returned."""
+    out, paths, _ = output
+    assert sorted(os.listdir(out)) == sorted(os.path.basename(p) for p in paths)
+    assert [os.path.basename(p) for p in paths] == reproduce.file_names()
+
+
+def test_out_dir_that_is_not_a_directory(tmp_path):
+    """A file or a device where the directory should be is refused before any simulation."""
+    (tmp_path / "file").write_text("x")
+    for path, kind in ((tmp_path / "file", "a file"), ("/dev/null", "a character device")):
+        with pytest.raises(NotADirectoryError, match=f"it is {kind}, expected a directory"):
+            reproduce.run(str(path), progress=False)
+    assert (tmp_path / "file").read_text() == "x"
+
+
 def test_pngs_open(output):
     from matplotlib.image import imread
 

@@ -166,11 +166,18 @@ def test_reproduce_without_the_book_extra(capsys, monkeypatch):
 def test_reproduce_calls_run(capsys, monkeypatch, tmp_path, quiet):
     calls = []
     fake = types.ModuleType("omnitrack.book.export")
-    fake.run = lambda out_dir, progress=True: calls.append((out_dir, progress)) or [f"{out_dir}/a.csv"]
+
+    def fake_run(out_dir, progress=True, *, written):
+        calls.append((out_dir, progress))
+        written.append(f"{out_dir}/a.csv")  # the CLI learns of each file as it is put in place
+        return list(written)
+    fake.run = fake_run
+    fake.file_names = lambda: ["a.csv"]
     monkeypatch.setitem(sys.modules, "omnitrack.book.export", fake)
     code, out, err = run(capsys, ["reproduce", "--out", str(tmp_path)] + (["--quiet"] if quiet else []))
     assert code == 0 and err == ""
     assert calls == [(str(tmp_path), not quiet)]
+    assert out == ("" if quiet else f"omnitrack: wrote 1 file(s) to {tmp_path}\n")
 
 
 def test_subprocess_json():
@@ -352,21 +359,26 @@ def test_csv_not_writable_is_refused_before_the_run(capsys, monkeypatch, tmp_pat
         assert reason in err
 
 
-def test_csv_write_failure_gives_status_1(capsys):
+def test_csv_to_a_device_is_refused_before_the_run(capsys, monkeypatch):
+    """/dev/full is no file to replace: refused before the run (it was written to, and failed, after it)."""
+    import omnitrack.simulation
+    monkeypatch.setattr(omnitrack.simulation, "simulate", lambda *a, **k: pytest.fail("the run started"))
     code, out, err = run(capsys, argv(BASE, "--csv", "/dev/full", "--n-points", "3"))
     assert code == 1 and out == ""
-    assert err.strip() == "omnitrack: error: cannot write --csv '/dev/full': No space left on device"
+    assert err.strip() == ("omnitrack: error: cannot write --csv '/dev/full': it is a character device, "
+                           "expected a regular file")
 
 
-def test_out_of_memory_gives_status_1(capsys, monkeypatch):
+def test_out_of_memory_gives_status_1(capsys, monkeypatch, tmp_path):
     import omnitrack.simulation
 
     def no_memory(*args, **kwargs):
         raise MemoryError
     monkeypatch.setattr(omnitrack.simulation, "simulate", no_memory)
-    code, out, err = run(capsys, argv(BASE, "--csv", "/dev/null", "--n-points", "100000000000"))
+    code, out, err = run(capsys, argv(BASE, "--csv", str(tmp_path / "run.csv"), "--n-points", "100000000000"))
     assert code == 1 and out == ""
     assert len(err.splitlines()) == 1 and "not enough memory" in err and "--n-points" in err
+    assert list(tmp_path.iterdir()) == []  # neither the file nor its temporary file
 
 
 # --------------------------------------------------------------------------- bad input

@@ -220,11 +220,14 @@ def test_out_not_writable(capsys, tmp_path, where, reason):
     assert len(err.splitlines()) == 1 and err.startswith("omnitrack: error: cannot write --out ") and reason in err
 
 
-def test_out_write_failure(capsys, tmp_path):
+def test_out_to_a_device_is_refused(capsys, tmp_path, monkeypatch):
+    """--out /dev/full: not a file to replace, refused before the runs (tests/core/test_cli_files.py has more)."""
+    monkeypatch.setattr(omnitrack.simulation, "simulate", lambda *a, **k: pytest.fail("the runs started"))
     states = write_states(tmp_path / "s.csv", STATES[1:2])
     code, out, err = run(capsys, ["batch", *BOUNDED, "--initial-states", states, "--out", "/dev/full"])
     assert code == 1 and out == ""
-    assert err.strip() == "omnitrack: error: cannot write --out '/dev/full': No space left on device"
+    assert err.strip() == ("omnitrack: error: cannot write --out '/dev/full': it is a character device, "
+                           "expected a regular file")
 
 
 def _text_file(tmp_path, text, name="s.csv"):
@@ -336,13 +339,21 @@ def test_help(capsys):
 
 
 def test_out_without_permission(capsys, files, monkeypatch):
-    """A directory the user may not write to (os.access says so; root may write anywhere, so it is faked)."""
+    """An existing --out the user may not write to (os.access says so; root may write anywhere, so it is
+    faked) is refused before the runs, as ``open`` would refuse it, though its directory would take a
+    new file. (A directory that takes no new file is proven so by creating the temporary file; see
+    tests/core/test_cli_files.py.)"""
+    with open(files[1], "w") as handle:
+        handle.write("previous\n")
     real = os.access
     monkeypatch.setattr(os, "access", lambda path, mode, *a, **k: False if mode == os.W_OK else real(path, mode, *a, **k))
     monkeypatch.setattr(omnitrack.simulation, "simulate", lambda *a, **k: pytest.fail("the runs started"))
     code, out, err = run(capsys, batch_args(files))
     assert code == 1 and out == ""
-    assert err.strip() == f"omnitrack: error: cannot write --out {files[1]!r}: permission denied"
+    assert err.strip() == (f"omnitrack: error: cannot write --out {files[1]!r}: permission denied "
+                           "(the file is not writable)")
+    with open(files[1]) as handle:
+        assert handle.read() == "previous\n"
 
 
 def test_sampled_reference(capsys, tmp_path, files):

@@ -30,6 +30,7 @@ from typing import Mapping
 import numpy as np
 from matplotlib.figure import Figure
 
+from ... import _files
 from ..._validation import finite_float, integer, positive_float
 from ...parameters import RobotParameters
 from .inline import new_figure as _new_figure
@@ -552,6 +553,14 @@ def write_animation(animation, path, *, name: str = "motion", embed_limit: float
     str
         The path written.
 
+    Notes
+    -----
+    The file is written atomically (:class:`omnitrack._files.AtomicFile`): the frames are rendered
+    first, then written to a hidden temporary file beside ``path`` and renamed onto it, so an
+    error or an interruption leaves an existing file as it was. A ``path`` that exists and is
+    not a regular file (``/dev/null``, a directory) is refused with
+    :class:`omnitrack._files.TargetError` before any frame is rendered.
+
     Examples
     --------
     >>> import os, tempfile
@@ -571,19 +580,23 @@ def write_animation(animation, path, *, name: str = "motion", embed_limit: float
         raise TypeError(f"`path` must be a path, got {path!r}.")
     path = os.fspath(path)
     suffix = os.path.splitext(path)[1].lower()
-    if suffix in (".html", ".htm"):
-        body = animation_html(animation, name=name, embed_limit=embed_limit, dpi=dpi)
-        with open(path, "w", encoding="utf-8") as handle:
-            handle.write(f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
-                         f"<title>{title}</title>\n</head>\n<body>\n{body}\n</body>\n</html>\n")
-    elif suffix == ".gif":
+    if suffix not in (".html", ".htm", ".gif"):
+        raise ValueError(f"`path` must end in .html, .htm or .gif, got {path!r}.")
+    _files.check_target(path, "`path`")   # before the frames are rendered
+    if suffix == ".gif":
         from PIL import Image
 
         images = [image.quantize(colors=FRAME_COLORS, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
                   for image in animation.frames(dpi)]
-        images[0].save(path, save_all=True, append_images=images[1:], duration=animation.interval, loop=0)
+        # The temporary file's name ends in .tmp: the format is given.
+        with _files.AtomicFile(path, "wb") as handle:
+            images[0].save(handle, format="GIF", save_all=True, append_images=images[1:],
+                           duration=animation.interval, loop=0)
     else:
-        raise ValueError(f"`path` must end in .html, .htm or .gif, got {path!r}.")
+        body = animation_html(animation, name=name, embed_limit=embed_limit, dpi=dpi)
+        with _files.AtomicFile(path, "w", encoding="utf-8") as handle:
+            handle.write(f'<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+                         f"<title>{title}</title>\n</head>\n<body>\n{body}\n</body>\n</html>\n")
     return path
 
 
