@@ -86,7 +86,7 @@ Options of the runs
 Output files
 ------------
 ``--csv FILE``, ``--out FILE`` and the files of ``reproduce`` are written atomically
-(:mod:`omnitrack._files`): into a hidden temporary file ``.FILE.XXXXXXXX.tmp`` in the same
+(``omnitrack._files``): into a hidden temporary file ``.FILE.XXXXXXXX.tmp`` in the same
 directory, created before the simulation runs (which proves the directory takes a new file),
 flushed to the disk and renamed onto ``FILE`` only once complete. Whatever stops the command
 before that (a full disk, a file size limit, an error, Ctrl-C, SIGTERM) removes the temporary file
@@ -389,7 +389,7 @@ def _check_output(path: str, option: str, inputs: Sequence[str] = ()) -> _files.
     :class:`_OutputError` (status 1) for a path that is a directory or another file that is not
     a regular one (a device such as ``/dev/full``, a FIFO), in a directory that does not exist or
     takes no new file, or an existing file that is not writable. The proof that the directory takes
-    the file is the file itself: the returned :class:`omnitrack._files.AtomicFile` has created its
+    the file is the file itself: the returned ``omnitrack._files.AtomicFile`` has created its
     hidden temporary file ``.NAME.XXXXXXXX.tmp`` beside the target, into which the output is later
     written (:func:`_write_csv`); the caller discards it if the command ends otherwise.
     """

@@ -555,11 +555,11 @@ def write_animation(animation, path, *, name: str = "motion", embed_limit: float
 
     Notes
     -----
-    The file is written atomically (:class:`omnitrack._files.AtomicFile`): the frames are rendered
+    The file is written atomically (``omnitrack._files.AtomicFile``): the frames are rendered
     first, then written to a hidden temporary file beside ``path`` and renamed onto it, so an
     error or an interruption leaves an existing file as it was. A ``path`` that exists and is
     not a regular file (``/dev/null``, a directory) is refused with
-    :class:`omnitrack._files.TargetError` before any frame is rendered.
+    ``omnitrack._files.TargetError`` before any frame is rendered.
 
     Examples
     --------
