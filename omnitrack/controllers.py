@@ -428,6 +428,16 @@ class ControlLaw:
 
     __hash__ = object.__hash__
 
+    def __reduce__(self):
+        import pickle
+
+        try:  # a law that cannot be pickled: say so here rather than deep inside pickle
+            pickle.dumps(self.law)
+        except Exception as exc:
+            raise pickle.PicklingError(f"the control law `{self.name}` cannot be pickled ({exc}); define it "
+                                       "with def at the top level of a module to pickle it or its results.") from None
+        return (ControlLaw, (self.law, self.name))
+
     def inputs(self, t, q, dq, reference) -> np.ndarray:
         """``U`` at one time ``t`` and state ``q, dq`` (shape (3,)), checked: three finite numbers.
 
@@ -459,8 +469,14 @@ class ControlLaw:
                                  "into them).") from None
             raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
         try:
-            U = np.asarray(out, dtype=float)
-        except (TypeError, ValueError):
+            U = np.asarray(out)
+            if U.dtype.kind == "c":
+                raise TypeError(f"`controller` {self.name} must return real wheel inputs, got the complex "
+                                f"{U.tolist()!r} at t = {t:g} s.")
+            U = U.astype(float)
+        except (TypeError, ValueError) as exc:
+            if "must return real" in str(exc):
+                raise
             U = None
         if U is None or U.shape != (3,):
             raise TypeError(f"`controller` {self.name} must return the three wheel inputs U (shape (3,)), "

@@ -194,7 +194,9 @@ class SimulationResult(_Value):
         return same if same is not True else _same(self.controls, other.controls)
 
     def __getstate__(self):
-        """The run with its inputs computed: an unpickled result needs neither the law nor its code."""
+        """The run with its inputs computed, so that an unpickled result does not evaluate its law
+        again (a user's law is pickled by reference, as functions are: one defined with ``def`` at
+        the top level of a module)."""
         return dict(self.__dict__, _controls=self.controls)
 
     @property
@@ -354,6 +356,8 @@ def _check_tolerances(rtol, atol):
     atol = positive_float(atol, "atol")
     if rtol < 100 * np.finfo(float).eps:
         raise ValueError(f"`rtol` must be at least 100 * machine epsilon (2.2e-14), got {rtol!r}.")
+    if rtol >= 1.0:
+        raise ValueError(f"`rtol` must be below 1 (a relative error of 100 % or more accepts any step), got {rtol!r}.")
     return rtol, atol
 
 
@@ -926,6 +930,10 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
                else None)
     scipy_path = ref_vec is None or (law is not None and not law.compiled)
     default_steps = DEFAULT_MAX_STEPS_SCIPY if scipy_path else DEFAULT_MAX_STEPS
+    if t_final / max_step > (default_steps if max_steps is None else max_steps):
+        raise ValueError(f"`max_step` = {max_step:g} s needs at least {t_final / max_step:.3g} steps to reach "
+                         f"`t_final` = {t_final:g} s, more than the step limit `max_steps` = "
+                         f"{default_steps if max_steps is None else max_steps:,}; raise one of them.")
     try:
         y_final, y_eval, stats, backend, details = _integrate(
             y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, atol, max_step, settle_tol,
@@ -933,6 +941,13 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
             bool(progress) and batch, law)
     except LawFailure as failure:  # the law raised: its own exception is the cause
         raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+    except Exception as exc:
+        if law is None or not law.compiled:
+            raise
+        # raised inside the compiled integrator, which cannot say when: the law's exception is the cause
+        raise SimulationError(f"simulation failed: the control law `{law.name}` raised {type(exc).__name__}: "
+                              f"{exc} during the run (inside the compiled integrator, which does not "
+                              "report the time).") from exc
     status = stats[:, 0].astype(int)
     failed = np.flatnonzero(status != _OK)
     if failed.size and (not batch or on_failure == "raise"):

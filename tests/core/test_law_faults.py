@@ -248,3 +248,43 @@ def test_a_batch_grid_counts_every_run_and_the_share_is_checked():
     for bad in (0.0, 1.5, float("nan")):
         with pytest.raises(ValueError, match="`memory_share` must"):
             simulate(BoundedController((32.0, 32.0, 1.5)), TABLE1.q_initial, TABLE1.dq_initial, 1.0, memory_share=bad)
+
+
+# ----------------------------------------------------------------------------- found by the outside review
+def test_a_law_that_returns_complex_inputs_is_refused_not_truncated():
+    """Before: numpy dropped the imaginary part with a ComplexWarning and the run said ok."""
+    with pytest.raises(TypeError, match="must return real wheel inputs, got the complex"):
+        simulate(lambda t, q, dq, ref: np.zeros(3) + 1j, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 1.0)
+
+
+def test_a_result_of_a_law_that_cannot_be_pickled_says_why():
+    run = simulate(lambda t, q, dq, ref: pd_law(t, q, dq, ref), (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 1.0, n_points=3)
+    with pytest.raises(pickle.PicklingError, match=r"the control law `<lambda>` cannot be pickled .*define it with def"):
+        pickle.dumps(run)
+
+
+def test_a_compiled_law_that_raises_mid_run_is_reported_as_the_laws_failure():
+    """numba raises the law's exception out of the compiled integrator without a time: it becomes a
+    SimulationError naming the law, with the exception as its cause (before: a bare ValueError)."""
+    @numba.njit
+    def raises_late(t, q, dq, ref):
+        if t > 0.5:
+            raise ValueError("boom")
+        return np.zeros(3)
+
+    with pytest.raises(SimulationError, match=r"the control law `raises_late` raised ValueError: boom during the run") as info:
+        simulate(raises_late, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 2.0)
+    assert isinstance(info.value.__cause__, ValueError)
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(rtol=10.0), r"`rtol` must be below 1"),
+    (dict(max_step=1e-9), r"`max_step` = 1e-09 s needs at least 2e\+09 steps to reach `t_final` = 2 s, more than "
+                          r"the step limit `max_steps` = 10,000,000"),
+])
+def test_settings_that_cannot_succeed_are_refused_before_any_work(options, message):
+    """Before: rtol=10 blew up after 31 s and max_step=1e-9 reached the step limit after 44 s."""
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=message):
+        simulate(BoundedController((32.0, 32.0, 1.5)), TABLE1.q_initial, TABLE1.dq_initial, 2.0, **options)
+    assert time.perf_counter() - start < 1.0
