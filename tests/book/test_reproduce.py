@@ -7,6 +7,7 @@ non-empty and open (PNG with matplotlib, SVG as XML); the tables must carry the 
 import contextlib
 import io
 import os
+import stat
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -162,3 +163,19 @@ def test_cli_end_to_end_quiet(tmp_path, capsys, monkeypatch):
     assert captured.out == "" and captured.err == ""
     assert set(FIGURE_FILES) | set(ANIMATION_FILES) <= set(os.listdir(out))
     assert matplotlib.get_backend() == backend
+
+
+def test_reproduce_into_a_device_is_refused(capsys, monkeypatch):
+    """``reproduce --out /dev/null``: no directory, refused in one line before any simulation (the
+    set-ups are watched). Before, os.makedirs failed with the bare "[Errno 17] File exists"."""
+    from omnitrack.book import figure_runs
+
+    monkeypatch.setattr(figure_runs, "figure_simulations", lambda *a, **k: pytest.fail("the runs started"))
+    from omnitrack.cli import main
+
+    code = main(["reproduce", "--out", "/dev/null", "--quiet"])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == ""
+    assert err.splitlines() == ["omnitrack: error: cannot write --out '/dev/null': it is a character device, "
+                                "expected a directory"]
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)

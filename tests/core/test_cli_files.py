@@ -505,19 +505,6 @@ def test_a_file_size_limit_mid_reproduce(tmp_path):
                                            "versions are unchanged)")
 
 
-def test_reproduce_into_a_device_is_refused(capsys, monkeypatch):
-    """``reproduce --out /dev/null``: no directory, refused in one line before any simulation (the
-    set-ups are watched). Before, os.makedirs failed with the bare "[Errno 17] File exists"."""
-    from omnitrack.book import figure_runs
-
-    monkeypatch.setattr(figure_runs, "figure_simulations", lambda *a, **k: pytest.fail("the runs started"))
-    code, out, err = run(capsys, ["reproduce", "--out", "/dev/null", "--quiet"])
-    assert code == 1 and out == ""
-    assert one_error_line(err) == ("omnitrack: error: cannot write --out '/dev/null': it is a character device, "
-                                   "expected a directory")
-    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
-
-
 # --------------------------------------------------------------------------- the atomic writer
 def test_atomic_file_discards_on_keyboard_interrupt_and_system_exit(tmp_path):
     """KeyboardInterrupt and SystemExit in the ``with`` block remove the temporary file and go on;
