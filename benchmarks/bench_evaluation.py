@@ -60,7 +60,7 @@ def evaluations(states, times, loop, ref, kind, gains, repeats):
     acc = 0.0
     for _ in range(repeats):
         for k in range(states.shape[0]):
-            _compiled._rhs(times[k], states[k], loop, ref, kind, gains, out)
+            _compiled._rhs(times[k], states[k], loop, ref, kind, gains, out, 0)
             acc += out[3]
     return acc
 

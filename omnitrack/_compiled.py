@@ -5,8 +5,8 @@ This module imports numba and is imported only when a simulation first needs it,
 :class:`scipy.integrate.DOP853`, written out in ``_tableau.py``), the error norm and the
 step-size control are scipy's, and the dense output is its 7th-order interpolant; the
 right-hand side is ``_kernels.closed_loop_derivative`` with a harmonic or sampled reference
-(``_kernels.reference_at``), or ``_kernels.driven_derivative`` under a compiled law of the
-user's (:func:`law_integrators`). In the batch entry point every trajectory has its own adaptive
+(``_kernels.reference_at``); ``_compiled_law.py`` runs the same core (:func:`integrator_core`)
+with ``_kernels.driven_derivative`` under a compiled law of the user's. In the batch entry point every trajectory has its own adaptive
 step, so each one meets ``rtol``/``atol`` on its own, exactly as if integrated alone.
 
 Every function compiles with ``error_model="numpy"``: a division by zero gives inf or NaN, which
@@ -47,7 +47,9 @@ N_STATS = 7
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _rhs(t, y, loop, ref, kind, gains, out):
+def _rhs(t, y, loop, ref, kind, gains, out, law):
+    """The closed loop of a built-in controller (``law`` is unused: the integrator's core passes
+    every right-hand side the law it runs, see :func:`integrator_core`)."""
     r1, r2, r3 = _kernels.reference_at(t, ref)
     # The displaced mass terms of the controller's parameters, and of the plant's: one sine and
     # one cosine for both when the two agree on m0 d and alpha (the same floats either way).
@@ -102,182 +104,206 @@ def _settling_crossing(t, h, y, F, ref, period, tol2):
 @numba.njit(cache=True, error_model="numpy")
 def integrate_one(y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, kind, gains,
                   settle_tol, settle_period, max_steps, blowup, stats):
-    """Integrate one trajectory from ``t0`` to ``tf``; fills ``y_eval`` and ``stats``.
+    """Integrate one trajectory of a built-in controller from ``t0`` to ``tf``; fills ``y_eval``
+    and ``stats`` (see :func:`integrator_core`)."""
+    _builtin_core(0, y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, kind, gains,
+                  settle_tol, settle_period, max_steps, blowup, stats)
 
-    Settling (``settle_tol > 0``): after each step, ``||e||`` at its end is compared with the
-    tolerance. When it is below and was not at the step's start, the crossing is located on the
-    step's dense output (:func:`_settling_crossing`); ``t_settle`` is the last such crossing, or
-    the end time while the error is above. With ``settle_period > 0`` the same is done for the
-    error whose angle is reduced modulo ``settle_period`` (``t_settle_modulo``).
+
+def integrator_core(rhs):
+    """The integrator of one trajectory with the right-hand side ``rhs(t, y, par, ref, kind, gains,
+    out, law)``: ``core(law, y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, kind, gains,
+    settle_tol, settle_period, max_steps, blowup, stats)``, a function numba compiles into its callers.
+
+    ``rhs`` is bound here, a constant of the compiled code, rather than passed as an argument: numba
+    cannot cache a function that receives another compiled function as an argument value. ``law``
+    is passed on to ``rhs`` (the built-in controllers' ignores it).
     """
-    n = y0.size
-    K = np.empty((N_STAGES + 4, n))
-    y = y0.copy()
-    y_new = np.empty(n)
-    ytmp = np.empty(n)
-    scale = np.empty(n)
-    F = np.empty((7, n))
-    f = np.empty(n)
-    t = t0
-    _rhs(t, y, par, ref, kind, gains, f)
-    nfev = 1
-    nsteps = 0
-    nrejected = 0
-    status = OK
-    # ||e(t)||: the square root of the derivative of the running integral of ||e||^2, which the
-    # right-hand side has just computed at (t, y) (the same floats as evaluating e afresh)
-    tol2 = settle_tol * settle_tol
-    above = settle_tol > 0.0 and np.sqrt(f[7]) >= settle_tol
-    t_settle = t0 if above else -1.0  # -1: never above the tolerance so far (the caller reports t0)
-    modulo = settle_tol > 0.0 and settle_period > 0.0
-    above_m = modulo and _error_norm2(t, y[0], y[1], y[2], ref, settle_period) >= tol2
-    t_settle_m = t0 if above_m else -1.0
+    @register_jitable
+    def core(law, y0, t0, tf, rtol, atol, max_step, t_eval, y_eval, par, ref, kind, gains,
+             settle_tol, settle_period, max_steps, blowup, stats):
+        """Integrate one trajectory from ``t0`` to ``tf`` with the right-hand side
+        ``rhs(t, y, par, ref, kind, gains, out, law)``; fills ``y_eval`` and ``stats``.
 
-    n_eval = t_eval.size
-    i_eval = 0
-    while i_eval < n_eval and t_eval[i_eval] <= t0:
-        for i in range(n):
-            y_eval[i_eval, i] = y[i]
-        i_eval += 1
+        Settling (``settle_tol > 0``): after each step, ``||e||`` at its end is compared with the
+        tolerance. When it is below and was not at the step's start, the crossing is located on the
+        step's dense output (:func:`_settling_crossing`); ``t_settle`` is the last such crossing, or
+        the end time while the error is above. With ``settle_period > 0`` the same is done for the
+        error whose angle is reduced modulo ``settle_period`` (``t_settle_modulo``).
+        """
+        n = y0.size
+        K = np.empty((N_STAGES + 4, n))
+        y = y0.copy()
+        y_new = np.empty(n)
+        ytmp = np.empty(n)
+        scale = np.empty(n)
+        F = np.empty((7, n))
+        f = np.empty(n)
+        t = t0
+        rhs(t, y, par, ref, kind, gains, f, law)
+        nfev = 1
+        nsteps = 0
+        nrejected = 0
+        status = OK
+        # ||e(t)||: the square root of the derivative of the running integral of ||e||^2, which the
+        # right-hand side has just computed at (t, y) (the same floats as evaluating e afresh)
+        tol2 = settle_tol * settle_tol
+        above = settle_tol > 0.0 and np.sqrt(f[7]) >= settle_tol
+        t_settle = t0 if above else -1.0  # -1: never above the tolerance so far (the caller reports t0)
+        modulo = settle_tol > 0.0 and settle_period > 0.0
+        above_m = modulo and _error_norm2(t, y[0], y[1], y[2], ref, settle_period) >= tol2
+        t_settle_m = t0 if above_m else -1.0
 
-    # Initial step, as scipy.integrate._ivp.common.select_initial_step (order 7).
-    d0 = 0.0
-    d1 = 0.0
-    for i in range(n):
-        scale[i] = atol + abs(y[i]) * rtol
-        d0 += (y[i] / scale[i]) ** 2
-        d1 += (f[i] / scale[i]) ** 2
-    d0 = np.sqrt(d0 / n)
-    d1 = np.sqrt(d1 / n)
-    interval = tf - t0
-    if d0 < 1e-5 or d1 < 1e-5:
-        h0 = 1e-6
-    else:
-        h0 = 0.01 * d0 / d1
-    h0 = min(h0, interval)
-    for i in range(n):
-        ytmp[i] = y[i] + h0 * f[i]
-    _rhs(t + h0, ytmp, par, ref, kind, gains, K[1])
-    nfev += 1
-    d2 = 0.0
-    for i in range(n):
-        d2 += ((K[1, i] - f[i]) / scale[i]) ** 2
-    d2 = np.sqrt(d2 / n) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
-    h_abs = min(100.0 * h0, h1, interval, max_step)
-    if not (h_abs > 0.0 and h_abs < np.inf):
-        # an initial state whose derivative overflows leaves no first step to take
-        status = STEP_TOO_SMALL
-        for i in range(6):
-            if not np.isfinite(y[i]):
-                status = NONFINITE
-
-    while t < tf and status == OK:
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-        if h_abs > max_step:
-            h_abs = max_step
-        elif h_abs < min_step:
-            h_abs = min_step
-        rejected = False
-        while True:
-            if not h_abs >= min_step:  # also a NaN step size
-                status = STEP_TOO_SMALL
-                break
-            t_new = t + h_abs
-            if t_new > tf:
-                t_new = tf
-            h = t_new - t
-            h_abs = abs(h)
+        n_eval = t_eval.size
+        i_eval = 0
+        while i_eval < n_eval and t_eval[i_eval] <= t0:
             for i in range(n):
-                K[0, i] = f[i]
-            for s in range(1, N_STAGES):
-                stage_state(s, y, h, K, ytmp)
-                _rhs(t + C[s] * h, ytmp, par, ref, kind, gains, K[s])
-            solution(y, h, K, y_new)
-            _rhs(t_new, y_new, par, ref, kind, gains, K[N_STAGES])
-            nfev += N_STAGES
-            for i in range(n):
-                scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-            err = error_norm(K, h, scale)
-            if err < 1.0:
-                if err == 0.0:
-                    factor = MAX_FACTOR
-                else:
-                    factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
-                if rejected:
-                    factor = min(1.0, factor)
-                h_abs *= factor
-                break
-            # A step that produced NaN or inf is rejected like one with a large error.
-            if err != err:
-                h_abs *= MIN_FACTOR
-            else:
-                h_abs *= max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
-            rejected = True
-            nrejected += 1
-        if status != OK:
-            break
-
-        # Settling: is ||e|| at or above the tolerance at t_new (plain, and modulo the period)?
-        if settle_tol > 0.0:
-            above_new = np.sqrt(K[N_STAGES, 7]) >= settle_tol  # the derivative at (t_new, y_new)
-            above_m_new = modulo and _error_norm2(t_new, y_new[0], y_new[1], y_new[2], ref,
-                                                  settle_period) >= tol2
-        else:
-            above_new = False
-            above_m_new = False
-        crossing = (above and not above_new) or (above_m and not above_m_new)
-
-        # Dense output for the requested times inside (t, t_new], and for a settling crossing.
-        if crossing or (i_eval < n_eval and t_eval[i_eval] <= t_new):
-            for s in range(3):
-                stage = N_STAGES + 1 + s
-                extra_stage_state(s, y, h, K, ytmp)
-                _rhs(t + C_EXTRA[s] * h, ytmp, par, ref, kind, gains, K[stage])
-            nfev += 3
-            dense_coefficients(y, y_new, f, h, K, F)
-        if crossing:
-            if above and not above_new:
-                t_settle = _settling_crossing(t, h, y, F, ref, 0.0, tol2)
-            if above_m and not above_m_new:
-                t_settle_m = _settling_crossing(t, h, y, F, ref, settle_period, tol2)
-        if above_new:
-            t_settle = t_new
-        if above_m_new:
-            t_settle_m = t_new
-        above = above_new
-        above_m = above_m_new
-        while i_eval < n_eval and t_eval[i_eval] <= t_new:
-            x = (t_eval[i_eval] - t) / h
-            for i in range(n):
-                y_eval[i_eval, i] = _dense_value(x, y, F, i)
+                y_eval[i_eval, i] = y[i]
             i_eval += 1
 
-        t = t_new
+        # Initial step, as scipy.integrate._ivp.common.select_initial_step (order 7).
+        d0 = 0.0
+        d1 = 0.0
         for i in range(n):
-            y[i] = y_new[i]
-            f[i] = K[N_STAGES, i]
-        nsteps += 1
-        for i in range(6):
-            if not np.isfinite(y[i]):
-                status = NONFINITE
-            elif abs(y[i]) > blowup:
-                status = BLOWUP
-        if status == OK and nsteps >= max_steps and t < tf:
-            status = MAX_STEPS
+            scale[i] = atol + abs(y[i]) * rtol
+            d0 += (y[i] / scale[i]) ** 2
+            d1 += (f[i] / scale[i]) ** 2
+        d0 = np.sqrt(d0 / n)
+        d1 = np.sqrt(d1 / n)
+        interval = tf - t0
+        if d0 < 1e-5 or d1 < 1e-5:
+            h0 = 1e-6
+        else:
+            h0 = 0.01 * d0 / d1
+        h0 = min(h0, interval)
+        for i in range(n):
+            ytmp[i] = y[i] + h0 * f[i]
+        rhs(t + h0, ytmp, par, ref, kind, gains, K[1], law)
+        nfev += 1
+        d2 = 0.0
+        for i in range(n):
+            d2 += ((K[1, i] - f[i]) / scale[i]) ** 2
+        d2 = np.sqrt(d2 / n) / h0
+        if d1 <= 1e-15 and d2 <= 1e-15:
+            h1 = max(1e-6, h0 * 1e-3)
+        else:
+            h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+        h_abs = min(100.0 * h0, h1, interval, max_step)
+        if not (h_abs > 0.0 and h_abs < np.inf):
+            # an initial state whose derivative overflows leaves no first step to take
+            status = STEP_TOO_SMALL
+            for i in range(6):
+                if not np.isfinite(y[i]):
+                    status = NONFINITE
 
-    stats[STAT_STATUS] = status
-    stats[STAT_T_END] = t
-    stats[STAT_NFEV] = nfev
-    stats[STAT_NSTEPS] = nsteps
-    stats[STAT_NREJECTED] = nrejected
-    stats[STAT_T_SETTLE] = t_settle
-    stats[STAT_T_SETTLE_MODULO] = t_settle_m
-    for i in range(n):
-        y0[i] = y[i]
+        while t < tf and status == OK:
+            min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+            if h_abs > max_step:
+                h_abs = max_step
+            elif h_abs < min_step:
+                h_abs = min_step
+            rejected = False
+            while True:
+                if not h_abs >= min_step:  # also a NaN step size
+                    status = STEP_TOO_SMALL
+                    break
+                t_new = t + h_abs
+                if t_new > tf:
+                    t_new = tf
+                h = t_new - t
+                h_abs = abs(h)
+                for i in range(n):
+                    K[0, i] = f[i]
+                for s in range(1, N_STAGES):
+                    stage_state(s, y, h, K, ytmp)
+                    rhs(t + C[s] * h, ytmp, par, ref, kind, gains, K[s], law)
+                solution(y, h, K, y_new)
+                rhs(t_new, y_new, par, ref, kind, gains, K[N_STAGES], law)
+                nfev += N_STAGES
+                for i in range(n):
+                    scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+                err = error_norm(K, h, scale)
+                if err < 1.0:
+                    if err == 0.0:
+                        factor = MAX_FACTOR
+                    else:
+                        factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                    if rejected:
+                        factor = min(1.0, factor)
+                    h_abs *= factor
+                    break
+                # A step that produced NaN or inf is rejected like one with a large error.
+                if err != err:
+                    h_abs *= MIN_FACTOR
+                else:
+                    h_abs *= max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                rejected = True
+                nrejected += 1
+            if status != OK:
+                break
+
+            # Settling: is ||e|| at or above the tolerance at t_new (plain, and modulo the period)?
+            if settle_tol > 0.0:
+                above_new = np.sqrt(K[N_STAGES, 7]) >= settle_tol  # the derivative at (t_new, y_new)
+                above_m_new = modulo and _error_norm2(t_new, y_new[0], y_new[1], y_new[2], ref,
+                                                      settle_period) >= tol2
+            else:
+                above_new = False
+                above_m_new = False
+            crossing = (above and not above_new) or (above_m and not above_m_new)
+
+            # Dense output for the requested times inside (t, t_new], and for a settling crossing.
+            if crossing or (i_eval < n_eval and t_eval[i_eval] <= t_new):
+                for s in range(3):
+                    stage = N_STAGES + 1 + s
+                    extra_stage_state(s, y, h, K, ytmp)
+                    rhs(t + C_EXTRA[s] * h, ytmp, par, ref, kind, gains, K[stage], law)
+                nfev += 3
+                dense_coefficients(y, y_new, f, h, K, F)
+            if crossing:
+                if above and not above_new:
+                    t_settle = _settling_crossing(t, h, y, F, ref, 0.0, tol2)
+                if above_m and not above_m_new:
+                    t_settle_m = _settling_crossing(t, h, y, F, ref, settle_period, tol2)
+            if above_new:
+                t_settle = t_new
+            if above_m_new:
+                t_settle_m = t_new
+            above = above_new
+            above_m = above_m_new
+            while i_eval < n_eval and t_eval[i_eval] <= t_new:
+                x = (t_eval[i_eval] - t) / h
+                for i in range(n):
+                    y_eval[i_eval, i] = _dense_value(x, y, F, i)
+                i_eval += 1
+
+            t = t_new
+            for i in range(n):
+                y[i] = y_new[i]
+                f[i] = K[N_STAGES, i]
+            nsteps += 1
+            for i in range(6):
+                if not np.isfinite(y[i]):
+                    status = NONFINITE
+                elif abs(y[i]) > blowup:
+                    status = BLOWUP
+            if status == OK and nsteps >= max_steps and t < tf:
+                status = MAX_STEPS
+
+        stats[STAT_STATUS] = status
+        stats[STAT_T_END] = t
+        stats[STAT_NFEV] = nfev
+        stats[STAT_NSTEPS] = nsteps
+        stats[STAT_NREJECTED] = nrejected
+        stats[STAT_T_SETTLE] = t_settle
+        stats[STAT_T_SETTLE_MODULO] = t_settle_m
+        for i in range(n):
+            y0[i] = y[i]
+
+    return core
+
+
+_builtin_core = integrator_core(_rhs)
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
@@ -392,117 +418,29 @@ def integrate_sampled(y, period, n_samples, substeps, loop, ref, kind, gains, no
     stats[2] = done
 
 
-# --------------------------------------------------------------------------- a user's law
-_LAW_INTEGRATORS: dict = {}
+def _drop_cache_of_older_kernels(namespace=None, sources=(), stamp_name: str = "omnitrack-kernels") -> None:
+    """Forget the cached machine code of the compiled functions in ``namespace`` (this module's by
+    default) when ``_kernels.py``, ``_stages.py``, ``_tableau.py`` or one of ``sources`` (modules)
+    has changed since it was compiled.
 
-# Slots of a compiled law's ``gains`` row (``LAW_SLOTS`` floats per run): the reference it is handed
-# (q0, dq0, ddq0 at ``LAW_REF``), the copies of q and dq it is handed (a write into them cannot reach
-# the integrator's state), and the record of its first non-finite output: a flag, the time, the
-# state and what it returned. Once the flag is set the right-hand side is NaN, so the integrator
-# stops within a few rejected steps; ``simulation.py`` then reports the run as LAW_OUTPUT.
-LAW_REF, LAW_Q, LAW_DQ = 0, 9, 12
-LAW_FAILED, LAW_T, LAW_AT_Q, LAW_AT_DQ, LAW_AT_U = 15, 16, 17, 20, 23
-LAW_SLOTS = 26
-
-
-def law_integrators(law):
-    """``(integrate_one, integrate_batch, on_grid)`` with the right-hand side driven by ``law``, a
-    numba dispatcher ``law(t, q, dq, (q0, dq0, ddq0)) -> U``; ``on_grid(t, q, dq, q0, dq0, ddq0, out)``
-    evaluates the law at every row into ``out`` (n, 3).
-
-    They are :func:`integrate_one` and :func:`integrate_batch` themselves (the same source, read
-    back with :mod:`inspect`) with ``_rhs`` replaced by one that calls ``law`` and
-    ``_kernels.driven_derivative``, compiled once per law and process (numba cannot cache code
-    that calls a function passed at run time). Their ``gains`` rows are ``LAW_SLOTS`` floats of
-    scratch space (see the slots above).
-    """
-    import inspect
-
-    key = id(law)
-    found = _LAW_INTEGRATORS.get(key)
-    if found is not None and found[0] is law:
-        return found[1]
-
-    @numba.njit(error_model="numpy")
-    def rhs(t, y, loop, ref, kind, gains, out):
-        if gains[LAW_FAILED] != 0.0:
-            for i in range(_kernels.N_AUG):
-                out[i] = np.nan
-            return
-        r1, r2, r3 = _kernels.reference_at(t, ref)
-        gains[LAW_REF] = r1[0]
-        gains[LAW_REF + 1] = r2[0]
-        gains[LAW_REF + 2] = r3[0]
-        gains[LAW_REF + 3] = r1[1]
-        gains[LAW_REF + 4] = r2[1]
-        gains[LAW_REF + 5] = r3[1]
-        gains[LAW_REF + 6] = r1[2]
-        gains[LAW_REF + 7] = r2[2]
-        gains[LAW_REF + 8] = r3[2]
-        for i in range(3):
-            gains[LAW_Q + i] = y[i]
-            gains[LAW_DQ + i] = y[3 + i]
-        u = law(t, gains[LAW_Q:LAW_Q + 3], gains[LAW_DQ:LAW_DQ + 3],
-                (gains[LAW_REF:LAW_REF + 3], gains[LAW_REF + 3:LAW_REF + 6], gains[LAW_REF + 6:LAW_REF + 9]))
-        u1 = u[0]
-        u2 = u[1]
-        u3 = u[2]
-        if not (np.isfinite(u1) and np.isfinite(u2) and np.isfinite(u3)):
-            gains[LAW_FAILED] = 1.0
-            gains[LAW_T] = t
-            for i in range(3):
-                gains[LAW_AT_Q + i] = y[i]
-                gains[LAW_AT_DQ + i] = y[3 + i]
-            gains[LAW_AT_U] = u1
-            gains[LAW_AT_U + 1] = u2
-            gains[LAW_AT_U + 2] = u3
-            for i in range(_kernels.N_AUG):
-                out[i] = np.nan
-            return
-        d = _kernels.driven_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
-                                       u1, u2, u3, loop)
-        for i in range(_kernels.N_AUG):
-            out[i] = d[i]
-
-    namespace = dict(globals(), _rhs=rhs)
-    functions = {}
-    for name, options in (("integrate_one", {}), ("integrate_batch", {"parallel": True})):
-        source = inspect.getsource(globals()[name].py_func)
-        source = source[source.index("def "):]  # without the decorator
-        exec(compile(source, f"<omnitrack law integrator: {name}>", "exec"), namespace)
-        namespace[name] = functions[name] = numba.njit(error_model="numpy", **options)(namespace[name])
-    @numba.njit(error_model="numpy")
-    def on_grid(t, q, dq, q0, dq0, ddq0, out):
-        for k in range(t.size):
-            u = law(t[k], q[k], dq[k], (q0[k], dq0[k], ddq0[k]))
-            for i in range(3):
-                out[k, i] = u[i]
-
-    triple = (functions["integrate_one"], functions["integrate_batch"], on_grid)
-    _LAW_INTEGRATORS[key] = (law, triple)
-    return triple
-
-
-def _drop_cache_of_older_kernels() -> None:
-    """Forget the cached machine code when ``_kernels.py``, ``_stages.py`` or ``_tableau.py`` has
-    changed since it was compiled.
-
-    numba's cache checks the time stamp of the file that defines each compiled function (this
-    one), not of the files it calls into or takes constants from, so an edit of those alone would
-    otherwise keep running the old code. The hash of the three files is kept beside the cache; when
-    it differs, the caches of this module's functions are flushed and they compile afresh.
+    numba's cache checks the time stamp of the file that defines each compiled function, not of
+    the files it calls into or takes constants from, so an edit of those alone would otherwise
+    keep running the old code. The hash of those files is kept beside the cache (in
+    ``stamp_name.sha256``); when it differs, the caches of the namespace's functions are flushed
+    and they compile afresh.
     """
     import hashlib
     import pathlib
 
     digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes()
-                                     for m in (_kernels, _stages, _tableau))).hexdigest()
-    # every cached function of this module: each inlines or calls kernels
-    dispatchers = [f for f in globals().values() if isinstance(f, numba.core.dispatcher.Dispatcher)
+                                     for m in (_kernels, _stages, _tableau) + tuple(sources))).hexdigest()
+    # every cached function of the namespace: each inlines or calls kernels
+    dispatchers = [f for f in (globals() if namespace is None else namespace).values()
+                   if isinstance(f, numba.core.dispatcher.Dispatcher)
                    and getattr(f, "_cache", None) is not None and getattr(f._cache, "cache_path", None)]
     if not dispatchers:
         return
-    stamp = pathlib.Path(dispatchers[0]._cache.cache_path) / "omnitrack-kernels.sha256"
+    stamp = pathlib.Path(dispatchers[0]._cache.cache_path) / f"{stamp_name}.sha256"
     try:
         if stamp.read_text() == digest:
             return

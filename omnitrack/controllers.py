@@ -329,6 +329,13 @@ def read_only(values) -> np.ndarray:
     return view
 
 
+def _strided(values) -> np.ndarray:
+    """A writable copy of the three floats ``values`` that is not contiguous (numba's layout "A")."""
+    room = np.zeros(6)
+    room[::2] = np.asarray(values, dtype=float).reshape(3)
+    return room[::2]
+
+
 class LawFailure(Exception):
     """A user's law failed at one evaluation: it raised, or returned non-finite inputs.
 
@@ -364,8 +371,9 @@ class ControlLaw:
       and giving ``t``, ``q``, ``dq`` and what it returned (in a batch with
       ``on_failure="record"``, with the status "the control law returned non-finite inputs").
     - **Modify its arguments.** They are read-only: a write raises :class:`ValueError`. A compiled
-      law is first compiled and called for read-only arrays, for which numba refuses any write, and
-      inside the integrator it receives copies, so a write could not reach the integrator's state.
+      law is first run once as plain Python (its ``py_func``) on read-only arrays, which refuses a
+      write there, and inside the integrator it receives copies, so a write it makes later could
+      not reach the integrator's state.
     - **Read past its arrays** (``q[5]``). Compiled code does not check indices, so such a read
       would return whatever lies in memory; the plain-Python run above raises :class:`IndexError`
       for it, and :func:`~omnitrack.simulation.simulate` refuses the law with that message. An
@@ -375,8 +383,10 @@ class ControlLaw:
       law and the time, chained from the law's exception.
 
     A plain Python function runs in scipy's DOP853; a function compiled with ``numba.njit`` runs
-    inside omnitrack's compiled integrator, at close to the built-in controllers' speed, after one
-    compilation of the integrator for that law (a few seconds, once per process).
+    inside omnitrack's compiled integrator, at close to the built-in controllers' speed. The
+    integrator is compiled once for every law (``_compiled_law.py``, kept in numba's cache); a law
+    costs its own compilation, and a small adapter's, once per process (about 1 s in all for a
+    law written with :mod:`omnitrack.lawkit`, and less when it is redefined).
     :func:`~omnitrack.simulation.simulate` wraps a bare function in this class itself; wrap it yourself to
     give it a ``name``.
 
@@ -445,6 +455,12 @@ class ControlLaw:
         write into an argument, and :class:`LawFailure` (which the simulator reports as a failed
         run) for a non-finite output or any other exception of the law's.
         """
+        if self.compiled:
+            # writable strided copies: numba types them as the integrator's adapter hands them over
+            # (layout "A"), so the law is compiled once for both; the plain-Python run of
+            # :meth:`precheck` is what refuses a write
+            ref = tuple(_strided(v) for v in reference.evaluate(float(t)))
+            return self.evaluate(float(t), _strided(q), _strided(dq), ref)
         ref = tuple(read_only(v) for v in reference.evaluate(float(t)))
         return self.evaluate(float(t), read_only(q), read_only(dq), ref)
 
@@ -537,13 +553,14 @@ class ControlLaw:
     def _on_rows(self, t_all, q_all, dq_all, reference) -> np.ndarray:
         """The law at every row of ``t_all`` (n,), ``q_all`` and ``dq_all`` (n, 3), checked."""
         if self.compiled and t_all.size > 1:
-            from . import _compiled
+            from . import _compiled_law
 
             self.inputs(t_all[0], q_all[0], dq_all[0], reference)  # checks its signature once
-            refs = [np.ascontiguousarray(np.broadcast_to(v, (t_all.size, 3))) for v in reference.evaluate(t_all)]
+            refs = [np.array(np.broadcast_to(v, (t_all.size, 3))) for v in reference.evaluate(t_all)]
             U = np.empty((t_all.size, 3))
             # copies: a law that writes into its arguments cannot reach the caller's arrays
-            _compiled.law_integrators(self.law)[2](np.array(t_all), np.array(q_all), np.array(dq_all), *refs, U)
+            _compiled_law.entry(_compiled_law.on_grid)(_compiled_law.law_function(self.law), np.array(t_all), np.array(q_all),
+                                  np.array(dq_all), *refs, U)
             bad = np.flatnonzero(~np.all(np.isfinite(U), axis=1))
             if bad.size:
                 k = bad[0]

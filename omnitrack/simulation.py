@@ -460,15 +460,22 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
     ``settle_period`` is 0 for no modulo settling.
     """
     n = y0.shape[0]
+    t_eval = np.ascontiguousarray(t_eval)  # the compiled entry points take contiguous arrays
     y = np.ascontiguousarray(y0, dtype=float).copy()
     y_eval = np.full((n, t_eval.size, _kernels.N_AUG), np.nan)  # NaN past a failure
     stats = np.zeros((n, 7))
     if ref_vec is not None and (law is None or law.compiled):
-        from . import _compiled
         if law is None:
-            integrate_one, integrate_batch = _compiled.integrate_one, _compiled.integrate_batch
+            from ._compiled import integrate_batch, integrate_one
         else:
-            integrate_one, integrate_batch, _ = _compiled.law_integrators(law.law)
+            from . import _compiled_law
+            function = _compiled_law.law_function(law.law)
+
+            def integrate_one(*arguments):  # the entry points are loaded when first used
+                _compiled_law.entry(_compiled_law.integrate_one)(function, *arguments)
+
+            def integrate_batch(*arguments):
+                _compiled_law.entry(_compiled_law.integrate_batch)(function, *arguments)
         if n == 1:  # one run: the serial integrator (the parallel one need not even be loaded)
             if np.max(np.abs(y[0, :6])) <= blowup:
                 y_row = y[0].copy()
@@ -502,11 +509,11 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
 
 def _compiled_law_failures(law, gains, stats):
     """The runs of the compiled integrator whose law returned non-finite inputs (the record in their
-    ``gains`` rows, see ``_compiled.LAW_SLOTS``): their status becomes LAW_OUTPUT, their end time that
+    ``gains`` rows, see ``_compiled_law``): their status becomes LAW_OUTPUT, their end time that
     of the evaluation; returns run -> what the law returned where."""
     if law is None:
         return {}
-    from . import _compiled as c
+    from . import _compiled_law as c
 
     details = {}
     for k in np.flatnonzero(gains[:, c.LAW_FAILED] != 0.0):
@@ -915,7 +922,7 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
             if not failure.output or not batch or on_failure == "raise":
                 raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
         if law.compiled:
-            from ._compiled import LAW_SLOTS
+            from ._compiled_law import LAW_SLOTS
             gains = np.zeros((n, LAW_SLOTS))  # scratch space of the compiled law's right-hand side
         else:
             gains = np.zeros((n, 9))  # unused by a Python law's right-hand side

@@ -104,7 +104,7 @@ def test_compiled_right_hand_side_is_the_closed_loop_of_the_matrices(key, mismat
         y = np.zeros(_kernels.N_AUG)
         y[:3] = q0 + rng.normal(0.0, 5.0, 3)
         y[3:6] = dq0 + rng.normal(0.0, 5.0, 3)
-        _compiled._rhs(t, y, loop, ref, controller.kind, controller.gains_vector(), out)
+        _compiled._rhs(t, y, loop, ref, controller.kind, controller.gains_vector(), out, 0)
         ddq, U = closed_loop_by_matrices(t, y[:3], y[3:6], reference, P, model_params, controller)
         np.testing.assert_allclose(out[:3], y[3:6], rtol=0, atol=0)
         np.testing.assert_allclose(out[3:6], ddq, rtol=1e-11, atol=1e-11 * np.max(np.abs(ddq)))

@@ -134,19 +134,21 @@ def test_a_law_that_writes_into_its_arguments_is_refused_before_any_work(law):
         simulate(law, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 2.0)
 
 
-def test_a_compiled_law_that_writes_only_later_is_refused_too():
-    """A write the first evaluation does not reach (here: only after 1 s) is refused as well: the
-    law is compiled for read-only arrays first, and numba refuses the write when it compiles."""
+def test_a_compiled_law_cannot_reach_the_integrators_state_with_a_write_the_precheck_does_not_see():
+    """Where the plain-Python run before the integration cannot see a write (here: it happens only
+    after 1 s), the compiled law writes into copies: the run equals the same law without the write,
+    bit for bit."""
     @numba.njit
     def writes_late(t, q, dq, ref):
-        q0, dq0, _ = ref
-        u = -30.0 * (q - q0) - 10.0 * (dq - dq0)
+        u = pd_compiled(t, q, dq, ref)
         if t > 1.0:
             q[0] = 0.0
+            dq[1] = 0.0
         return u
 
-    with pytest.raises(ValueError, match="`controller` writes_late must not modify its arguments"):
-        simulate(writes_late, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 5.0, n_points=11)
+    a = simulate(writes_late, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 5.0, n_points=11)
+    b = simulate(pd_compiled, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 5.0, n_points=11)
+    assert a.isi.hex() == b.isi.hex() and np.array_equal(a.q, b.q) and np.array_equal(a.U, b.U)
 
 
 def test_a_compiled_law_that_reads_past_its_arrays_is_refused():
