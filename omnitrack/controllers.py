@@ -323,10 +323,11 @@ class ComputedTorqueController(BuiltinController):
 
 
 def read_only(values) -> np.ndarray:
-    """A read-only float array of ``values`` (a view where ``values`` is already a float array)."""
-    view = np.asarray(values, dtype=float).view()
-    view.flags.writeable = False
-    return view
+    """A read-only float copy of ``values``: a law that writes into it is refused, and one that makes
+    it writable again changes only the copy."""
+    copy = np.array(values, dtype=float)
+    copy.flags.writeable = False
+    return copy
 
 
 def _strided(values) -> np.ndarray:

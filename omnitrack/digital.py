@@ -266,6 +266,9 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
     from . import _compiled
 
     period = 1.0 / rate
+    if period / max_step > 50_000_000:
+        raise ValueError(f"a sample period of {period:g} s in steps of at most `max_step` = {max_step:g} s takes "
+                         f"{period / max_step:.3g} steps; at most 5e7 are allowed (raise `rate` or `max_step`).")
     substeps = max(1, math.ceil(period / max_step - 1e-9))
     noise = _noise(pose_noise, n_samples, seed)
     vec = params.kernel_vector()

@@ -139,6 +139,8 @@ class HarmonicReference:
         cx, cy = vector3((*center, 0.0), "center")[:2]
         ax, ay = vector3((*semi_axes, 0.0), "semi_axes")[:2]
         frequency = positive_float(frequency, "frequency")
+        angle0 = finite_float(angle0, "angle0")
+        angular_rate = finite_float(angular_rate, "angular_rate")
         return cls(offset=(cx, cy, angle0), rate=(0.0, 0.0, angular_rate),
                    amplitude=(ax, ay, 0.0), frequency=(frequency, frequency, 0.0),
                    phase=(0.0, -math.pi / 2, 0.0))
@@ -380,6 +382,8 @@ class CallableReference:
     def __post_init__(self) -> None:
         if not callable(self.function):
             raise TypeError(f"`function` must be callable, got {self.function!r}.")
+        if self.known_bounds is not None and not isinstance(self.known_bounds, ReferenceBounds):
+            raise TypeError(f"`known_bounds` must be a ReferenceBounds or None, got {self.known_bounds!r}.")
 
     def evaluate(self, t):
         """``q0(t), q0'(t), q0''(t)``; for an array ``t`` each has shape ``t.shape + (3,)``."""
@@ -393,7 +397,7 @@ class CallableReference:
         try:
             q0, dq0, ddq0 = self.function(t)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"the reference function must return (q0, dq0, ddq0) at t={t}: {exc}") from exc
+            raise ValueError(f"`function` of the reference must return (q0, dq0, ddq0) at t={t}: {exc}") from exc
         out = []
         for name, v in zip(("q0", "dq0", "ddq0"), (q0, dq0, ddq0)):
             try:

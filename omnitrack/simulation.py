@@ -121,7 +121,8 @@ class _Value:
     def __eq__(self, other):
         if type(other) is not type(self):
             return NotImplemented
-        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self)
+                   if f.compare)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -494,9 +495,21 @@ def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, 
             # slices (views, no copy) unless some runs were left out
             part = slice(start, start + chunk) if go.size == n else go[start:start + chunk]
             y_part, e_part, s_part = y[part], y_eval[part], stats[part]
-            integrate_batch(y_part, 0.0, t_final, rtol, atol, max_step, t_eval, e_part,
-                                      par[part], ref_vec, kind, gains[part], settle_tol, settle_period,
-                                      max_steps, blowup, s_part)
+            try:
+                integrate_batch(y_part, 0.0, t_final, rtol, atol, max_step, t_eval, e_part,
+                                par[part], ref_vec, kind, gains[part], settle_tol, settle_period,
+                                max_steps, blowup, s_part)
+            except Exception:
+                if law is None:
+                    raise
+                # an exception of the law in numba's parallel loop arrives as a SystemError without
+                # the law's own: the runs of this part again, one by one, raise the law's own
+                rows = np.arange(n)[part]
+                for k in rows:
+                    integrate_one(y[k].copy(), 0.0, t_final, rtol, atol, max_step, t_eval, y_eval[k].copy(),
+                                  par[k], ref_vec, kind, gains[k].copy(), settle_tol, settle_period, max_steps,
+                                  blowup, stats[k].copy())
+                raise
             y[part], y_eval[part], stats[part] = y_part, e_part, s_part
             if progress:
                 done = min(start + chunk, go.size)
@@ -648,7 +661,8 @@ def _scipy_rhs(par, gains, reference, kind):
 
 def _scipy_law_rhs(par, reference, law):
     """The closed-loop right-hand side of the runs with parameters ``par`` under a user's ``law``
-    (called once per run and evaluation, on read-only views of the state and the reference; a
+    (called once per run and evaluation, on read-only copies of the state and the reference, so
+    that not even a law that makes them writable again reaches the integrator's state; a
     :class:`~omnitrack.controllers.LawFailure` it raises carries the run's place in the group as
     ``run``)."""
     n = par.shape[0]
