@@ -40,7 +40,7 @@ from ._validation import nonnegative_float, positive_float, states
 from .controllers import BuiltinController
 from .parameters import RobotParameters
 from .reference import HarmonicReference, SampledReference
-from .simulation import DEFAULT_BLOWUP, SimulationError, _pandas, _Value
+from .simulation import DEFAULT_BLOWUP, SimulationError, _pandas, _summary, _Value
 
 __all__ = ["SampledRun", "simulate_sampled", "VELOCITY_ESTIMATES"]
 
@@ -150,18 +150,7 @@ class SampledRun(_Value):
     def summary(self) -> dict:
         """The final values and indices as plain Python numbers, as
         :meth:`~omnitrack.simulation.SimulationResult.summary` gives them, with the sampling."""
-        return {
-            "controller": self.controller.describe(),
-            "t_final": self.t_final,
-            "q_final": self.q_final.tolist(), "dq_final": self.dq_final.tolist(),
-            "e_final": self.e_final.tolist(), "de_final": self.de_final.tolist(),
-            "isi": self.isi, "rmse_e": self.rmse_e, "rmse_de": self.rmse_de,
-            "t_settle": self.t_settle if math.isfinite(self.t_settle) else None,
-            "settle_tol": self.settle_tol,
-            "h": self.params.h,
-            "input_limit": self.input_limit if math.isfinite(self.input_limit) else None,
-            "rate": self.rate, "velocity": self.velocity, "pose_noise": list(self.noise),
-        }
+        return _summary(self, rate=self.rate, velocity=self.velocity, pose_noise=list(self.noise))
 
 
 def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:

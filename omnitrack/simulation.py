@@ -95,6 +95,28 @@ def _pandas(method: str):
     return pandas
 
 
+def _summary(result, **extra) -> dict:
+    """The final values and indices of a run (a :class:`SimulationResult` or a sampled run) as plain
+    Python numbers, in the order the CLI prints them, with ``extra`` after the indices."""
+    head = {
+        "controller": result.controller.describe(),
+        "t_final": result.t_final,
+        "q_final": result.q_final.tolist(), "dq_final": result.dq_final.tolist(),
+        "e_final": result.e_final.tolist(), "de_final": result.de_final.tolist(),
+        "isi": result.isi, "rmse_e": result.rmse_e, "rmse_de": result.rmse_de,
+    }
+    keys = [k for k in extra if k in ("isi_feedforward", "isi_stabilizing")]
+    head.update({k: extra.pop(k) for k in keys})
+    head.update({
+        "t_settle": result.t_settle if np.isfinite(result.t_settle) else None,
+        "settle_tol": result.settle_tol,
+        "h": result.params.h,
+        "input_limit": result.input_limit if np.isfinite(result.input_limit) else None,
+    })
+    head.update(extra)
+    return head
+
+
 def _same(a, b) -> bool:
     """Whether two values of a result are the same: arrays of one shape and dtype, element by element
     (NaN equal to NaN), floats likewise, sequences and dicts item by item, anything else by ``==``."""
@@ -244,19 +266,8 @@ class SimulationResult(_Value):
 
     def summary(self) -> dict:
         """The final values and indices as plain Python numbers (what the CLI prints)."""
-        return {
-            "controller": self.controller.describe(),
-            "t_final": self.t_final,
-            "q_final": self.q_final.tolist(), "dq_final": self.dq_final.tolist(),
-            "e_final": self.e_final.tolist(), "de_final": self.de_final.tolist(),
-            "isi": self.isi, "rmse_e": self.rmse_e, "rmse_de": self.rmse_de,
-            "isi_feedforward": self.isi_feedforward, "isi_stabilizing": self.isi_stabilizing,
-            "t_settle": self.t_settle if np.isfinite(self.t_settle) else None,
-            "settle_tol": self.settle_tol,
-            "h": self.params.h,
-            "input_limit": self.input_limit if np.isfinite(self.input_limit) else None,
-            "solver": dataclasses.asdict(self.stats),
-        }
+        return _summary(self, isi_feedforward=self.isi_feedforward, isi_stabilizing=self.isi_stabilizing,
+                        solver=dataclasses.asdict(self.stats))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
