@@ -12,7 +12,7 @@ import numpy as np
 
 def finite_float(value, name: str) -> float:
     """Return ``value`` as a float, or raise if it is not a finite real number."""
-    if isinstance(value, bool):
+    if isinstance(value, (bool, np.bool_)):
         raise TypeError(f"`{name}` must be a real number, got a bool ({value!r}).")
     if isinstance(value, (str, bytes)):
         raise TypeError(f"`{name}` must be a real number, got the string {value!r}.")

@@ -476,7 +476,7 @@ class ControlLaw:
                                  f"(they are read-only): {exc}") from None
             raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
         except TypeError as exc:
-            if "argument" in str(exc) and t == 0.0:
+            if not self._takes_four():
                 raise TypeError(f"`controller` {self.name} must take (t, q, dq, ref): {exc}") from exc
             raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
         except Exception as exc:  # the law's own failure, reported with where it happened
@@ -501,6 +501,19 @@ class ControlLaw:
         if not np.all(np.isfinite(U)):
             raise LawFailure(self, t, q, dq, f"returned U = {U.tolist()}", output=True)
         return U
+
+    def _takes_four(self) -> bool:
+        """Whether the law can be called as ``law(t, q, dq, ref)`` (so that a TypeError it raises is
+        its own, not its signature's); ``True`` where Python cannot tell."""
+        import inspect
+
+        try:
+            inspect.signature(getattr(self.law, "py_func", self.law)).bind(0.0, None, None, None)
+        except TypeError:
+            return False
+        except ValueError:  # no signature to read (some built-in callables)
+            return True
+        return True
 
     def precheck(self, t, q, dq, reference) -> None:
         """Run a compiled law once as plain Python (its ``py_func``) on read-only arrays of shape (3,),

@@ -154,7 +154,10 @@ class SampledRun(_Value):
 
 
 def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
-    sigma = np.asarray(pose_noise, dtype=float) if not np.isscalar(pose_noise) else None
+    try:
+        sigma = np.asarray(pose_noise, dtype=float) if not np.isscalar(pose_noise) else None
+    except (TypeError, ValueError):
+        sigma = np.full(1, np.nan)  # refused below, with the argument's name
     if sigma is None:
         value = nonnegative_float(pose_noise, "pose_noise")
         sigma = np.array([value, value, 0.0])
@@ -163,7 +166,12 @@ def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
                          f"non-negative standard deviations (m, m, rad), got {pose_noise!r}.")
     if not np.any(sigma > 0):
         return np.zeros((n_samples, 3))
-    return np.random.default_rng(seed).normal(0.0, 1.0, (n_samples, 3)) * sigma
+    try:
+        generator = np.random.default_rng(seed)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"`seed` must be a non-negative integer, a sequence of them or a numpy Generator, "
+                         f"got {seed!r} ({exc}).") from None
+    return generator.normal(0.0, 1.0, (n_samples, 3)) * sigma
 
 
 def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_final: float, *, rate: float,

@@ -395,7 +395,11 @@ class CallableReference:
 
     def _evaluate_scalar(self, t: float):
         try:
-            q0, dq0, ddq0 = self.function(t)
+            values = self.function(t)
+        except Exception as exc:  # the reference's own failure, named with where it happened
+            raise ValueError(f"`function` of the reference raised {type(exc).__name__} at t={t}: {exc}") from exc
+        try:
+            q0, dq0, ddq0 = values
         except (TypeError, ValueError) as exc:
             raise ValueError(f"`function` of the reference must return (q0, dq0, ddq0) at t={t}: {exc}") from exc
         out = []

@@ -386,7 +386,10 @@ def _check_t_eval(t_eval, n_points, t_final, default_points, n_runs, bytes_per_t
         check_memory(n * bytes_per_time, share, f"`n_points` = {n:,} output times{runs}",
                      "ask for fewer output times")
         return np.linspace(0.0, t_final, int(n)) if n >= 2 else np.array([t_final] * int(n))
-    t_eval = np.asarray(t_eval, dtype=float)
+    try:
+        t_eval = np.asarray(t_eval, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"`t_eval` must be a sequence of real numbers, got {t_eval!r}.") from None
     check_memory(t_eval.size * bytes_per_time, share, f"`t_eval` of {t_eval.size:,} output times{runs}",
                  "ask for fewer output times")
     if t_eval.ndim != 1:
@@ -416,7 +419,10 @@ def _as_list(value, n, name, types):
 def _check_limits(input_limit, n, batch):
     if input_limit is None:
         return np.full(n, np.inf)
-    values = np.atleast_1d(np.asarray(input_limit, dtype=float)) if not isinstance(input_limit, str) else None
+    try:
+        values = np.atleast_1d(np.asarray(input_limit, dtype=float)) if not isinstance(input_limit, str) else None
+    except (TypeError, ValueError):
+        values = None
     if values is None or values.ndim != 1 or values.size not in (1, n):
         raise ValueError(f"`input_limit` must be a positive number or a sequence of {n}, got {input_limit!r}.")
     if values.size > 1 and not batch:
@@ -577,8 +583,7 @@ def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol
         tally["above"], tally["above_modulo"] = _settle_flags(0.0, y[:, :3], reference, settle_tol, settle_period)
     tally["t_settle"][tally["above"]] = 0.0
     tally["t_settle_modulo"][tally["above_modulo"]] = 0.0
-    if t_eval.size and t_eval[0] == 0.0:
-        y_eval[:, 0, :] = y
+    y_eval[:, t_eval == 0.0, :] = y[:, None, :]  # every output time at the start (t_eval is sorted)
     tally["status"][np.max(np.abs(y[:, :6]), axis=1) > blowup] = _BLOWUP  # past the bound at t = 0
     going = np.flatnonzero(tally["status"] == _OK)
     pending = [(going, 0.0)] if going.size and t_final > 0.0 else []
@@ -891,7 +896,7 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     settle_period = None if settle_period is None else positive_float(settle_period, "settle_period")
     blowup = positive_float(blowup, "blowup")
     max_steps = None if max_steps is None else integer(max_steps, "max_steps", 1)
-    if on_failure not in ("raise", "record"):
+    if not isinstance(on_failure, str) or on_failure not in ("raise", "record"):
         raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
     q_initial = states(q_initial, "q_initial")
     dq_initial = states(dq_initial, "dq_initial")

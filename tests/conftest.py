@@ -4,19 +4,55 @@ The hypothesis profile drops the per-example deadline (the first simulation of a
 the compiled integrator), keeps the number of examples modest so the suite stays fast, and
 writes no example database into the working tree. ``OMNITRACK_HYPOTHESIS_PROFILE=thorough``
 runs 1000 examples per property instead.
+
+The property suites (``tests/core/test_properties.py``, ``test_cli_properties.py``) run under the
+profile ``properties`` unless ``OMNITRACK_HYPOTHESIS_PROFILE`` is set: derandomized (the same cases
+on every run, a fixed count per property) and without shrinking, so that CI stays within its time.
+With ``OMNITRACK_PROPERTY_REPORT=FILE`` they write a JSON summary of their cases to FILE at the end.
 """
+import json
 import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, Phase, settings
 
 from omnitrack import HarmonicReference, RobotParameters
 
 settings.register_profile("omnitrack", deadline=None, max_examples=30, database=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("thorough", parent=settings.get_profile("omnitrack"), max_examples=1000)
+settings.register_profile("properties", parent=settings.get_profile("omnitrack"), derandomize=True,
+                          phases=(Phase.explicit, Phase.generate))
 settings.load_profile(os.environ.get("OMNITRACK_HYPOTHESIS_PROFILE", "omnitrack"))
+
+
+@pytest.fixture(scope="session")
+def property_report():
+    """The property suites' tally, property -> counts (see ``tests/core/test_properties.py``),
+    written as JSON to ``$OMNITRACK_PROPERTY_REPORT`` (when set) at the end of the session."""
+    report: dict = {}
+    yield report
+    path = os.environ.get("OMNITRACK_PROPERTY_REPORT")
+    if path:
+        with open(path, "w", encoding="utf-8") as handle:
+            json.dump(report, handle, indent=2, sort_keys=True)
+            handle.write("\n")
+
+
+@pytest.fixture(scope="session")
+def real_stderr(pytestconfig):
+    """The session's own standard error, past pytest's capture: where the property suites' hang
+    guard (``faulthandler.dump_traceback_later``) writes the traceback before it ends the run."""
+    capture = pytestconfig.pluginmanager.getplugin("capturemanager")
+    if capture is None:
+        yield None
+        return
+    with capture.global_and_fixture_disabled():
+        fd = os.dup(2)
+    stream = os.fdopen(fd, "w")
+    yield stream
+    stream.close()
 
 
 @pytest.fixture(scope="session")
