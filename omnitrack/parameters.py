@@ -130,9 +130,10 @@ class RobotParameters:
                             f"{', '.join(names)}, and h (the damping).")
         if "h" in fields and "cv" in fields:
             raise TypeError("`replace` takes the damping as `cv` or as `h`, not both.")
+        given_h = "h" in fields
         h = fields.pop("h", None)
         out = dataclasses.replace(self, **fields)
-        return out if h is None else out.with_damping(h)
+        return out.with_damping(h) if given_h else out
 
     def with_damping(self, h: float) -> "RobotParameters":
         """A copy whose damping is ``h`` (N·s/m), through ``cv = 2 r^2 h / 3``."""

@@ -136,8 +136,8 @@ class HarmonicReference:
     def ellipse(cls, center=(1.0, 2.0), semi_axes=(20.0, 30.0), angle0: float = math.pi / 4,
                 angular_rate: float = 10.0, frequency: float = 1.0) -> "HarmonicReference":
         """Ellipse ``(cx + ax cos wt, cy + ay sin wt)`` with the angle ``angle0 + angular_rate t``."""
-        cx, cy = vector3((*center, 0.0), "center")[:2]
-        ax, ay = vector3((*semi_axes, 0.0), "semi_axes")[:2]
+        cx, cy = _pair(center, "center")
+        ax, ay = _pair(semi_axes, "semi_axes")
         frequency = positive_float(frequency, "frequency")
         angle0 = finite_float(angle0, "angle0")
         angular_rate = finite_float(angular_rate, "angular_rate")
@@ -173,6 +173,23 @@ class HarmonicReference:
         acc = (amp * freq ** 2).sum(axis=1)
         return ReferenceBounds(eta1=float(max(v[0], v[1])), eta2=float(v[2]), zeta1=float(max(acc[0], acc[1])),
                                zeta2=float(acc[2]))
+
+
+def _floats(values, name: str) -> np.ndarray:
+    """``values`` as a float array, or a TypeError naming ``name``."""
+    try:
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be real numbers, got {values!r}.") from None
+
+
+def _pair(values, name: str) -> tuple:
+    """Two finite numbers, or an error naming ``name``."""
+    try:
+        first, second = values
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be two real numbers, got {values!r}.") from None
+    return vector3((first, second, 0.0), name)[:2]
 
 
 def _hermite_coefficients(step, y, dy, ddy):
@@ -302,7 +319,7 @@ class SampledReference:
         through them (``scipy.interpolate.make_interp_spline(t, q, k=5)``), so the reference is
         that spline; it needs at least 6 samples.
         """
-        t = np.asarray(t, dtype=float)
+        t = _floats(t, "t")
         if t.ndim != 1 or t.size < 6:
             raise ValueError(f"`t` must be one-dimensional with at least 6 samples, got shape {t.shape}.")
         if not np.all(np.isfinite(t)):
@@ -310,7 +327,7 @@ class SampledReference:
         step = (t[-1] - t[0]) / (t.size - 1)
         if not step > 0 or np.max(np.abs(np.diff(t) - step)) > 1e-9 * max(step, abs(t[-1])):
             raise ValueError("`t` must be uniformly spaced and increasing (one step between all samples).")
-        q = np.asarray(q, dtype=float)
+        q = _floats(q, "q")
         if q.shape != (t.size, 3):
             raise ValueError(f"`q` must have shape ({t.size}, 3), one row per time, got shape {q.shape}.")
         if not np.all(np.isfinite(q)):
