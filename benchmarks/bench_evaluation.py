@@ -6,7 +6,7 @@ Run as a script (not a test)::
 
 Method
 ------
-The closed-loop right-hand side ``_compiled._rhs`` (the robot (2.6) under one built-in controller,
+The closed-loop right-hand side ``_compiled.builtin_rhs`` (the robot (2.6) under one built-in controller,
 the reference (4.2), the five running integrals) is called in a compiled loop over 4,096 states
 drawn once (seeded) around the reference, cycling through them ``N`` times; the time per call is
 the best of 5 such loops divided by their number of calls. Its floor is what the evaluation
@@ -36,7 +36,8 @@ import numba
 import numpy as np
 
 import omnitrack
-from omnitrack import _compiled, _kernels
+from omnitrack import _compiled
+from omnitrack._layout import N_AUG
 from omnitrack.book import paper
 
 N_STATES = 4096
@@ -56,11 +57,12 @@ CONTROLLERS = {  # the gains of section 4 (omnitrack.book.paper); computed torqu
 
 @numba.njit(error_model="numpy")
 def evaluations(states, times, loop, ref, kind, gains, repeats):
-    out = np.empty(_kernels.N_AUG)
+    out = np.empty(N_AUG)
+    work = np.zeros(0)
     acc = 0.0
     for _ in range(repeats):
         for k in range(states.shape[0]):
-            _compiled._rhs(times[k], states[k], loop, ref, kind, gains, out, 0)
+            _compiled.flat_rhs(times[k], states[k], loop, ref, kind, gains, out)
             acc += out[3]
     return acc
 
@@ -106,7 +108,7 @@ def main(argv=None) -> int:
     reference = omnitrack.HarmonicReference.paper()
     times = rng.uniform(0.0, 120.0, N_STATES)
     q0, dq0, _ = reference.evaluate(times)
-    states = np.zeros((N_STATES, _kernels.N_AUG))
+    states = np.zeros((N_STATES, N_AUG))
     states[:, :3] = q0 + rng.normal(0.0, 5.0, (N_STATES, 3))
     states[:, 3:6] = dq0 + rng.normal(0.0, 5.0, (N_STATES, 3))
     loop = np.concatenate([params.kernel_vector(), params.kernel_vector(), [np.inf]])

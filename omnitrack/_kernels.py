@@ -4,18 +4,21 @@ Each function takes and returns plain floats, or numpy arrays of one common shap
 arithmetic and numpy ufuncs. Called from Python they work element-wise on arrays; the compiled
 integrator (``_compiled.py``) registers them with numba, so both paths run the same equations.
 
-Parameter vector ``par`` (see ``RobotParameters.kernel_vector``): ``m, m2, Is, m0d, alpha, h, a``.
-Closed-loop vector ``loop`` (15 floats): the plant's ``par`` (7), the ``par`` the
-controller's feedforward uses (7), and the bound on each wheel input ``|U_j|`` (``inf``: none).
-Reference vector ``ref``: its kind (``HARMONIC`` or ``SAMPLED``) and its data, see
-:func:`harmonic_reference` (component i is ``off_i + rate_i t + sum_k amp_ik cos(freq_ik t + phase_ik)``,
-one cosine and one sine per distinct frequency)
-and :func:`sampled_reference` (a quintic per axis on each interval of a uniform grid).
-Controller gains ``gains`` (7 floats): ``gamma1..3, mu1..3, variant``.
+The vectors they read (a robot's parameters ``par``, the closed loop ``loop``, a built-in
+controller's ``gains``, a reference ``ref``) are laid out in ``_layout.py``. A harmonic reference's
+component i is ``off_i + rate_i t + sum_k amp_ik cos(freq_ik t + phase_ik)`` (:func:`harmonic_reference`,
+one cosine and one sine per distinct frequency), a sampled one a quintic per axis on each interval
+of a uniform grid (:func:`sampled_reference`).
 """
 from __future__ import annotations
 
 import numpy as np
+
+from ._layout import (G_GAMMA, G_MU, G_VARIANT, GROUP_COUNT, GROUP_FREQUENCY, GROUP_HEAD, H_AMPLITUDE,
+                      H_AXIS, H_COS_PHASE, H_SIN_PHASE, HARMONIC_SIZE, INTERVAL_SIZE, LOOP_BOUND,
+                      LOOP_MODEL, LOOP_PLANT, P_A, P_ALPHA, P_H, P_IS, P_M, P_M0D, P_M2, QUINTIC_SIZE,
+                      R_KIND, RH_FIRST_GROUP, RH_GROUPS, RH_OFFSET, RH_RATE, RS_COEFFICIENTS, RS_INTERVALS,
+                      RS_STEP, RS_T0, SAMPLED, Y_Q)
 
 # Controller kinds, shared with ``controllers.py``.
 UNBOUNDED = 0
@@ -30,17 +33,6 @@ CYL_SIN = 0        # -gamma3 sin(e3)
 CYL_SIN_HALF = 1   # -gamma3 sin(e3 / 2)
 CYL_TWO_SIN_HALF = 2  # -2 gamma3 sin(e3 / 2)
 
-# Status of a run, shared by both integrators (``_compiled.py``, and the scipy path and the result
-# objects in ``simulation.py``).
-OK = 0
-STEP_TOO_SMALL = 1
-NONFINITE = 2
-BLOWUP = 3
-MAX_STEPS = 4
-LAW_OUTPUT = 5  # a user's law returned something other than three finite numbers
-
-N_AUG = 11  # q (3), q' (3), and five running integrals, see ``closed_loop_derivative``
-
 
 def displaced_mass_terms(q3, m0d, alpha):
     """``s(q3), c(q3) = m0 d sin(alpha + q3), m0 d cos(alpha + q3)``."""
@@ -50,9 +42,9 @@ def displaced_mass_terms(q3, m0d, alpha):
 
 def solve_mass_matrix_sc(s, c, f1, f2, f3, par):
     """:func:`solve_mass_matrix` with the displaced mass terms ``s, c`` already computed."""
-    m = par[0]
-    m0d = par[3]
-    x3 = (f3 + (s * f1 - c * f2) / m) / (par[2] - m0d * m0d / m)
+    m = par[P_M]
+    m0d = par[P_M0D]
+    x3 = (f3 + (s * f1 - c * f2) / m) / (par[P_IS] - m0d * m0d / m)
     return (f1 + s * x3) / m, (f2 - c * x3) / m, x3
 
 
@@ -62,27 +54,27 @@ def solve_mass_matrix(q3, f1, f2, f3, par):
     Rows 1-2 give ``x1 = (f1 + s x3)/m`` and ``x2 = (f2 - c x3)/m``; row 3 then gives ``x3``
     with the constant pivot ``Is - (m0 d)^2 / m`` (since ``s^2 + c^2 = (m0 d)^2``).
     """
-    s, c = displaced_mass_terms(q3, par[3], par[4])
+    s, c = displaced_mass_terms(q3, par[P_M0D], par[P_ALPHA])
     return solve_mass_matrix_sc(s, c, f1, f2, f3, par)
 
 
 def mass_matrix_times_sc(s, c, x1, x2, x3, par):
     """:func:`mass_matrix_times` with the displaced mass terms ``s, c`` already computed."""
-    m = par[0]
-    return m * x1 - s * x3, m * x2 + c * x3, -s * x1 + c * x2 + par[2] * x3
+    m = par[P_M]
+    return m * x1 - s * x3, m * x2 + c * x3, -s * x1 + c * x2 + par[P_IS] * x3
 
 
 def mass_matrix_times(q3, x1, x2, x3, par):
     """``A(q3) x`` for the mass matrix of (2.6)."""
-    s, c = displaced_mass_terms(q3, par[3], par[4])
+    s, c = displaced_mass_terms(q3, par[P_M0D], par[P_ALPHA])
     return mass_matrix_times_sc(s, c, x1, x2, x3, par)
 
 
 def gyro_damping_times_sc(s, c, w, x1, x2, x3, par):
     """:func:`gyro_damping_times` with the displaced mass terms ``s, c`` already computed."""
-    m2 = par[1]
-    h = par[5]
-    a = par[6]
+    m2 = par[P_M2]
+    h = par[P_H]
+    a = par[P_A]
     return (h * x1 + m2 * w * x2 - c * w * x3,
             -m2 * w * x1 + h * x2 - s * w * x3,
             2.0 * a * a * h * x3)
@@ -90,7 +82,7 @@ def gyro_damping_times_sc(s, c, w, x1, x2, x3, par):
 
 def gyro_damping_times(q3, w, x1, x2, x3, par):
     """``B(q3, w) x`` for the matrix B of (2.6), with ``w`` in the place of the angular rate."""
-    s, c = displaced_mass_terms(q3, par[3], par[4])
+    s, c = displaced_mass_terms(q3, par[P_M0D], par[P_ALPHA])
     return gyro_damping_times_sc(s, c, w, x1, x2, x3, par)
 
 
@@ -109,6 +101,36 @@ def inverse_input(q3, v1, v2, v3, a):
 SETTLE_BISECTIONS = 48
 
 
+def dense_value(x, y, F, i):
+    """Component ``i`` of the state at the fraction ``x`` of a step from ``y``, from the step's
+    dense-output coefficients ``F`` (shape (7, n): scipy's DOP853 interpolant, ``Dop853DenseOutput``)."""
+    acc = 0.0
+    for p in range(7):
+        acc += F[6 - p, i]
+        if p % 2 == 0:
+            acc *= x
+        else:
+            acc *= 1.0 - x
+    return y[i] + acc
+
+
+def settling_crossing(error2, t, h, y, F, ref, period, tol2):
+    """The time in ``(t, t + h]`` at which ``error2(t, q1, q2, q3, ref, period)`` (``||e||^2``)
+    falls to ``tol2`` on the step's dense output, by bisection: the error is at or above the
+    tolerance at ``t`` and below it at ``t + h``. ``y`` and ``F`` are the step's start and
+    coefficients (:func:`dense_value`); both integrators call this, each with its own ``error2``."""
+    lo = 0.0
+    hi = 1.0
+    for _ in range(SETTLE_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        if error2(t + mid * h, dense_value(mid, y, F, Y_Q), dense_value(mid, y, F, Y_Q + 1),
+                  dense_value(mid, y, F, Y_Q + 2), ref, period) >= tol2:
+            lo = mid
+        else:
+            hi = mid
+    return t + hi * h
+
+
 def settle_error_norm2(e1, e2, e3, period):
     """``||e||^2`` as the settling time judges it; with ``period > 0`` the angle error is first
     reduced to ``[-period/2, period/2)`` (the settling onto the nearest ``e3 = k period``)."""
@@ -122,35 +144,29 @@ def inverse_input_norm2(v1, v2, v3, a):
     return (2.0 / 3.0) * (v1 * v1 + v2 * v2) + v3 * v3 / (3.0 * a * a)
 
 
-# Reference kinds: the first entry of a reference vector.
-HARMONIC = 0
-SAMPLED = 1
-
-
 def harmonic_reference(t, ref):
     """Values, first and second derivatives of a harmonic reference at time ``t``.
 
-    ``ref = [HARMONIC, M, offsets (3), rates (3)]`` followed by M groups, one per distinct
-    frequency: ``w, n`` and n harmonics of that frequency, each ``axis, A, cos(phase), sin(phase)``.
-    Each group takes one cosine and one sine, of ``w t``; a harmonic turns them by its phase,
+    ``ref`` holds the offsets, the rates and one group per distinct frequency ``w``: its
+    harmonics, each an axis, an amplitude ``A`` and the cosine and sine of a phase. Each group takes one cosine and one sine, of ``w t``; a harmonic turns them by its phase,
     ``cos(w t + phase) = cos(w t) cos(phase) - sin(w t) sin(phase)``, and adds
     ``A cos(w t + phase)`` and its derivatives to its axis. A group of frequency 0 needs no call.
     """
     zero = 0.0 * t
-    q1 = ref[2] + ref[5] * t
-    q2 = ref[3] + ref[6] * t
-    q3 = ref[4] + ref[7] * t
-    dq1 = ref[5] + zero
-    dq2 = ref[6] + zero
-    dq3 = ref[7] + zero
+    q1 = ref[RH_OFFSET] + ref[RH_RATE] * t
+    q2 = ref[RH_OFFSET + 1] + ref[RH_RATE + 1] * t
+    q3 = ref[RH_OFFSET + 2] + ref[RH_RATE + 2] * t
+    dq1 = ref[RH_RATE] + zero
+    dq2 = ref[RH_RATE + 1] + zero
+    dq3 = ref[RH_RATE + 2] + zero
     ddq1 = zero
     ddq2 = zero
     ddq3 = zero
-    j = 8
-    for _ in range(int(ref[1])):
-        w = ref[j]
-        count = int(ref[j + 1])
-        j += 2
+    j = RH_FIRST_GROUP
+    for _ in range(int(ref[RH_GROUPS])):
+        w = ref[j + GROUP_FREQUENCY]
+        count = int(ref[j + GROUP_COUNT])
+        j += GROUP_HEAD
         if w == 0.0:
             c = 1.0 + zero
             s = zero
@@ -158,17 +174,17 @@ def harmonic_reference(t, ref):
             c = np.cos(w * t)
             s = np.sin(w * t)
         for _ in range(count):
-            amp = ref[j + 1]
-            cs = c * ref[j + 2] - s * ref[j + 3]
-            sn = s * ref[j + 2] + c * ref[j + 3]
+            amp = ref[j + H_AMPLITUDE]
+            cs = c * ref[j + H_COS_PHASE] - s * ref[j + H_SIN_PHASE]
+            sn = s * ref[j + H_COS_PHASE] + c * ref[j + H_SIN_PHASE]
             value = amp * cs
             rate = -amp * w * sn
             acc = -amp * w * w * cs
-            if ref[j] == 0.0:
+            if ref[j + H_AXIS] == 0.0:
                 q1 = q1 + value
                 dq1 = dq1 + rate
                 ddq1 = ddq1 + acc
-            elif ref[j] == 1.0:
+            elif ref[j + H_AXIS] == 1.0:
                 q2 = q2 + value
                 dq2 = dq2 + rate
                 ddq2 = ddq2 + acc
@@ -176,7 +192,7 @@ def harmonic_reference(t, ref):
                 q3 = q3 + value
                 dq3 = dq3 + rate
                 ddq3 = ddq3 + acc
-            j += 4
+            j += HARMONIC_SIZE
     return (q1, dq1, ddq1), (q2, dq2, ddq2), (q3, dq3, ddq3)
 
 
@@ -197,24 +213,24 @@ def quintic_segment(c, b, s):
 def sampled_reference(t, ref):
     """Values, first and second derivatives of a sampled reference at a time ``t`` (a float).
 
-    ``ref = [SAMPLED, n, t0, step, coefficients]``: ``n`` intervals of length ``step`` from ``t0``;
-    on interval k each axis i is the quintic in ``s = t - (t0 + k step)`` whose coefficients start
-    at ``4 + 18 k + 6 i``. Times outside the grid use the first or last interval.
+    ``ref`` holds ``n`` intervals of length ``step`` from ``t0``; on interval k each axis is a
+    quintic in ``s = t - (t0 + k step)``. Times outside the grid use the first or last interval.
     """
-    n = int(ref[1])
-    k = int(np.floor((t - ref[2]) / ref[3]))
+    n = int(ref[RS_INTERVALS])
+    k = int(np.floor((t - ref[RS_T0]) / ref[RS_STEP]))
     if k < 0:
         k = 0
     elif k > n - 1:
         k = n - 1
-    s = t - (ref[2] + k * ref[3])
-    b = 4 + 18 * k
-    return quintic_segment(ref, b, s), quintic_segment(ref, b + 6, s), quintic_segment(ref, b + 12, s)
+    s = t - (ref[RS_T0] + k * ref[RS_STEP])
+    b = RS_COEFFICIENTS + INTERVAL_SIZE * k
+    return (quintic_segment(ref, b, s), quintic_segment(ref, b + QUINTIC_SIZE, s),
+            quintic_segment(ref, b + 2 * QUINTIC_SIZE, s))
 
 
 def reference_at(t, ref):
     """The reference of vector ``ref`` (harmonic or sampled) at a time ``t`` (a float)."""
-    if ref[0] == SAMPLED:
+    if ref[R_KIND] == SAMPLED:
         return sampled_reference(t, ref)
     return harmonic_reference(t, ref)
 
@@ -233,7 +249,7 @@ def feedforward_sc(s, c, r1, r2, r3, par):
 
 def feedforward(q3, r1, r2, r3, par):
     """``U0 = A(q3) q0'' + B(q3, q30') q0'``, Eq. (3.2), with ``r_i = (q0_i, q0_i', q0_i'')``."""
-    s, c = displaced_mass_terms(q3, par[3], par[4])
+    s, c = displaced_mass_terms(q3, par[P_M0D], par[P_ALPHA])
     return feedforward_sc(s, c, r1, r2, r3, par)
 
 
@@ -248,24 +264,24 @@ def third_cylindrical(e3, variant):
 
 def stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains):
     """Velocity terms U1 and position terms U2 of the four controllers, Eqs. (3.2), (3.17), (4.7), (4.10)."""
-    g1 = gains[0]
-    g2 = gains[1]
-    g3 = gains[2]
+    g1 = gains[G_GAMMA]
+    g2 = gains[G_GAMMA + 1]
+    g3 = gains[G_GAMMA + 2]
     zero = 0.0 * e1
     if kind == UNBOUNDED:
-        return (-gains[3] * de1, -gains[4] * de2, -gains[5] * de3,
+        return (-gains[G_MU] * de1, -gains[G_MU + 1] * de2, -gains[G_MU + 2] * de3,
                 -g1 * e1, -g2 * e2, -g3 * e3)
     if kind == BOUNDED:
         return zero, zero, zero, -g1 * np.arctan(e1), -g2 * np.arctan(e2), -g3 * np.arctan(e3)
     if kind == PDPLUS:
         return zero, zero, zero, -g1 * e1, -g2 * e2, -g3 * e3
     return (zero, zero, zero, -g1 * np.arctan(e1), -g2 * np.arctan(e2),
-            -g3 * third_cylindrical(e3, int(gains[6])))
+            -g3 * third_cylindrical(e3, int(gains[G_VARIANT])))
 
 
 def stabilizing_forces(kind, q3, dq1, dq2, dq3, r1, r2, r3, e1, e2, e3, de1, de2, de3, gains, model):
     """Velocity terms U1 and position terms U2 of every built-in controller (see :func:`stabilizing_forces_sc`)."""
-    s, c = displaced_mass_terms(q3, model[3], model[4])
+    s, c = displaced_mass_terms(q3, model[P_M0D], model[P_ALPHA])
     return stabilizing_forces_sc(kind, s, c, dq1, dq2, dq3, r1, r2, r3, e1, e2, e3, de1, de2, de3, gains, model)
 
 
@@ -275,15 +291,17 @@ def stabilizing_forces_sc(kind, s, c, dq1, dq2, dq3, r1, r2, r3, e1, e2, e3, de1
 
     For the paper's four controllers these are :func:`stabilizing_terms`. For computed torque
     (feedback linearization), ``U0 + U1 + U2 = A(q3) (q0'' - Kd e' - Kp e) + B(q3, q3') q'`` with
-    ``Kp = gains[0:3]``, ``Kd = gains[3:6]`` and the controller's parameters ``model``: with
+    ``Kp`` and ``Kd`` in the gamma and mu slots of ``gains`` and the controller's parameters ``model``: with
     ``U0`` the feedforward (3.2), ``U1 = -A Kd e' + B(q3, q3') q' - B(q3, q30') q0'`` and
     ``U2 = -A Kp e``, so that ``e'' + Kd e' + Kp e = 0`` when the model is the plant.
     """
     if kind == COMPUTED_TORQUE:
-        v1, v2, v3 = mass_matrix_times_sc(s, c, -gains[3] * de1, -gains[4] * de2, -gains[5] * de3, model)
+        v1, v2, v3 = mass_matrix_times_sc(s, c, -gains[G_MU] * de1, -gains[G_MU + 1] * de2,
+                                          -gains[G_MU + 2] * de3, model)
         b1, b2, b3 = gyro_damping_times_sc(s, c, dq3, dq1, dq2, dq3, model)
         f1, f2, f3 = gyro_damping_times_sc(s, c, r3[1], r1[1], r2[1], r3[1], model)
-        p1, p2, p3 = mass_matrix_times_sc(s, c, -gains[0] * e1, -gains[1] * e2, -gains[2] * e3, model)
+        p1, p2, p3 = mass_matrix_times_sc(s, c, -gains[G_GAMMA] * e1, -gains[G_GAMMA + 1] * e2,
+                                          -gains[G_GAMMA + 2] * e3, model)
         return v1 + b1 - f1, v2 + b2 - f2, v3 + b3 - f3, p1, p2, p3
     return stabilizing_terms(kind, e1, e2, e3, de1, de2, de3, gains)
 
@@ -310,11 +328,11 @@ def builtin_inputs(kind, q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, model, gains):
     de1 = dq1 - r1[1]
     de2 = dq2 - r2[1]
     de3 = dq3 - r3[1]
-    sm, cm = displaced_mass_terms(q3, model[3], model[4])
+    sm, cm = displaced_mass_terms(q3, model[P_M0D], model[P_ALPHA])
     f1, f2, f3 = feedforward_sc(sm, cm, r1, r2, r3, model)
     u11, u12, u13, u21, u22, u23 = stabilizing_forces_sc(kind, sm, cm, dq1, dq2, dq3, r1, r2, r3,
                                                          e1, e2, e3, de1, de2, de3, gains, model)
-    return inverse_input(q3, f1 + u11 + u21, f2 + u12 + u22, f3 + u13 + u23, model[6])
+    return inverse_input(q3, f1 + u11 + u21, f2 + u12 + u22, f3 + u13 + u23, model[P_A])
 
 
 def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, gains):
@@ -322,13 +340,13 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
 
     The state is ``q, q'`` and five running integrals: ``||U||^2`` (ISI), ``||e||^2``,
     ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2``. ``loop`` holds the plant's
-    parameters, the controller's and the input bound (see the module docstring); with the
+    parameters, the controller's and the input bound; with the
     controller's parameters equal to the plant's and no bound this is exactly (2.6) under
     (3.1)/(3.16)/(4.7)/(4.9) or computed torque. Under a bound, ISI integrates the applied (saturated) inputs.
     Returns the eleven derivatives.
     """
-    sm, cm = displaced_mass_terms(q3, loop[10], loop[11])
-    sp, cp = displaced_mass_terms(q3, loop[3], loop[4])
+    sm, cm = displaced_mass_terms(q3, loop[LOOP_MODEL + P_M0D], loop[LOOP_MODEL + P_ALPHA])
+    sp, cp = displaced_mass_terms(q3, loop[LOOP_PLANT + P_M0D], loop[LOOP_PLANT + P_ALPHA])
     return closed_loop_derivative_sc(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, gains, sm, cm, sp, cp)
 
 
@@ -341,10 +359,10 @@ def closed_loop_derivative_sc(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind,
     de1 = dq1 - r1[1]
     de2 = dq2 - r2[1]
     de3 = dq3 - r3[1]
-    plant = loop[0:7]
-    model = loop[7:14]
-    bound = loop[14]
-    a = plant[6]
+    plant = loop[LOOP_PLANT:LOOP_MODEL]
+    model = loop[LOOP_MODEL:LOOP_BOUND]
+    bound = loop[LOOP_BOUND]
+    a = plant[P_A]
     f01, f02, f03 = feedforward_sc(sm, cm, r1, r2, r3, model)
     u11, u12, u13, u21, u22, u23 = stabilizing_forces_sc(kind, sm, cm, dq1, dq2, dq3, r1, r2, r3,
                                                          e1, e2, e3, de1, de2, de3, gains, model)
@@ -386,10 +404,10 @@ def driven_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, u1, u2, u3, loop):
     de1 = dq1 - r1[1]
     de2 = dq2 - r2[1]
     de3 = dq3 - r3[1]
-    plant = loop[0:7]
-    bound = loop[14]
-    a = plant[6]
-    sp, cp = displaced_mass_terms(q3, plant[3], plant[4])
+    plant = loop[LOOP_PLANT:LOOP_MODEL]
+    bound = loop[LOOP_BOUND]
+    a = plant[P_A]
+    sp, cp = displaced_mass_terms(q3, plant[P_M0D], plant[P_ALPHA])
     f01, f02, f03 = feedforward_sc(sp, cp, r1, r2, r3, plant)
     w1, w2, w3 = inverse_input(q3, f01, f02, f03, a)
     s1 = u1 - w1
@@ -412,7 +430,7 @@ def driven_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, u1, u2, u3, loop):
 
 KERNELS = (displaced_mass_terms, solve_mass_matrix_sc, solve_mass_matrix, mass_matrix_times_sc, mass_matrix_times,
            gyro_damping_times_sc, gyro_damping_times, feedforward_sc, stabilizing_forces_sc,
-           inverse_input, inverse_input_norm2, settle_error_norm2, harmonic_reference, quintic_segment,
+           inverse_input, inverse_input_norm2, settle_error_norm2, dense_value, settling_crossing, harmonic_reference, quintic_segment,
            sampled_reference, reference_at, feedforward, third_cylindrical,
            stabilizing_terms, stabilizing_forces, input_force, saturate, closed_loop_derivative_sc, closed_loop_derivative,
            driven_derivative, builtin_inputs)

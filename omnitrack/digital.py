@@ -35,7 +35,8 @@ import math
 
 import numpy as np
 
-from . import _kernels
+from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP, N_SAMPLED_STATS, NONFINITE,
+                      OK, SD_STATUS, SD_T_END, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
 from ._validation import nonnegative_float, positive_float, states
 from .controllers import BuiltinController
 from .parameters import RobotParameters
@@ -47,8 +48,8 @@ __all__ = ["SampledRun", "simulate_sampled", "VELOCITY_ESTIMATES"]
 #: The velocity estimates :func:`simulate_sampled` offers.
 VELOCITY_ESTIMATES = ("exact", "difference", "filtered")
 _STATUS_TEXT = {
-    _kernels.NONFINITE: "the state became non-finite (NaN or inf)",
-    _kernels.BLOWUP: "the state exceeded the blow-up bound `blowup` in magnitude",
+    NONFINITE: "the state became non-finite (NaN or inf)",
+    BLOWUP: "the state exceeded the blow-up bound `blowup` in magnitude",
 }
 
 
@@ -226,6 +227,53 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
     if not isinstance(controller, BuiltinController):
         raise TypeError("`controller` must be a built-in controller (UnboundedController, BoundedController, "
                         f"PDPlusController, CylindricalController or ComputedTorqueController), got {controller!r}.")
+    t_final, n_samples, period, substeps = _timing(t_final, rate, max_step)
+    rate = positive_float(rate, "rate")
+    smoothing = _smoothing(velocity, filter_time, period)
+    settle_tol = positive_float(settle_tol, "settle_tol")
+    blowup = positive_float(blowup, "blowup")
+    q_initial = states(q_initial, "q_initial")
+    dq_initial = states(dq_initial, "dq_initial")
+    if q_initial.shape != (3,) or dq_initial.shape != (3,):
+        raise ValueError("`q_initial` and `dq_initial` must have shape (3,): one run at a time.")
+    params, reference = _plant(params, reference, t_final)
+    limit = math.inf if input_limit is None else positive_float(input_limit, "input_limit")
+    if max(np.max(np.abs(q_initial)), np.max(np.abs(dq_initial))) > blowup:
+        raise ValueError(f"the initial state lies beyond the blow-up bound `blowup` = {blowup:g}.")
+    from . import _compiled
+
+    noise = _noise(pose_noise, n_samples, seed)
+    loop = np.empty(N_LOOP)
+    loop[LOOP_PLANT:LOOP_MODEL] = loop[LOOP_MODEL:LOOP_BOUND] = params.kernel_vector()
+    loop[LOOP_BOUND] = limit
+    y = np.zeros(N_AUG)
+    y[Y_Q:Y_Q + 3], y[Y_DQ:Y_DQ + 3] = q_initial, dq_initial
+    Y = np.full((n_samples + 1, N_AUG), np.nan)
+    q_meas, dq_est, held = (np.full((n_samples, 3), np.nan) for _ in range(3))
+    stats = np.zeros(N_SAMPLED_STATS)
+    _compiled.integrate_sampled(y, (period, n_samples, substeps, blowup), loop, np.array(reference.kernel_vector()),
+                                controller.kind, controller.gains_vector(), noise,
+                                (VELOCITY_ESTIMATES.index(velocity), smoothing), (Y, q_meas, dq_est, held), stats)
+    status = int(stats[SD_STATUS])
+    if status != OK:
+        raise SimulationError(f"simulation failed: {_STATUS_TEXT[status]} at t = {stats[SD_T_END]:.6g} s.")
+    t = np.arange(n_samples + 1) * period
+    q0, dq0, _ = reference.evaluate(t)
+    e = Y[:, Y_Q:Y_Q + 3] - q0
+    above = np.flatnonzero(np.linalg.norm(e, axis=1) >= settle_tol)
+    t_settle = 0.0 if above.size == 0 else (math.inf if above[-1] == n_samples else float(t[above[-1] + 1]))
+    final = Y[-1]
+    sigma = tuple(float(v) for v in (np.full(3, pose_noise) * [1, 1, 0] if np.isscalar(pose_noise) else pose_noise))
+    return SampledRun(t=t, q=Y[:, Y_Q:Y_Q + 3], dq=Y[:, Y_DQ:Y_DQ + 3], e=e, de=Y[:, Y_DQ:Y_DQ + 3] - dq0,
+                      q_measured=q_meas, dq_estimated=dq_est, U=held, isi=float(final[Y_ISI]),
+                      rmse_e=float(np.sqrt(final[Y_E2] / t_final)), rmse_de=float(np.sqrt(final[Y_DE2] / t_final)),
+                      t_settle=t_settle, settle_tol=settle_tol, rate=rate, noise=sigma, velocity=velocity,
+                      controller=controller, params=params, input_limit=limit)
+
+
+def _timing(t_final, rate, max_step):
+    """``(t_final, n_samples, period, substeps)``: a whole number of sample periods, each of
+    ``substeps`` Runge-Kutta steps of at most ``max_step``."""
     t_final = positive_float(t_final, "t_final")
     rate = positive_float(rate, "rate")
     samples = t_final * rate
@@ -234,19 +282,27 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
         raise ValueError(f"`t_final` * `rate` must be a whole number of samples, got {t_final!r} s at {rate!r} Hz.")
     if n_samples > 50_000_000:
         raise ValueError(f"{n_samples} samples are more than 5e7; lower `rate` or `t_final`.")
+    max_step = positive_float(max_step, "max_step")
+    period = 1.0 / rate
+    if period / max_step > 50_000_000:
+        raise ValueError(f"a sample period of {period:g} s in steps of at most `max_step` = {max_step:g} s takes "
+                         f"{period / max_step:.3g} steps; at most 5e7 are allowed (raise `rate` or `max_step`).")
+    return t_final, n_samples, period, max(1, math.ceil(period / max_step - 1e-9))
+
+
+def _smoothing(velocity, filter_time, period) -> float:
+    """The gain of the ``"filtered"`` estimate's first-order filter per sample (checked with ``velocity``)."""
     if velocity not in VELOCITY_ESTIMATES:
         raise ValueError(f"`velocity` must be one of {', '.join(VELOCITY_ESTIMATES)}, got {velocity!r}.")
     filter_time = nonnegative_float(filter_time, "filter_time")
     if (velocity == "filtered") != (filter_time > 0.0):
         raise ValueError("`filter_time` must be positive with velocity='filtered' and 0 otherwise, "
                          f"got {filter_time!r} with velocity={velocity!r}.")
-    max_step = positive_float(max_step, "max_step")
-    settle_tol = positive_float(settle_tol, "settle_tol")
-    blowup = positive_float(blowup, "blowup")
-    q_initial = states(q_initial, "q_initial")
-    dq_initial = states(dq_initial, "dq_initial")
-    if q_initial.shape != (3,) or dq_initial.shape != (3,):
-        raise ValueError("`q_initial` and `dq_initial` must have shape (3,): one run at a time.")
+    return period / (filter_time + period)
+
+
+def _plant(params, reference, t_final):
+    """The robot's parameters and the reference (the paper's by default), checked."""
     if params is None:
         params = RobotParameters.paper()
     if not isinstance(params, RobotParameters):
@@ -257,41 +313,4 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
         raise TypeError(f"`reference` must be a HarmonicReference or a SampledReference, got {reference!r}.")
     if isinstance(reference, SampledReference) and not (reference.span[0] <= 0.0 and t_final <= reference.span[1]):
         raise ValueError(f"`t_final` {t_final!r} lies beyond the sampled reference's span {reference.span}.")
-    limit = math.inf if input_limit is None else positive_float(input_limit, "input_limit")
-    if max(np.max(np.abs(q_initial)), np.max(np.abs(dq_initial))) > blowup:
-        raise ValueError(f"the initial state lies beyond the blow-up bound `blowup` = {blowup:g}.")
-    from . import _compiled
-
-    period = 1.0 / rate
-    if period / max_step > 50_000_000:
-        raise ValueError(f"a sample period of {period:g} s in steps of at most `max_step` = {max_step:g} s takes "
-                         f"{period / max_step:.3g} steps; at most 5e7 are allowed (raise `rate` or `max_step`).")
-    substeps = max(1, math.ceil(period / max_step - 1e-9))
-    noise = _noise(pose_noise, n_samples, seed)
-    vec = params.kernel_vector()
-    loop = np.concatenate([vec, vec, [limit]])
-    y = np.zeros(_kernels.N_AUG)
-    y[:3], y[3:6] = q_initial, dq_initial
-    Y = np.full((n_samples + 1, _kernels.N_AUG), np.nan)
-    q_meas, dq_est, held = (np.full((n_samples, 3), np.nan) for _ in range(3))
-    stats = np.zeros(3)
-    smoothing = period / (filter_time + period)
-    mode = VELOCITY_ESTIMATES.index(velocity)
-    _compiled.integrate_sampled(y, period, n_samples, substeps, loop, np.array(reference.kernel_vector()),
-                                controller.kind, controller.gains_vector(), noise, mode, smoothing, blowup,
-                                Y, q_meas, dq_est, held, stats)
-    status = int(stats[0])
-    if status != _kernels.OK:
-        raise SimulationError(f"simulation failed: {_STATUS_TEXT[status]} at t = {stats[1]:.6g} s.")
-    t = np.arange(n_samples + 1) * period
-    q0, dq0, _ = reference.evaluate(t)
-    e = Y[:, :3] - q0
-    above = np.flatnonzero(np.linalg.norm(e, axis=1) >= settle_tol)
-    t_settle = 0.0 if above.size == 0 else (math.inf if above[-1] == n_samples else float(t[above[-1] + 1]))
-    final = Y[-1]
-    sigma = tuple(float(v) for v in (np.full(3, pose_noise) * [1, 1, 0] if np.isscalar(pose_noise) else pose_noise))
-    return SampledRun(t=t, q=Y[:, :3], dq=Y[:, 3:6], e=e, de=Y[:, 3:6] - dq0, q_measured=q_meas,
-                      dq_estimated=dq_est, U=held, isi=float(final[6]), rmse_e=float(np.sqrt(final[7] / t_final)),
-                      rmse_de=float(np.sqrt(final[8] / t_final)), t_settle=t_settle, settle_tol=settle_tol,
-                      rate=rate, noise=sigma, velocity=velocity, controller=controller, params=params,
-                      input_limit=limit)
+    return params, reference

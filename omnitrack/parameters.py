@@ -9,12 +9,11 @@ import math
 
 import numpy as np
 
+from ._layout import PARAMETER_FIELDS as KERNEL_FIELDS  # the P_* slots of the kernels' parameter vector
 from ._validation import finite_float, nonnegative_float, positive_float
 
 __all__ = ["RobotParameters"]
 
-# Index layout of the float vector handed to the compiled kernels (see ``_kernels.py``).
-KERNEL_FIELDS = ("m", "m2", "Is", "m0d", "alpha", "h", "a")
 
 
 @dataclasses.dataclass(frozen=True)

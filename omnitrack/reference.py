@@ -8,6 +8,7 @@ from typing import Callable
 import numpy as np
 
 from . import _kernels
+from ._layout import HARMONIC, INTERVAL_SIZE, QUINTIC_SIZE, RS_COEFFICIENTS, SAMPLED
 from ._validation import finite_float, integer, nonnegative_float, positive_float, vector3
 
 __all__ = ["ReferenceBounds", "HarmonicReference", "SampledReference", "CallableReference", "estimate_bounds"]
@@ -117,7 +118,7 @@ class HarmonicReference:
                 if amp[i, k] != 0.0:
                     groups.setdefault(float(freq[i, k]), []).append(
                         (float(i), float(amp[i, k]), math.cos(phase[i, k]), math.sin(phase[i, k])))
-        data = [float(_kernels.HARMONIC), float(len(groups)), *self.offset, *self.rate]
+        data = [float(HARMONIC), float(len(groups)), *self.offset, *self.rate]  # the RH_* slots of _layout
         for w, members in groups.items():
             data += [w, float(len(members))]
             for member in members:
@@ -282,7 +283,7 @@ class SampledReference:
         if abs(self.t_end - grid_end) > 1e-9 * step:
             raise ValueError(f"`t_end` {self.t_end!r} is not the grid's end t0 + n step = {grid_end!r}.")
         coeff = np.stack([_hermite_coefficients(step, *(a[:, i] for a in tables)) for i in range(3)], axis=1)
-        self._vector = np.concatenate([[_kernels.SAMPLED, self.n, t0, step], coeff.ravel()])
+        self._vector = np.concatenate([[SAMPLED, self.n, t0, step], coeff.ravel()])  # the RS_* slots of _layout
         self._vector.flags.writeable = False
 
     @classmethod
@@ -352,8 +353,8 @@ class SampledReference:
         t = np.asarray(t, dtype=float)
         k = np.clip(np.floor((t - self.t0) / self.step), 0, self.n - 1).astype(np.int64)
         s = t - (self.t0 + k * self.step)
-        b = 4 + 18 * k
-        comps = [_kernels.quintic_segment(self._vector, b + 6 * i, s) for i in range(3)]
+        b = RS_COEFFICIENTS + INTERVAL_SIZE * k
+        comps = [_kernels.quintic_segment(self._vector, b + QUINTIC_SIZE * i, s) for i in range(3)]
         return tuple(np.stack([c[d] for c in comps], axis=-1) for d in range(3))
 
     def bounds(self, points_per_step: int = 16) -> ReferenceBounds:

@@ -33,8 +33,13 @@ import numpy as np
 import sys
 
 from . import _kernels
+from ._layout import (BLOWUP, G_VARIANT, LAW_OUTPUT, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_LOOP,
+                      N_SETTINGS, N_STATS, N_WORK, NONFINITE, OK, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS,
+                      S_RTOL, S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0, S_T_FINAL, ST_NFEV, ST_NREJECTED, ST_NSTEPS,
+                      ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL, W_AT_DQ, W_AT_Q,
+                      W_AT_U, W_FAILED, W_T, Y_DE2, Y_DQ, Y_E2, Y_FEEDFORWARD, Y_ISI, Y_Q, Y_STABILIZING)
 from ._validation import DEFAULT_MEMORY_SHARE, check_memory, integer, memory_share as _memory_share, positive_float, states
-from .controllers import ControlLaw, ControlParts, LawFailure, read_only
+from .controllers import ControlLaw, ControlParts, LawFailure
 from .parameters import RobotParameters
 from .reference import CallableReference, HarmonicReference, SampledReference
 
@@ -52,20 +57,16 @@ DEFAULT_BLOWUP = 1e12
 DEFAULT_MAX_STEPS = 10_000_000
 DEFAULT_MAX_STEPS_SCIPY = 10_000
 
-_OK, _STEP_TOO_SMALL, _NONFINITE, _BLOWUP, _MAX_STEPS = (_kernels.OK, _kernels.STEP_TOO_SMALL, _kernels.NONFINITE,
-                                                        _kernels.BLOWUP, _kernels.MAX_STEPS)
-_LAW_OUTPUT = _kernels.LAW_OUTPUT
 _STATUS_TEXT = {
-    _STEP_TOO_SMALL: "the step size fell below 10 ulp of t (the solution varies too fast to follow)",
-    _NONFINITE: "the state became non-finite (NaN or inf)",
-    _BLOWUP: "the state exceeded the blow-up bound `blowup` in magnitude",
-    _MAX_STEPS: "the step limit `max_steps` was reached",
-    _LAW_OUTPUT: "the control law returned non-finite inputs (NaN or inf)",
+    STEP_TOO_SMALL: "the step size fell below 10 ulp of t (the solution varies too fast to follow)",
+    NONFINITE: "the state became non-finite (NaN or inf)",
+    BLOWUP: "the state exceeded the blow-up bound `blowup` in magnitude",
+    MAX_STEPS: "the step limit `max_steps` was reached",
+    LAW_OUTPUT: "the control law returned non-finite inputs (NaN or inf)",
 }
-_I_ISI, _I_E, _I_DE, _I_FF, _I_STAB = range(6, 11)
 # Bytes an output time costs: in a batch, its augmented state; in one run also the reference on
 # the grid (9 floats), the errors (6) and, when read, the inputs U0, U1, U2, U and P^-1 (21).
-_GRID_BYTES = 8 * _kernels.N_AUG
+_GRID_BYTES = 8 * N_AUG
 _GRID_BYTES_ONE = _GRID_BYTES + 8 * (9 + 6 + 21)
 
 
@@ -315,7 +316,7 @@ class BatchResult(_Value):
     @property
     def ok(self) -> np.ndarray:
         """Runs that reached ``t_final`` without a solver failure."""
-        return self.status == _OK
+        return self.status == OK
 
     @property
     def settled(self) -> np.ndarray:
@@ -325,7 +326,7 @@ class BatchResult(_Value):
     @property
     def messages(self) -> list:
         """One line per run: ``"ok"`` or what failed and when."""
-        return ["ok" if s == _OK else f"{_STATUS_TEXT[int(s)]} at t = {te:.6g} s"
+        return ["ok" if s == OK else f"{_STATUS_TEXT[int(s)]} at t = {te:.6g} s"
                 for s, te in zip(self.status, self.t_end)]
 
     def __len__(self) -> int:
@@ -466,336 +467,389 @@ def _check_controllers(controller, n):
     return items, many
 
 
-# --------------------------------------------------------------------------- integration
-def _integrate(y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, atol, max_step,
-               settle_tol, settle_period, max_steps, blowup, progress=False, law=None):
-    """Integrate N augmented states; the one place that calls an integrator.
+# --------------------------------------------------------------------------- the problem
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Problem:
+    """One ``simulate`` call, checked: N runs of one closed loop, what they run on and how.
 
-    ``law`` is a :class:`~omnitrack.controllers.ControlLaw` (with ``kind`` LAW), else None.
-    Returns the final states (N, 11), states on ``t_eval`` (N, n_eval, 11), the statistics
-    (N, 7: status, t_end, nfev, nsteps, nrejected, t_settle, t_settle_modulo), the backend name
-    and, for the runs whose law returned non-finite inputs, what it returned where (run -> text).
-    ``settle_period`` is 0 for no modulo settling.
-    """
-    n = y0.shape[0]
-    t_eval = np.ascontiguousarray(t_eval)  # the compiled entry points take contiguous arrays
-    y = np.ascontiguousarray(y0, dtype=float).copy()
-    y_eval = np.full((n, t_eval.size, _kernels.N_AUG), np.nan)  # NaN past a failure
-    stats = np.zeros((n, 7))
-    if ref_vec is not None and (law is None or law.compiled):
-        if law is None:
-            from ._compiled import integrate_batch, integrate_one
+    Every per-run list and array has N entries; ``given`` keeps the caller's own ``controller``,
+    ``params`` and ``controller_params`` for the batch result."""
+
+    controllers: list  # N built-in controllers, or the law N times
+    law: ControlLaw | None
+    q_initial: np.ndarray  # (N, 3)
+    dq_initial: np.ndarray
+    batch: bool
+    params: list  # N RobotParameters: the plants
+    models: list  # N RobotParameters: what the controllers believe
+    limits: np.ndarray  # (N,) bounds on |U_j|, inf for none
+    reference: object
+    t_final: float
+    t_eval: np.ndarray
+    rtol: float
+    atol: float
+    max_step: float
+    settle_tol: float
+    settle_period: float | None
+    max_steps: int
+    default_steps: bool  # max_steps is the path's default
+    blowup: float
+    on_failure: str
+    progress: bool
+    given: dict
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled integrator runs it: a harmonic or sampled reference, and a built-in
+        controller or a compiled law (else scipy's DOP853)."""
+        return (isinstance(self.reference, (HarmonicReference, SampledReference))
+                and (self.law is None or self.law.compiled))
+
+    @property
+    def period(self) -> float:
+        """The settling period, 0 for none (as the integrators take it)."""
+        return self.settle_period or 0.0
+
+    @property
+    def kind(self) -> int:
+        return _kernels.LAW if self.law is not None else self.controllers[0].kind
+
+    @property
+    def loop(self) -> np.ndarray:
+        """(N, N_LOOP): each run's plant, the parameters its controller believes, its input bound."""
+        loop = np.empty((len(self.params), N_LOOP))
+        loop[:, LOOP_PLANT:LOOP_MODEL] = [p.kernel_vector() for p in self.params]
+        loop[:, LOOP_MODEL:LOOP_BOUND] = [p.kernel_vector() for p in self.models]
+        loop[:, LOOP_BOUND] = self.limits
+        return loop
+
+    @property
+    def gains(self) -> np.ndarray:
+        """(N, N_GAINS): each built-in controller's gains; (N, 0) under a law."""
+        if self.law is not None:
+            return np.zeros((len(self.controllers), 0))
+        return np.array([c.gains_vector() for c in self.controllers])
+
+    def settings(self) -> np.ndarray:
+        """The integrators' settings vector (``_layout.S_*``)."""
+        settings = np.empty(N_SETTINGS)
+        settings[[S_T0, S_T_FINAL, S_RTOL, S_ATOL, S_MAX_STEP]] = 0.0, self.t_final, self.rtol, self.atol, self.max_step
+        settings[[S_SETTLE_TOL, S_SETTLE_PERIOD, S_MAX_STEPS, S_BLOWUP]] = (self.settle_tol, self.period,
+                                                                             self.max_steps, self.blowup)
+        return settings
+
+    def initial_states(self) -> np.ndarray:
+        """(N, N_AUG): the initial poses and rates, running integrals 0."""
+        y0 = np.zeros((self.q_initial.shape[0], N_AUG))
+        y0[:, Y_Q:Y_Q + 3] = self.q_initial
+        y0[:, Y_DQ:Y_DQ + 3] = self.dq_initial
+        return y0
+
+
+def _initial_conditions(q_initial, dq_initial):
+    """``(q_initial, dq_initial, batch)``: both (N, 3), broadcast against each other."""
+    q_initial = states(q_initial, "q_initial")
+    dq_initial = states(dq_initial, "dq_initial")
+    batch = q_initial.ndim == 2 or dq_initial.ndim == 2
+    if not batch:
+        return q_initial[None, :], dq_initial[None, :], False
+    try:
+        q_initial, dq_initial = (np.array(a) for a in np.broadcast_arrays(np.atleast_2d(q_initial),
+                                                                          np.atleast_2d(dq_initial)))
+    except ValueError:
+        raise ValueError(f"`q_initial` and `dq_initial` have incompatible batch shapes {q_initial.shape} "
+                         f"and {dq_initial.shape}.") from None
+    return q_initial, dq_initial, True
+
+
+def _check_reference(reference, t_final):
+    if reference is None:
+        return HarmonicReference.paper()
+    if not isinstance(reference, (HarmonicReference, SampledReference, CallableReference)):
+        raise TypeError("`reference` must be a HarmonicReference, a SampledReference or a CallableReference, "
+                        f"got {reference!r}.")
+    if isinstance(reference, SampledReference) and not (reference.span[0] <= 0.0 and t_final <= reference.span[1]):
+        raise ValueError(f"`t_final` {t_final!r} lies beyond the sampled reference's span {reference.span}; "
+                         "sample it over [0, t_final] (SampledReference.from_function(..., t_final)).")
+    return reference
+
+
+def _per_run(value, n, name, batch, default):
+    """``value`` (one RobotParameters or a sequence of N) as a list of N; ``default`` when None."""
+    if value is None:
+        return default
+    items, many = _as_list(value, n, name, (RobotParameters,))
+    if many and not batch:
+        raise ValueError(f"a sequence of `{name}` needs q_initial of shape (N, 3).")
+    return items
+
+
+def _check_law(law, controller_params, problem_start, reference, batch, on_failure):
+    """Refuse what a law cannot run with, and what it does wrong at t = 0, before any work: its
+    signature, its output and (compiled) what plain Python catches."""
+    if controller_params is not None:
+        raise TypeError("`controller_params` sets the model of a built-in controller; a law of your own "
+                        "carries its own model (leave `controller_params` out).")
+    q, dq = problem_start
+    law.precheck(0.0, q, dq, reference)
+    try:
+        law.inputs(0.0, q, dq, reference)
+    except LawFailure as failure:
+        # a batch that records failures records a non-finite output as the run's failure
+        if not failure.output or not batch or on_failure == "raise":
+            raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+
+
+def _check_steps(max_steps, max_step, t_final, scipy_path):
+    """``(max_steps, default)``: the step limit, the path's default when None, and whether it was."""
+    default = DEFAULT_MAX_STEPS_SCIPY if scipy_path else DEFAULT_MAX_STEPS
+    limit = default if max_steps is None else integer(max_steps, "max_steps", 1)
+    if t_final / max_step > limit:
+        raise ValueError(f"`max_step` = {max_step:g} s needs at least {t_final / max_step:.3g} steps to reach "
+                         f"`t_final` = {t_final:g} s, more than the step limit `max_steps` = "
+                         f"{limit:,}; raise one of them.")
+    return limit, max_steps is None
+
+
+def _problem(*, controller, q_initial, dq_initial, t_final, params, reference, rtol, atol, t_eval, n_points,
+             max_step, settle_tol, settle_period, max_steps, blowup, on_failure, controller_params,
+             input_limit, progress, memory_share) -> _Problem:
+    """Check every argument of :func:`simulate` (in the order of its signature) and describe the run."""
+    t_final = positive_float(t_final, "t_final")
+    rtol, atol = _check_tolerances(rtol, atol)
+    max_step = np.inf if max_step == np.inf else positive_float(max_step, "max_step")
+    settle_tol = positive_float(settle_tol, "settle_tol")
+    settle_period = None if settle_period is None else positive_float(settle_period, "settle_period")
+    blowup = positive_float(blowup, "blowup")
+    if max_steps is not None:
+        integer(max_steps, "max_steps", 1)
+    if not isinstance(on_failure, str) or on_failure not in ("raise", "record"):
+        raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
+    q_initial, dq_initial, batch = _initial_conditions(q_initial, dq_initial)
+    n = q_initial.shape[0]
+    param_list = _per_run(RobotParameters.paper() if params is None else params, n, "params", batch, None)
+    controllers, many_ctrl = _check_controllers(controller, n)
+    if not batch and many_ctrl:
+        raise ValueError("a sequence of controllers needs q_initial of shape (N, 3).")
+    reference = _check_reference(reference, t_final)
+    share = _memory_share(memory_share)
+    t_eval = _check_t_eval(t_eval, n_points, t_final, 0 if batch else 2001, n,
+                           _GRID_BYTES if batch else _GRID_BYTES_ONE, share)
+    model_list = _per_run(controller_params, n, "controller_params", batch, param_list)
+    limits = _check_limits(input_limit, n, batch)
+    law = controllers[0] if isinstance(controllers[0], ControlLaw) else None
+    if law is not None:
+        _check_law(law, controller_params, (q_initial[0], dq_initial[0]), reference, batch, on_failure)
+    scipy_path = not isinstance(reference, (HarmonicReference, SampledReference)) or (law is not None and not law.compiled)
+    max_steps, default_steps = _check_steps(max_steps, max_step, t_final, scipy_path)
+    given = dict(controller=controller, params=RobotParameters.paper() if params is None else params,
+                 controller_params=controller_params)
+    return _Problem(controllers=controllers, law=law, q_initial=q_initial, dq_initial=dq_initial, batch=batch,
+                    params=param_list, models=model_list, limits=limits, reference=reference, t_final=t_final,
+                    t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step, settle_tol=settle_tol,
+                    settle_period=settle_period, max_steps=max_steps, default_steps=default_steps,
+                    blowup=blowup, on_failure=on_failure, progress=bool(progress) and batch, given=given)
+
+
+# --------------------------------------------------------------------------- running it
+@dataclasses.dataclass
+class _Outcome:
+    """What the integrator returned: final states (N, 11), states on the grid (N, n_eval, 11), the
+    statistics (N, N_STATS), its name, and what the law returned where for the runs it stopped."""
+
+    y: np.ndarray
+    y_eval: np.ndarray
+    stats: np.ndarray
+    backend: str
+    details: dict
+
+
+def _run(problem: _Problem) -> _Outcome:
+    """Integrate the problem's runs on the path that takes them; the one place that calls an integrator."""
+    n = problem.q_initial.shape[0]
+    outcome = _Outcome(y=problem.initial_states(), y_eval=np.full((n, problem.t_eval.size, N_AUG), np.nan),
+                       stats=np.zeros((n, N_STATS)), backend="compiled DOP853" if problem.compiled else "scipy DOP853",
+                       details={})
+    law = problem.law
+    try:
+        if problem.compiled:
+            _run_compiled(problem, outcome)
         else:
-            from . import _compiled_law
-            function = _compiled_law.law_function(law.law)
+            from ._scipy import ScipyRuns
 
-            def integrate_one(*arguments):  # the entry points are loaded when first used
-                _compiled_law.entry(_compiled_law.integrate_one)(function, *arguments)
-
-            def integrate_batch(*arguments):
-                _compiled_law.entry(_compiled_law.integrate_batch)(function, *arguments)
-        if n == 1:  # one run: the serial integrator (the parallel one need not even be loaded)
-            if np.max(np.abs(y[0, :6])) <= blowup:
-                y_row = y[0].copy()
-                integrate_one(y_row, 0.0, t_final, rtol, atol, max_step, t_eval, y_eval[0], par[0], ref_vec,
-                              kind, gains[0], settle_tol, settle_period, max_steps, blowup, stats[0])
-                y[0] = y_row
-            else:
-                stats[0, 0] = _BLOWUP
-            return y, y_eval, stats, "compiled DOP853", _compiled_law_failures(law, gains, stats)
-        # A run that starts past the bound has blown up at t = 0 (as on the scipy path); the
-        # integrator would otherwise fail on its first step, or take the step at all.
-        go = np.flatnonzero(np.max(np.abs(y[:, :6]), axis=1) <= blowup)
-        stats[:, 0] = _BLOWUP
-        chunk = max(1, -(-go.size // 20)) if progress else max(go.size, 1)
-        for start in range(0, go.size, chunk):
-            # slices (views, no copy) unless some runs were left out
-            part = slice(start, start + chunk) if go.size == n else go[start:start + chunk]
-            y_part, e_part, s_part = y[part], y_eval[part], stats[part]
-            try:
-                integrate_batch(y_part, 0.0, t_final, rtol, atol, max_step, t_eval, e_part,
-                                par[part], ref_vec, kind, gains[part], settle_tol, settle_period,
-                                max_steps, blowup, s_part)
-            except Exception:
-                if law is None:
-                    raise
-                # an exception of the law in numba's parallel loop arrives as a SystemError without
-                # the law's own: the runs of this part again, one by one, raise the law's own
-                rows = np.arange(n)[part]
-                for k in rows:
-                    integrate_one(y[k].copy(), 0.0, t_final, rtol, atol, max_step, t_eval, y_eval[k].copy(),
-                                  par[k], ref_vec, kind, gains[k].copy(), settle_tol, settle_period, max_steps,
-                                  blowup, stats[k].copy())
-                raise
-            y[part], y_eval[part], stats[part] = y_part, e_part, s_part
-            if progress:
-                done = min(start + chunk, go.size)
-                print(f"\rsimulate: {done}/{go.size} runs ({100 * done // go.size}%)",
-                      end="" if done < go.size else "\n", file=sys.stderr, flush=True)
-        return y, y_eval, stats, "compiled DOP853", _compiled_law_failures(law, gains, stats)
-    return _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                            settle_tol, settle_period, max_steps, blowup, y_eval, stats, law)
+            _check_scipy_batch(problem)
+            outcome.details = ScipyRuns(problem, outcome.y, outcome.y_eval, outcome.stats).run()
+    except LawFailure as failure:  # the law raised: its own exception is the cause
+        raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+    except Exception as exc:
+        if law is None or not law.compiled:
+            raise
+        # raised inside the compiled integrator, which cannot say when: the law's exception is the cause
+        raise SimulationError(f"simulation failed: the control law `{law.name}` raised {type(exc).__name__}: "
+                              f"{exc} during the run (inside the compiled integrator, which does not "
+                              "report the time).") from exc
+    return outcome
 
 
-def _compiled_law_failures(law, gains, stats):
-    """The runs of the compiled integrator whose law returned non-finite inputs (the record in their
-    ``gains`` rows, see ``_compiled_law``): their status becomes LAW_OUTPUT, their end time that
-    of the evaluation; returns run -> what the law returned where."""
-    if law is None:
-        return {}
-    from . import _compiled_law as c
-
-    details = {}
-    for k in np.flatnonzero(gains[:, c.LAW_FAILED] != 0.0):
-        row = gains[k]
-        stats[k, 0] = _LAW_OUTPUT
-        stats[k, 1] = row[c.LAW_T]
-        details[int(k)] = (f"the control law `{law.name}` returned U = {row[c.LAW_AT_U:c.LAW_AT_U + 3].tolist()} "
-                           f"at t = {row[c.LAW_T]:.6g} s (q = {row[c.LAW_AT_Q:c.LAW_AT_Q + 3].tolist()}, "
-                           f"dq = {row[c.LAW_AT_DQ:c.LAW_AT_DQ + 3].tolist()})")
-    return details
-
-
-def _integrate_scipy(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                     settle_tol, settle_period, max_steps, blowup, y_eval, stats, law=None):
-    """scipy's DOP853 for a :class:`CallableReference` or a Python law, stepped here so that ``max_steps`` holds and
-    a failing run does not stop the others.
-
-    The runs still going share one step sequence (one vectorized right-hand side). When a step
-    leaves some runs non-finite or past ``blowup``, those runs stop there and the rest go on from
-    that time; when scipy cannot take a step at all, the runs go on one by one from the last
-    accepted step; when the group reaches ``max_steps`` (a limit per run), each run starts over
-    alone. So only the runs at fault fail.
-    """
-    # The input bound and the reading of (4.10)'s third component select branches of the
-    # kernel, so each must be one number for the whole vectorized right-hand side.
-    if np.unique(par[:, 14]).size > 1:
+def _check_scipy_batch(problem: _Problem) -> None:
+    """The input bound and the reading of (4.10)'s third component select branches of the kernel,
+    so each must be one number for the whole vectorized right-hand side of scipy's path."""
+    if np.unique(problem.limits).size > 1:
         raise ValueError("with a CallableReference, every run of a batch must use the same `input_limit`.")
-    if np.unique(gains[:, 6]).size > 1:
+    if problem.law is None and np.unique(problem.gains[:, G_VARIANT]).size > 1:
         raise ValueError("with a CallableReference, every controller of a batch must use the same "
                          "`third` reading.")
-    n = y.shape[0]
-    tally = dict(status=np.full(n, _OK), t_end=np.zeros(n), nfev=np.zeros(n), nsteps=np.zeros(n),
-                 t_settle=np.full(n, -1.0), t_settle_modulo=np.full(n, -1.0), details={})
-    # Settling as in the compiled integrator: which runs are at or above the tolerance now, and
-    # when they last fell below it
-    with np.errstate(over="ignore"):  # a start past the bound (a failure with a status below)
-        tally["above"], tally["above_modulo"] = _settle_flags(0.0, y[:, :3], reference, settle_tol, settle_period)
-    tally["t_settle"][tally["above"]] = 0.0
-    tally["t_settle_modulo"][tally["above_modulo"]] = 0.0
-    y_eval[:, t_eval == 0.0, :] = y[:, None, :]  # every output time at the start (t_eval is sorted)
-    tally["status"][np.max(np.abs(y[:, :6]), axis=1) > blowup] = _BLOWUP  # past the bound at t = 0
-    going = np.flatnonzero(tally["status"] == _OK)
-    pending = [(going, 0.0)] if going.size and t_final > 0.0 else []
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # failures get a status
-        _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step,
-                      settle_tol, settle_period, max_steps, blowup, y_eval, tally, pending, law)
-    stats[:, 0] = tally["status"]
-    stats[:, 1] = tally["t_end"]
-    stats[:, 2] = tally["nfev"]
-    stats[:, 3] = tally["nsteps"]
-    stats[:, 4] = 0
-    stats[:, 5] = tally["t_settle"]
-    stats[:, 6] = tally["t_settle_modulo"]
-    return y, y_eval, stats, "scipy DOP853", tally["details"]
 
 
-def _settle_errors2(t, q, reference, period):
-    """``||e||^2`` of the poses ``q`` (N, 3) at time ``t`` (``_kernels.settle_error_norm2``)."""
-    e = q - reference.evaluate(t)[0]
-    return _kernels.settle_error_norm2(e[:, 0], e[:, 1], e[:, 2], period)
+def _compiled_entries(problem: _Problem):
+    """The compiled integrator's two entry points for the problem's law, as ``(one, batch)``, each
+    called with ``(system, y, t_eval, y_eval, settings, stats)`` (loaded when first used)."""
+    if problem.law is None:
+        from ._compiled import integrate_batch, integrate_one
+        return integrate_one, integrate_batch
+    from . import _compiled_law
+
+    function = _compiled_law.law_function(problem.law.law)
+
+    def one(*arguments):
+        _compiled_law.entry(_compiled_law.integrate_one)(function, *arguments)
+
+    def batch(*arguments):
+        _compiled_law.entry(_compiled_law.integrate_batch)(function, *arguments)
+
+    return one, batch
 
 
-def _settle_flags(t, q, reference, settle_tol, settle_period):
-    """Which poses ``q`` (N, 3) have ``||e||`` at or above ``settle_tol`` at ``t``: plain, and modulo
-    ``settle_period`` (all False without one)."""
-    tol2 = settle_tol * settle_tol
-    above = _settle_errors2(t, q, reference, 0.0) >= tol2
-    above_m = (_settle_errors2(t, q, reference, settle_period) >= tol2 if settle_period > 0.0
-               else np.zeros(q.shape[0], bool))
-    return above, above_m
-
-
-def _settle_crossing(dense, t_old, t_new, k, width, reference, period, tol2):
-    """The time in ``(t_old, t_new]`` at which ``||e||^2`` of run ``k`` falls to ``tol2`` on the step's
-    dense output, by bisection (as ``_compiled._settling_crossing``)."""
-    lo, hi = 0.0, 1.0
-    h = t_new - t_old
-    for _ in range(_kernels.SETTLE_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        t = t_old + mid * h
-        q = dense(t)[k * width:k * width + 3][None, :]
-        if _settle_errors2(t, q, reference, period)[0] >= tol2:
-            lo = mid
-        else:
-            hi = mid
-    return t_old + hi * h
-
-
-def _scipy_groups(y, t_final, t_eval, par, reference, kind, gains, rtol, atol, max_step, settle_tol,
-                  settle_period, max_steps, blowup, y_eval, tally, pending, law=None):
-    """Integrate the groups of runs in ``pending`` (and the groups their failures leave) to the end."""
-    from scipy.integrate import DOP853
-
-    y_start = y.copy()
-    while pending:
-        group, t0 = pending.pop()
-        if t0 is None:  # a run that starts over, alone, from t = 0
-            t0 = 0.0
-            y[group] = y_start[group]
-            tally["nsteps"][group] = 0
-            tally["above"][group], tally["above_modulo"][group] = _settle_flags(
-                0.0, y_start[group, :3], reference, settle_tol, settle_period)
-            tally["t_settle"][group] = np.where(tally["above"][group], 0.0, -1.0)
-            tally["t_settle_modulo"][group] = np.where(tally["above_modulo"][group], 0.0, -1.0)
-            y_eval[group, t_eval > 0.0, :] = np.nan
-        rhs = (_scipy_rhs(par[group], gains[group], reference, kind) if law is None
-               else _scipy_law_rhs(par[group], reference, law))
-        try:  # the solver evaluates the right-hand side at t0 to choose its first step
-            solver = DOP853(rhs, t0, y[group].ravel(), t_final, rtol=rtol, atol=atol, max_step=max_step)
-        except LawFailure as failure:
-            pending += _law_failed(failure, group, t0, tally)
-            continue
-        pending += _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, settle_period,
-                                  max_steps, blowup, y_eval, tally)
-
-
-def _scipy_rhs(par, gains, reference, kind):
-    """The vectorized closed-loop right-hand side of the runs with parameters ``par`` and gains ``gains``."""
-    n = par.shape[0]
-    par_t = [par[:, i] for i in range(14)] + [float(par[0, 14])]
-    gains_t = [gains[:, i] for i in range(6)] + [gains[0, 6]]
-
-    def rhs(t, flat):
-        s = flat.reshape(n, _kernels.N_AUG)
-        rows = _kernels.axis_triples(*reference.evaluate(t))
-        d = _kernels.closed_loop_derivative(*(s[:, i] for i in range(6)), *rows, par_t, kind, gains_t)
-        return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
-
-    return rhs
-
-
-def _scipy_law_rhs(par, reference, law):
-    """The closed-loop right-hand side of the runs with parameters ``par`` under a user's ``law``
-    (called once per run and evaluation, on read-only copies of the state and the reference, so
-    that not even a law that makes them writable again reaches the integrator's state; a
-    :class:`~omnitrack.controllers.LawFailure` it raises carries the run's place in the group as
-    ``run``)."""
-    n = par.shape[0]
-    par_t = [par[:, i] for i in range(14)] + [float(par[0, 14])]
-    if n == 1:  # one run: plain floats, several times faster than arrays of one element
-        par_1 = [float(v) for v in par[0]]
-
-        def rhs_one(t, y):
-            ref = tuple(read_only(v) for v in reference.evaluate(t))
-            try:
-                U = law.evaluate(t, read_only(y[0:3]), read_only(y[3:6]), ref)
-            except LawFailure as exc:
-                exc.run = 0
-                raise
-            rows = tuple((float(ref[0][i]), float(ref[1][i]), float(ref[2][i])) for i in range(3))
-            return np.array(_kernels.driven_derivative(*(float(v) for v in y[:6]), *rows,
-                                                       float(U[0]), float(U[1]), float(U[2]), par_1))
-
-        return rhs_one
-
-    def rhs(t, flat):
-        s = flat.reshape(n, _kernels.N_AUG)
-        ref = tuple(read_only(v) for v in reference.evaluate(t))
-        U = np.empty((n, 3))
-        for k in range(n):
-            try:
-                U[k] = law.evaluate(t, read_only(s[k, 0:3]), read_only(s[k, 3:6]), ref)
-            except LawFailure as exc:
-                exc.run = k
-                raise
-        rows = _kernels.axis_triples(*ref)
-        d = _kernels.driven_derivative(*(s[:, i] for i in range(6)), *rows, U[:, 0], U[:, 1], U[:, 2], par_t)
-        return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
-
-    return rhs
-
-
-def _scipy_advance(solver, group, y, t_final, t_eval, reference, settle_tol, settle_period, max_steps,
-                   blowup, y_eval, tally):
-    """Step ``solver`` (the runs ``group``) until it finishes or some run fails; record each step
-    in ``y``, ``y_eval`` and ``tally``. Returns the groups still to integrate, with their start times."""
-    width = _kernels.N_AUG
-    while solver.status == "running":
-        if tally["nsteps"][group[0]] >= max_steps:
-            tally["nfev"][group] += solver.nfev
-            if group.size > 1:
-                # the limit is per run, and the runs of a group share the steps the most demanding
-                # of them needs: each starts over alone, so only a run that needs more fails
-                return [(np.array([k]), None) for k in group[::-1]]
-            tally["status"][group] = _MAX_STEPS
-            return []
-        t_old = solver.t
+def _run_compiled(problem: _Problem, out: _Outcome) -> None:
+    """The compiled integrator: one run serially, a batch in parallel (in chunks of about 5 % with
+    ``progress``). A run that starts past the bound has blown up at t = 0 (as on the scipy path)."""
+    one, batch = _compiled_entries(problem)
+    n = out.y.shape[0]
+    t_eval = np.ascontiguousarray(problem.t_eval)
+    ref = np.array(problem.reference.kernel_vector())  # a writable copy: the entry points take writable arrays
+    loop, gains, settings = problem.loop, problem.gains, problem.settings()
+    work = np.zeros((n, N_WORK if problem.law is not None else 0))
+    go = np.flatnonzero(np.max(np.abs(out.y[:, Y_Q:Y_DQ + 3]), axis=1) <= problem.blowup)
+    out.stats[:, ST_STATUS] = BLOWUP
+    if n == 1:  # one run: the serial integrator (the parallel one need not even be loaded)
+        if go.size:
+            one((loop[0], ref, problem.kind, gains[0], work[0]), out.y[0], t_eval, out.y_eval[0], settings,
+                out.stats[0])
+        _law_failures(problem, work, out)
+        return
+    chunk = max(1, -(-go.size // 20)) if problem.progress else max(go.size, 1)
+    for start in range(0, go.size, chunk):
+        rows = go[start:start + chunk]
+        part = [np.ascontiguousarray(a[rows]) for a in (loop, gains, work, out.y, out.y_eval, out.stats)]
         try:
-            solver.step()
-        except LawFailure as failure:
-            tally["nfev"][group] += solver.nfev
-            return _law_failed(failure, group, t_old, tally)
-        if solver.status == "failed":
-            tally["nfev"][group] += solver.nfev
-            if group.size > 1:  # find the run at fault: go on one by one from the last good step
-                return [(np.array([k]), t_old) for k in group[::-1]]
-            tally["status"][group] = _NONFINITE if not np.all(np.isfinite(solver.y)) else _STEP_TOO_SMALL
-            return []
-        tally["nsteps"][group] += 1
-        state = solver.y.reshape(-1, width)
-        non_finite = ~np.all(np.isfinite(state[:, :6]), axis=1)
-        past_bound = ~non_finite & (np.max(np.abs(state[:, :6]), axis=1) > blowup)
-        good = ~(non_finite | past_bound)
-        dense = solver.dense_output()
-        inside = np.flatnonzero((t_eval > t_old) & (t_eval <= solver.t))
-        if inside.size and good.any():
-            values = dense(t_eval[inside]).T.reshape(inside.size, group.size, width)
-            y_eval[np.ix_(group[good], inside)] = values[:, good, :].transpose(1, 0, 2)
-        if settle_tol > 0.0:
-            now = _settle_flags(solver.t, state[:, :3], reference, settle_tol, settle_period)
-            for key, period, above_now in (("", 0.0, now[0]), ("_modulo", settle_period, now[1])):
-                was = tally["above" + key][group]
-                for k in np.flatnonzero(good & was & ~above_now):
-                    tally["t_settle" + key][group[k]] = _settle_crossing(
-                        dense, t_old, solver.t, k, width, reference, period, settle_tol * settle_tol)
-                tally["t_settle" + key][group[good & above_now]] = solver.t
-                tally["above" + key][group[good]] = above_now[good]
-        y[group[good]] = state[good]
-        tally["t_end"][group] = solver.t
-        if not good.all():
-            tally["status"][group[non_finite]] = _NONFINITE
-            tally["status"][group[past_bound]] = _BLOWUP
-            for k in np.flatnonzero(past_bound):
-                tally["t_end"][group[k]] = _bound_crossing(dense, t_old, solver.t, k, width, blowup)
-            tally["nfev"][group] += solver.nfev
-            rest = group[good]
-            return [(rest, solver.t)] if rest.size and solver.t < t_final else []
-    tally["nfev"][group] += solver.nfev
-    return []
+            batch((part[0], ref, problem.kind, part[1], part[2]), part[3], t_eval, part[4], settings, part[5])
+        except Exception:
+            if problem.law is not None:
+                # an exception of the law in numba's parallel loop arrives as a SystemError without
+                # the law's own: the runs of this part again, one by one, raise the law's own
+                for k in rows:
+                    one((loop[k], ref, problem.kind, gains[k], work[k].copy()), out.y[k].copy(), t_eval,
+                        out.y_eval[k].copy(), settings, out.stats[k].copy())
+            raise
+        work[rows], out.y[rows], out.y_eval[rows], out.stats[rows] = part[2], part[3], part[4], part[5]
+        if problem.progress:
+            done = min(start + chunk, go.size)
+            print(f"\rsimulate: {done}/{go.size} runs ({100 * done // go.size}%)",
+                  end="" if done < go.size else "\n", file=sys.stderr, flush=True)
+    _law_failures(problem, work, out)
 
 
-def _law_failed(failure, group, t_restart, tally):
-    """Record the run of ``group`` whose law returned non-finite inputs (``failure.run``) as failed;
-    the others go on from ``t_restart``. A law that raised is not a run's failure: it propagates."""
-    if not failure.output:
-        raise failure
-    k = group[failure.run]
-    tally["status"][k] = _LAW_OUTPUT
-    tally["t_end"][k] = failure.t
-    tally["details"][int(k)] = failure.text
-    rest = group[group != k]
-    return [(rest, t_restart)] if rest.size else []
+def _law_failures(problem: _Problem, work, out: _Outcome) -> None:
+    """The runs whose compiled law returned non-finite inputs (the record in their work rows): their
+    status becomes LAW_OUTPUT and their end time that of the evaluation, and ``out.details`` says
+    what the law returned where."""
+    if problem.law is None:
+        return
+    for k in np.flatnonzero(work[:, W_FAILED] != 0.0):
+        row = work[k]
+        out.stats[k, ST_STATUS] = LAW_OUTPUT
+        out.stats[k, ST_T_END] = row[W_T]
+        out.details[int(k)] = (f"the control law `{problem.law.name}` returned U = {row[W_AT_U:W_AT_U + 3].tolist()} "
+                               f"at t = {row[W_T]:.6g} s (q = {row[W_AT_Q:W_AT_Q + 3].tolist()}, "
+                               f"dq = {row[W_AT_DQ:W_AT_DQ + 3].tolist()})")
 
 
-def _bound_crossing(dense, t_old, t_new, k, width, blowup):
-    """The time in ``[t_old, t_new]`` at which run ``k`` of a step's dense output reaches ``blowup``."""
-    from scipy.optimize import brentq
+def _raise_failure(problem: _Problem, out: _Outcome) -> np.ndarray:
+    """The failed runs; the first raises a SimulationError, unless a batch records failures."""
+    status = out.stats[:, ST_STATUS].astype(int)
+    failed = np.flatnonzero(status != OK)
+    if not failed.size or (problem.batch and problem.on_failure == "record"):
+        return failed
+    k = failed[0]
+    where = ""
+    if problem.batch:
+        where = (f"run {k} of {status.size} (q_initial={problem.q_initial[k].tolist()}, "
+                 f"dq_initial={problem.dq_initial[k].tolist()}; {failed.size} runs failed): ")
+    what = out.details.get(int(k), f"{_STATUS_TEXT[status[k]]} at t = {out.stats[k, ST_T_END]:.6g} s")
+    if status[k] == MAX_STEPS and problem.default_steps:
+        what += (f" ({problem.max_steps:,} steps, the default of {out.backend}"
+                 + (";" if problem.compiled else "; a Python law's steps are slow: compile it with numba.njit, or")
+                 + " give max_steps to go on; a law that spins the robot up needs ever more steps)")
+    raise SimulationError(f"simulation failed: {where}{what}.")
 
-    def excess(t):
-        return np.max(np.abs(dense(t)[k * width:k * width + 6])) - blowup
 
-    return float(brentq(excess, t_old, t_new, xtol=1e-12)) if excess(t_old) < 0 else float(t_old)
+def _finals(problem: _Problem, out: _Outcome) -> dict:
+    """The final values and indices of every run, and its settling times (``t_settle``: 0 when never
+    above the tolerance, inf when above it at the end)."""
+    t_final, y = problem.t_final, out.y
+    q0_T, dq0_T, _ = problem.reference.evaluate(t_final)
+    settle = [np.where(c < 0, 0.0, np.where(c >= t_final * (1 - 1e-15), np.inf, c))
+              for c in (out.stats[:, ST_T_SETTLE], out.stats[:, ST_T_SETTLE_MODULO])]
+    return dict(q_final=y[:, Y_Q:Y_Q + 3], dq_final=y[:, Y_DQ:Y_DQ + 3],
+                e_final=y[:, Y_Q:Y_Q + 3] - q0_T, de_final=y[:, Y_DQ:Y_DQ + 3] - dq0_T,
+                isi=y[:, Y_ISI], rmse_e=np.sqrt(y[:, Y_E2] / t_final), rmse_de=np.sqrt(y[:, Y_DE2] / t_final),
+                isi_feedforward=y[:, Y_FEEDFORWARD], isi_stabilizing=y[:, Y_STABILIZING],
+                t_settle=settle[0], t_settle_modulo=settle[1] if problem.settle_period is not None else None)
+
+
+def _batch_result(problem: _Problem, out: _Outcome, failed) -> BatchResult:
+    finals = _finals(problem, out)
+    for key in ("q_final", "dq_final", "e_final", "de_final", "isi", "rmse_e", "rmse_de", "isi_feedforward",
+                "isi_stabilizing"):
+        finals[key][failed] = np.nan
+    stats, given = out.stats, problem.given
+    return BatchResult(q_initial=problem.q_initial, dq_initial=problem.dq_initial, **finals,
+                       settle_tol=problem.settle_tol, settle_period=problem.settle_period,
+                       status=stats[:, ST_STATUS].astype(int), t_end=stats[:, ST_T_END],
+                       nfev=stats[:, ST_NFEV].astype(int), nsteps=stats[:, ST_NSTEPS].astype(int),
+                       nrejected=stats[:, ST_NREJECTED].astype(int), t=problem.t_eval,
+                       y=out.y_eval if problem.t_eval.size else None, t_final=problem.t_final,
+                       params=given["params"], controller_params=(given["controller_params"]
+                                                                  if given["controller_params"] is not None
+                                                                  else given["params"]),
+                       input_limit=problem.limits, controller=given["controller"], reference=problem.reference,
+                       backend=out.backend, rtol=problem.rtol, atol=problem.atol)
+
+
+def _single_result(problem: _Problem, out: _Outcome) -> SimulationResult:
+    finals = {k: (v[0] if v.ndim == 2 else float(v[0])) for k, v in _finals(problem, out).items() if v is not None}
+    t_eval, reference = problem.t_eval, problem.reference
+    yk = out.y_eval[0]
+    q, dq = yk[:, Y_Q:Y_Q + 3], yk[:, Y_DQ:Y_DQ + 3]
+    q_ref, dq_ref, ddq_ref = reference.evaluate(t_eval)
+    controller, model = problem.controllers[0], problem.models[0]
+    if problem.law is not None:
+        def controls():
+            return controller.parts(t_eval, q, dq, model, reference)
+    else:
+        def controls():
+            return controller._parts_on(q, dq, model, q_ref, dq_ref, ddq_ref)
+    stats = out.stats[0]
+    solver = SolverStats(backend=out.backend, rtol=problem.rtol, atol=problem.atol, nfev=int(stats[ST_NFEV]),
+                         nsteps=int(stats[ST_NSTEPS]), nrejected=int(stats[ST_NREJECTED]),
+                         message="The solver successfully reached the end of the integration interval.")
+    finals.setdefault("t_settle_modulo", None)
+    return SimulationResult(t=t_eval, q=q, dq=dq, e=q - q_ref, de=dq - dq_ref, _controls=controls,
+                            running=yk[:, Y_ISI:], **finals, settle_tol=problem.settle_tol,
+                            settle_period=problem.settle_period, t_final=problem.t_final,
+                            params=problem.params[0], controller_params=model,
+                            input_limit=float(problem.limits[0]), controller=controller, reference=reference,
+                            stats=solver)
 
 
 def simulate(controller, q_initial, dq_initial, t_final: float, *, params: RobotParameters | Sequence | None = None,
@@ -889,159 +943,7 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     >>> bool(abs(res.e_final).max() < 1e-3)
     True
     """
-    t_final = positive_float(t_final, "t_final")
-    rtol, atol = _check_tolerances(rtol, atol)
-    max_step = np.inf if max_step == np.inf else positive_float(max_step, "max_step")
-    settle_tol = positive_float(settle_tol, "settle_tol")
-    settle_period = None if settle_period is None else positive_float(settle_period, "settle_period")
-    blowup = positive_float(blowup, "blowup")
-    max_steps = None if max_steps is None else integer(max_steps, "max_steps", 1)
-    if not isinstance(on_failure, str) or on_failure not in ("raise", "record"):
-        raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
-    q_initial = states(q_initial, "q_initial")
-    dq_initial = states(dq_initial, "dq_initial")
-    batch = q_initial.ndim == 2 or dq_initial.ndim == 2
-    if batch:
-        try:
-            q_initial, dq_initial = (np.array(a) for a in np.broadcast_arrays(np.atleast_2d(q_initial), np.atleast_2d(dq_initial)))
-        except ValueError:
-            raise ValueError(f"`q_initial` and `dq_initial` have incompatible batch shapes {q_initial.shape} and {dq_initial.shape}.") from None
-    else:
-        q_initial, dq_initial = q_initial[None, :], dq_initial[None, :]
-    n = q_initial.shape[0]
-
-    if params is None:
-        params = RobotParameters.paper()
-    param_list, many_params = _as_list(params, n, "params", (RobotParameters,))
-    if not batch and many_params:
-        raise ValueError("a sequence of `params` needs q_initial of shape (N, 3).")
-    controllers, many_ctrl = _check_controllers(controller, n)
-    if not batch and many_ctrl:
-        raise ValueError("a sequence of controllers needs q_initial of shape (N, 3).")
-    if reference is None:
-        reference = HarmonicReference.paper()
-    if not isinstance(reference, (HarmonicReference, SampledReference, CallableReference)):
-        raise TypeError("`reference` must be a HarmonicReference, a SampledReference or a CallableReference, "
-                        f"got {reference!r}.")
-    if isinstance(reference, SampledReference) and not (reference.span[0] <= 0.0 and t_final <= reference.span[1]):
-        raise ValueError(f"`t_final` {t_final!r} lies beyond the sampled reference's span {reference.span}; "
-                         "sample it over [0, t_final] (SampledReference.from_function(..., t_final)).")
-    memory_share = _memory_share(memory_share)
-    t_eval = _check_t_eval(t_eval, n_points, t_final, 0 if batch else 2001, n,
-                           _GRID_BYTES if batch else _GRID_BYTES_ONE, memory_share)
-
-    if controller_params is None:
-        model_list = param_list
-    else:
-        model_list, many_model = _as_list(controller_params, n, "controller_params", (RobotParameters,))
-        if not batch and many_model:
-            raise ValueError("a sequence of `controller_params` needs q_initial of shape (N, 3).")
-    limits = _check_limits(input_limit, n, batch)
-    par = np.concatenate([np.array([p.kernel_vector() for p in param_list]),
-                          np.array([p.kernel_vector() for p in model_list]), limits[:, None]], axis=1)
-    law = controllers[0] if isinstance(controllers[0], ControlLaw) else None
-    if law is not None:
-        if controller_params is not None:
-            raise TypeError("`controller_params` sets the model of a built-in controller; a law of your own "
-                            "carries its own model (leave `controller_params` out).")
-        # its signature, its output and (compiled) what plain Python catches, before any work
-        law.precheck(0.0, q_initial[0], dq_initial[0], reference)
-        try:
-            law.inputs(0.0, q_initial[0], dq_initial[0], reference)
-        except LawFailure as failure:
-            if not failure.output or not batch or on_failure == "raise":
-                raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
-        if law.compiled:
-            from ._compiled_law import LAW_SLOTS
-            gains = np.zeros((n, LAW_SLOTS))  # scratch space of the compiled law's right-hand side
-        else:
-            gains = np.zeros((n, 9))  # unused by a Python law's right-hand side
-        kind = _kernels.LAW
-    else:
-        gains = np.array([c.gains_vector() for c in controllers])
-        kind = controllers[0].kind
-    y0 = np.zeros((n, _kernels.N_AUG))
-    y0[:, :3] = q_initial
-    y0[:, 3:6] = dq_initial
-    ref_vec = (np.array(reference.kernel_vector()) if isinstance(reference, (HarmonicReference, SampledReference))
-               else None)
-    scipy_path = ref_vec is None or (law is not None and not law.compiled)
-    default_steps = DEFAULT_MAX_STEPS_SCIPY if scipy_path else DEFAULT_MAX_STEPS
-    if t_final / max_step > (default_steps if max_steps is None else max_steps):
-        raise ValueError(f"`max_step` = {max_step:g} s needs at least {t_final / max_step:.3g} steps to reach "
-                         f"`t_final` = {t_final:g} s, more than the step limit `max_steps` = "
-                         f"{default_steps if max_steps is None else max_steps:,}; raise one of them.")
-    try:
-        y_final, y_eval, stats, backend, details = _integrate(
-            y0, t_final, t_eval, par, ref_vec, reference, kind, gains, rtol, atol, max_step, settle_tol,
-            settle_period or 0.0, default_steps if max_steps is None else max_steps, blowup,
-            bool(progress) and batch, law)
-    except LawFailure as failure:  # the law raised: its own exception is the cause
-        raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
-    except Exception as exc:
-        if law is None or not law.compiled:
-            raise
-        # raised inside the compiled integrator, which cannot say when: the law's exception is the cause
-        raise SimulationError(f"simulation failed: the control law `{law.name}` raised {type(exc).__name__}: "
-                              f"{exc} during the run (inside the compiled integrator, which does not "
-                              "report the time).") from exc
-    status = stats[:, 0].astype(int)
-    failed = np.flatnonzero(status != _OK)
-    if failed.size and (not batch or on_failure == "raise"):
-        k = failed[0]
-        where = "" if not batch else f"run {k} of {n} (q_initial={q_initial[k].tolist()}, dq_initial={dq_initial[k].tolist()}; {failed.size} runs failed): "
-        what = details.get(int(k), f"{_STATUS_TEXT[status[k]]} at t = {stats[k, 1]:.6g} s")
-        if status[k] == _MAX_STEPS and max_steps is None:
-            what += (f" ({default_steps:,} steps, the default of {backend}"
-                     + ("; a Python law's steps are slow: compile it with numba.njit, or" if scipy_path else ";")
-                     + " give max_steps to go on; a law that spins the robot up needs ever more steps)")
-        raise SimulationError(f"simulation failed: {where}{what}.")
-
-    q0_T, dq0_T, _ = reference.evaluate(t_final)
-    # -1: never above the tolerance (settled from t = 0); t_final: above it at the end
-    t_settle, t_settle_modulo = (np.where(c < 0, 0.0, np.where(c >= t_final * (1 - 1e-15), np.inf, c))
-                                 for c in (stats[:, 5], stats[:, 6]))
-    if settle_period is None:
-        t_settle_modulo = None
-    finals = dict(q_final=y_final[:, :3], dq_final=y_final[:, 3:6],
-                  e_final=y_final[:, :3] - q0_T, de_final=y_final[:, 3:6] - dq0_T,
-                  isi=y_final[:, _I_ISI], rmse_e=np.sqrt(y_final[:, _I_E] / t_final),
-                  rmse_de=np.sqrt(y_final[:, _I_DE] / t_final), isi_feedforward=y_final[:, _I_FF],
-                  isi_stabilizing=y_final[:, _I_STAB])
-
-    if batch:
-        if failed.size:
-            for key, value in finals.items():
-                value[failed] = np.nan
-        return BatchResult(q_initial=q_initial, dq_initial=dq_initial, **finals, t_settle=t_settle, settle_tol=settle_tol,
-                           t_settle_modulo=t_settle_modulo, settle_period=settle_period,
-                           status=status, t_end=stats[:, 1], nfev=stats[:, 2].astype(int),
-                           nsteps=stats[:, 3].astype(int), nrejected=stats[:, 4].astype(int),
-                           t=t_eval, y=y_eval if t_eval.size else None, t_final=t_final,
-                           params=params, controller_params=controller_params if controller_params is not None else params,
-                           input_limit=limits, controller=controller, reference=reference,
-                           backend=backend, rtol=rtol, atol=atol)
-
-    yk = y_eval[0]
-    q, dq = yk[:, :3], yk[:, 3:6]
-    q_ref, dq_ref, ddq_ref = reference.evaluate(t_eval)
-    controller, model = controllers[0], model_list[0]
-    if law is not None:
-        def controls():
-            return controller.parts(t_eval, q, dq, model, reference)
-    else:
-        def controls():
-            return controller._parts_on(q, dq, model, q_ref, dq_ref, ddq_ref)
-    solver = SolverStats(backend=backend, rtol=rtol, atol=atol, nfev=int(stats[0, 2]),
-                         nsteps=int(stats[0, 3]), nrejected=int(stats[0, 4]),
-                         message="The solver successfully reached the end of the integration interval.")
-    return SimulationResult(t=t_eval, q=q, dq=dq, e=q - q_ref, de=dq - dq_ref, _controls=controls,
-                            running=yk[:, 6:], **{k: (v[0] if v.ndim == 2 else float(v[0])) for k, v in finals.items()},
-                            t_settle=float(t_settle[0]), settle_tol=settle_tol,
-                            t_settle_modulo=None if t_settle_modulo is None else float(t_settle_modulo[0]),
-                            settle_period=settle_period, t_final=t_final,
-                            params=param_list[0], controller_params=model_list[0],
-                            input_limit=float(limits[0]), controller=controllers[0], reference=reference,
-                            stats=solver)
-
-
+    problem = _problem(**locals())  # simulate's arguments, checked in the order of its signature
+    outcome = _run(problem)
+    failed = _raise_failure(problem, outcome)
+    return _batch_result(problem, outcome, failed) if problem.batch else _single_result(problem, outcome)

@@ -9,11 +9,13 @@ closed loop assembled from the matrices of (2.6) (``model.mass_matrix`` and frie
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pytest
 
 import omnitrack
 from omnitrack import _compiled, _kernels, model
+from omnitrack._layout import N_AUG
 from section4 import CONTROLLERS
 
 P = omnitrack.RobotParameters.paper()
@@ -77,6 +79,12 @@ def test_compiled_reference_equals_the_numpy_one(name):
         np.testing.assert_allclose(out[:, j], values, rtol=1e-15, atol=1e-13)
 
 
+@numba.njit(error_model="numpy")
+def compiled_rhs(t, y, loop, ref, kind, gains, out):
+    """The compiled integrator's right-hand side of a built-in controller, at one state."""
+    _compiled.builtin_rhs(t, y, loop, ref, kind, gains, np.zeros(0), 0, out)
+
+
 def closed_loop_by_matrices(t, q, dq, reference, plant, controller_params, controller):
     """q'' of (2.6) under a built-in controller: ``A q'' = P U - B q'`` with U = P^-1 (U0 + U1 + U2)
     from the controller's ``parts`` (numpy), solved by numpy.linalg.solve."""
@@ -97,14 +105,14 @@ def test_compiled_right_hand_side_is_the_closed_loop_of_the_matrices(key, mismat
     loop = np.concatenate([P.kernel_vector(), model_params.kernel_vector(), [np.inf]])
     ref = np.array(reference.kernel_vector())
     rng = np.random.default_rng(14)
-    out = np.empty(_kernels.N_AUG)
+    out = np.empty(N_AUG)
     for _ in range(40):
         t = rng.uniform(0.0, 200.0)
         q0, dq0, _ = reference.evaluate(t)
-        y = np.zeros(_kernels.N_AUG)
+        y = np.zeros(N_AUG)
         y[:3] = q0 + rng.normal(0.0, 5.0, 3)
         y[3:6] = dq0 + rng.normal(0.0, 5.0, 3)
-        _compiled._rhs(t, y, loop, ref, controller.kind, controller.gains_vector(), out, 0)
+        compiled_rhs(t, y, loop, ref, controller.kind, controller.gains_vector(), out)
         ddq, U = closed_loop_by_matrices(t, y[:3], y[3:6], reference, P, model_params, controller)
         np.testing.assert_allclose(out[:3], y[3:6], rtol=0, atol=0)
         np.testing.assert_allclose(out[3:6], ddq, rtol=1e-11, atol=1e-11 * np.max(np.abs(ddq)))

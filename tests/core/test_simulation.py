@@ -1,6 +1,8 @@
 """The closed-loop simulator: accuracy of the indices, backends, batch mode, Lyapunov functions,
 convergence of the tracking error, failures and input checking."""
 import math
+import os
+import pathlib
 
 import numpy as np
 import pytest
@@ -485,32 +487,43 @@ def test_batch_records_what_it_ran_with():
     assert batch.t_final == 1.0 and batch.t_settle.shape == (2,)
 
 
-def test_compiled_cache_follows_the_kernels_source(monkeypatch):
-    """The compiled integrator's cache remembers the hash of _kernels.py, _stages.py and
-    _tableau.py; a stale hash (as after an edit of one) flushes the cache of every compiled
-    function of the module and is replaced by the current hash; a current hash flushes nothing.
-    (The settling functions were once left out, and kept the reference of an older kernel.)"""
-    import hashlib
-    import pathlib
+def test_compiled_cache_follows_every_compiled_source(tmp_path):
+    """numba's cache checks only the file that defines a function; the package keeps its compiled code
+    in a folder named by a hash of every compiled source, so an edit of any of them (here
+    ``_kernels.py``, which the integrators only call into) compiles afresh, and removes the folder of
+    the older sources. Run on a copy of the package, in fresh processes."""
+    import shutil
+    import subprocess
+    import sys
 
-    import numba
+    import omnitrack
 
-    from omnitrack import _compiled, _kernels, _stages, _tableau
+    package = tmp_path / "omnitrack"
+    shutil.copytree(pathlib.Path(omnitrack.__file__).parent, package,
+                    ignore=shutil.ignore_patterns("__pycache__", "book"))
+    (package / "__pycache__" / "omnitrack-0123456789abcdef").mkdir(parents=True)  # an older version's
+    probe = ("import pathlib, numpy as np\n"
+             "from omnitrack import _compiled\n"
+             "@_compiled.jit\n"
+             "def twice(x):\n    return 2.0 * x\n"
+             "assert twice(np.float64(1.5)) == 3.0\n"
+             "print(_compiled._FOLDER, len(list(pathlib.Path(_compiled._FOLDER).rglob('*.nbi'))))\n")
+    (tmp_path / "probe.py").write_text(probe)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
 
-    names = ("_rhs", "_error_norm2", "_dense_value", "_settling_crossing", "integrate_one",
-             "integrate_batch", "_held_rhs", "integrate_sampled")
-    assert {n for n, f in vars(_compiled).items() if isinstance(f, numba.core.dispatcher.Dispatcher)} == set(names)
-    functions = tuple(getattr(_compiled, n) for n in names)
-    flushed = []
-    for f in functions:
-        monkeypatch.setattr(f._cache, "flush", lambda f=f: flushed.append(f))
-    stamp = pathlib.Path(_compiled.integrate_one._cache.cache_path) / "omnitrack-kernels.sha256"
-    digest = hashlib.sha256(b"".join(pathlib.Path(m.__file__).read_bytes() for m in (_kernels, _stages, _tableau))).hexdigest()
-    stamp.write_text("stale")
-    _compiled._drop_cache_of_older_kernels()
-    assert stamp.read_text() == digest and len(flushed) == len(functions)
-    _compiled._drop_cache_of_older_kernels()
-    assert len(flushed) == len(functions)
+    def folder():
+        out = subprocess.run([sys.executable, "probe.py"], cwd=tmp_path, env=env, capture_output=True,
+                             text=True, check=True).stdout.split()
+        return pathlib.Path(out[0]), int(out[1])
+
+    first, cached = folder()
+    assert first.parent == package / "__pycache__" and cached == 1
+    assert not (package / "__pycache__" / "omnitrack-0123456789abcdef").exists()
+    assert folder() == (first, 1)  # unchanged sources: the same folder, its cache kept
+    kernels = package / "_kernels.py"
+    kernels.write_text(kernels.read_text() + "\n# an edit\n")
+    second, cached = folder()
+    assert second != first and second.parent == first.parent and cached == 1 and not first.exists()
 
 
 def test_a_subclass_that_changes_the_law_is_refused_not_replaced():

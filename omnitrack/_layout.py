@@ -1,0 +1,120 @@
+"""Where each value sits in the flat float vectors that the kernels and the compiled integrators read.
+
+numba compiles module-level integers as constants, so ``loop[LOOP_MODEL + P_M0D]`` costs what
+``loop[10]`` did. Every slot index used by ``_kernels.py``, ``_compiled.py``, ``_compiled_law.py``
+and the Python code that fills and reads these vectors comes from here
+(``tests/core/test_layout.py`` checks that the two sides agree).
+"""
+from __future__ import annotations
+
+# Robot parameters, ``RobotParameters.kernel_vector()``: one slot per name of PARAMETER_FIELDS.
+PARAMETER_FIELDS = ("m", "m2", "Is", "m0d", "alpha", "h", "a")
+P_M, P_M2, P_IS, P_M0D, P_ALPHA, P_H, P_A = range(7)
+N_PARAMETERS = 7
+
+# Closed loop ``loop``: the plant's parameters, those the controller's feedforward believes, and the
+# bound on each wheel input |U_j| (inf: none).
+LOOP_PLANT = 0
+LOOP_MODEL = LOOP_PLANT + N_PARAMETERS
+LOOP_BOUND = LOOP_MODEL + N_PARAMETERS
+N_LOOP = LOOP_BOUND + 1
+
+# Gains of a built-in controller, ``gains_vector()``: gamma (or Kp), mu (or Kd), and the reading of
+# (4.10)'s garbled third component (a CYL_* value of ``_kernels``).
+G_GAMMA = 0
+G_MU = 3
+G_VARIANT = 6
+N_GAINS = 7
+
+# Augmented state ``y``: q, q' and the running integrals of ||U||^2 (ISI), ||e||^2, ||e'||^2,
+# ||P^-1 U0||^2 (feedforward) and ||P^-1 (U1 + U2)||^2 (stabilizing).
+Y_Q = 0
+Y_DQ = 3
+Y_ISI = 6
+Y_E2 = 7
+Y_DE2 = 8
+Y_FEEDFORWARD = 9
+Y_STABILIZING = 10
+N_AUG = 11
+
+# Reference vector ``ref``: its kind first.
+R_KIND = 0
+HARMONIC = 0
+SAMPLED = 1
+# A harmonic reference: the number of frequency groups, offsets (3), rates (3), then the groups. A
+# group is its frequency, its number of harmonics and the harmonics; a harmonic is its axis, its
+# amplitude and the cosine and sine of its phase.
+RH_GROUPS = 1
+RH_OFFSET = 2
+RH_RATE = 5
+RH_FIRST_GROUP = 8
+GROUP_FREQUENCY = 0
+GROUP_COUNT = 1
+GROUP_HEAD = 2
+H_AXIS = 0
+H_AMPLITUDE = 1
+H_COS_PHASE = 2
+H_SIN_PHASE = 3
+HARMONIC_SIZE = 4
+# A sampled reference: the number of intervals, the first time, the step, then per interval and axis
+# the six coefficients of a quintic in the time since the interval's start.
+RS_INTERVALS = 1
+RS_T0 = 2
+RS_STEP = 3
+RS_COEFFICIENTS = 4
+QUINTIC_SIZE = 6
+INTERVAL_SIZE = 3 * QUINTIC_SIZE
+
+# Settings of an adaptive run, one vector for every run of a call.
+S_T0 = 0
+S_T_FINAL = 1
+S_RTOL = 2
+S_ATOL = 3
+S_MAX_STEP = 4
+S_SETTLE_TOL = 5
+S_SETTLE_PERIOD = 6  # 0: no settling modulo a period
+S_MAX_STEPS = 7
+S_BLOWUP = 8
+N_SETTINGS = 9
+
+# Statistics of an adaptive run, filled by the integrator.
+ST_STATUS = 0
+ST_T_END = 1
+ST_NFEV = 2
+ST_NSTEPS = 3
+ST_NREJECTED = 4
+ST_T_SETTLE = 5  # -1: never above the tolerance
+ST_T_SETTLE_MODULO = 6
+N_STATS = 7
+
+# Status of a run (ST_STATUS), shared by every integrator and the result objects.
+OK = 0
+STEP_TOO_SMALL = 1
+NONFINITE = 2
+BLOWUP = 3
+MAX_STEPS = 4
+LAW_OUTPUT = 5  # a user's law returned something other than three finite numbers
+
+# Work row of a run under a compiled user law: the reference handed to the law (q0, q0', q0''),
+# copies of q and q' (a write into them cannot reach the integrator's state), the law's output, and
+# the record of its first non-finite output (a flag, the time, the state and what it returned).
+W_REF = 0
+W_Q = 9
+W_DQ = 12
+W_U = 15
+W_FAILED = 18
+W_T = 19
+W_AT_Q = 20
+W_AT_DQ = 23
+W_AT_U = 26
+N_WORK = 29
+
+# A sampled-data run (``_compiled.integrate_sampled``): how the controller sees the velocity, and
+# the run's statistics.
+VELOCITY_EXACT = 0
+VELOCITY_DIFFERENCE = 1
+VELOCITY_FILTERED = 2
+SD_STATUS = 0
+SD_T_END = 1
+SD_SAMPLES = 2
+N_SAMPLED_STATS = 3
