@@ -12,7 +12,7 @@ The figures are :class:`matplotlib.figure.Figure` objects saved with ``savefig``
 state and no backend switch, so calling :func:`run` from a notebook leaves its inline backend
 alone.
 
-Every file is written atomically (``omnitrack._files.AtomicFile``): into a hidden temporary
+Every file is written atomically (:class:`omnitrack.cli.files.AtomicFile`): into a hidden temporary
 file beside it, renamed onto the name only once complete, so an interrupted or failed run leaves
 each file either new and whole or as it was before. Before any simulation, :func:`run` refuses a
 directory or file name that is not a regular file (``/dev/null``, a FIFO, ...) and creates the
@@ -25,7 +25,7 @@ import stat
 import sys
 import time
 
-from .. import _files
+from ..cli import files as _files
 
 __all__ = ["run", "FIGURE_NUMBERS", "figure_filenames", "TABLE_FILES", "ANIMATION_FRAMES",
            "animation_filename", "file_names"]
@@ -135,7 +135,7 @@ def run(out_dir: str, progress: bool = True, *, tables: bool = True, animations:
     ------
     OSError
         When ``out_dir`` is not a directory or cannot be created, a file name in it is taken by
-        something that is not a regular file (``omnitrack._files.TargetError``), or a file
+        something that is not a regular file (:class:`omnitrack.cli.files.TargetError`), or a file
         cannot be written; all but the last before any simulation. A file that cannot be written
         is left as it was.
     omnitrack.simulation.SimulationError

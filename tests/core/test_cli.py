@@ -610,8 +610,8 @@ def test_a_reader_that_stops_early_gets_no_traceback(tmp_path):
     """`python -m omnitrack simulate ... | head -c 1`: the CLI's output outgrows the pipe after the
     reader has gone; it exits with status 1 and writes no traceback."""
     script = tmp_path / "big.py"
-    script.write_text("import sys, omnitrack.cli as cli\n"
-                      "cli._readable_summary = lambda summary, inputs: 'x' * 10_000_000\n"
+    script.write_text("import sys, omnitrack.cli as cli, omnitrack.cli._simulate as simulate_command\n"
+                      "simulate_command._readable_summary = lambda summary, inputs: 'x' * 10_000_000\n"
                       "sys.exit(cli.main(sys.argv[1:]))\n")
     args = [sys.executable, str(script)] + argv(BASE, t_final="0.5")
     pipeline = subprocess.run(" ".join(f"'{a}'" for a in args) + " | head -c 1 >/dev/null; exit ${PIPESTATUS[0]}",

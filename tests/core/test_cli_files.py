@@ -2,7 +2,7 @@
 
 Each test makes one fault happen for real (a file size limit, a device, a read-only directory,
 an exception, SIGKILL, SIGTERM, Ctrl-C) and compares the file that was there before byte for
-byte. Before the outputs were written atomically (``omnitrack._files``) every one of them failed:
+byte. Before the outputs were written atomically (``omnitrack.cli.files``) every one of them failed:
 ``open(path, "w")`` truncated the previous file at once and filled it in place, so a fault
 mid-write left it empty or half-written, ``/dev/full`` was written to (and failed) only after the
 runs, SIGTERM killed the process without a word and Ctrl-C printed only "interrupted". The
@@ -30,8 +30,8 @@ import numpy as np
 import pytest
 
 import omnitrack
-import omnitrack.cli as cli
 import omnitrack.simulation
+from omnitrack.cli import _batch
 from omnitrack.cli import main
 
 # Twelve starts of the bounded controller (4.5), integrated for 0.5 s: a batch of about a second in a
@@ -52,6 +52,7 @@ import os, sys, time
 
 import omnitrack.cli as cli
 import omnitrack.simulation as simulation
+from omnitrack.cli import _batch, _simulate
 
 fault = os.environ["OMNITRACK_FAULT"]
 
@@ -82,13 +83,13 @@ elif fault == "hold-write":
                 say("WRITING")
                 time.sleep(60)
             yield row
-    batch_rows, series_rows = cli._batch_rows, cli._series_rows
-    cli._batch_rows = lambda *args: held(batch_rows(*args))
+    batch_rows, series_rows = _batch._batch_rows, _simulate._series_rows
+    _batch._batch_rows = lambda *args: held(batch_rows(*args))
 
     def _series_rows(result):
         header, rows = series_rows(result)
         return header, held(rows)
-    cli._series_rows = _series_rows
+    _simulate._series_rows = _series_rows
 elif fault == "reproduce":
     from omnitrack.book import export, figure_runs
     from omnitrack.book.plotting import animation, results
@@ -202,10 +203,10 @@ def expected_batch_bytes(states=STATES, t_final=0.5) -> bytes:
                                 on_failure="record")
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(cli._BATCH_COLUMNS)
+    writer.writerow(_batch._BATCH_COLUMNS)
     for k in range(len(states)):
         row = [repr(float(v)) for v in states[k]]
-        row += [repr(float(getattr(result, name)[k])) for name in cli._INDEX_COLUMNS]
+        row += [repr(float(getattr(result, name)[k])) for name in _batch._INDEX_COLUMNS]
         row.append(repr(float(result.t_settle[k])) if np.isfinite(result.t_settle[k]) else "")
         row += [str(int(result.status[k])), result.messages[k]]
         writer.writerow(row)
@@ -386,14 +387,14 @@ def test_an_exception_mid_write_leaves_the_previous_file(capsys, files, tmp_path
     previous file is intact. A bug (RuntimeError) goes on as itself; an OSError is one line with
     status 1 that says the previous file is unchanged. Before, three rows (or nothing, still
     buffered) replaced the previous file."""
-    real = cli._batch_rows
+    real = _batch._batch_rows
 
     def rows(*args):
         for k, row in enumerate(real(*args)):
             if k == 3:
                 raise error
             yield row
-    monkeypatch.setattr(cli, "_batch_rows", rows)
+    monkeypatch.setattr(_batch, "_batch_rows", rows)
     if isinstance(error, RuntimeError):
         with pytest.raises(RuntimeError, match="a bug in the writer"):
             main(batch(files))
@@ -509,7 +510,7 @@ def test_a_file_size_limit_mid_reproduce(tmp_path):
 def test_atomic_file_discards_on_keyboard_interrupt_and_system_exit(tmp_path):
     """KeyboardInterrupt and SystemExit in the ``with`` block remove the temporary file and go on;
     the previous file is intact. (Before: no such module.)"""
-    from omnitrack import _files
+    from omnitrack.cli import files as _files
 
     path = tmp_path / "f.txt"
     path.write_bytes(PREVIOUS)
@@ -524,7 +525,7 @@ def test_atomic_file_discards_on_keyboard_interrupt_and_system_exit(tmp_path):
 def test_atomic_file_follows_a_link_to_a_file_and_refuses_a_directory(tmp_path):
     """A symbolic link to a file: the file is replaced, the link stays; a directory (or a link to
     one) is refused with TargetError before anything is created. (Before: no such module.)"""
-    from omnitrack import _files
+    from omnitrack.cli import files as _files
 
     real = tmp_path / "real.csv"
     real.write_bytes(PREVIOUS)
@@ -544,7 +545,7 @@ def test_atomic_file_follows_a_link_to_a_file_and_refuses_a_directory(tmp_path):
 def test_atomic_file_never_replaces_a_node_that_appears_meanwhile(tmp_path):
     """A target that becomes a FIFO between prepare and commit is refused at the commit too (a rename
     would replace the node); the temporary file is removed. (Before: no such module.)"""
-    from omnitrack import _files
+    from omnitrack.cli import files as _files
 
     path = tmp_path / "out.csv"
     writer = _files.AtomicFile(path, "w").prepare()

@@ -30,7 +30,7 @@ from typing import Mapping
 import numpy as np
 from matplotlib.figure import Figure
 
-from ... import _files
+from ...cli import files as _files
 from ..._validation import finite_float, integer, positive_float
 from ...parameters import RobotParameters
 from .inline import new_figure as _new_figure
@@ -555,11 +555,11 @@ def write_animation(animation, path, *, name: str = "motion", embed_limit: float
 
     Notes
     -----
-    The file is written atomically (``omnitrack._files.AtomicFile``): the frames are rendered
+    The file is written atomically (:class:`omnitrack.cli.files.AtomicFile`): the frames are rendered
     first, then written to a hidden temporary file beside ``path`` and renamed onto it, so an
     error or an interruption leaves an existing file as it was. A ``path`` that exists and is
     not a regular file (``/dev/null``, a directory) is refused with
-    ``omnitrack._files.TargetError`` before any frame is rendered.
+    :class:`omnitrack.cli.files.TargetError` before any frame is rendered.
 
     Examples
     --------

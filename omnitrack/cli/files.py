@@ -40,7 +40,7 @@ RuntimeError: failed mid-write
 >>> AtomicFile("/dev/null", "w", label="--out").prepare()
 Traceback (most recent call last):
 ...
-omnitrack._files.TargetError: cannot write --out '/dev/null': it is a character device, expected a regular file
+omnitrack.cli.files.TargetError: cannot write --out '/dev/null': it is a character device, expected a regular file
 """
 from __future__ import annotations
 
@@ -103,7 +103,7 @@ def check_target(path, label: str | None = None) -> str:
     >>> check_target("/dev/full", "--csv")
     Traceback (most recent call last):
     ...
-    omnitrack._files.TargetError: cannot write --csv '/dev/full': it is a character device, expected a regular file
+    omnitrack.cli.files.TargetError: cannot write --csv '/dev/full': it is a character device, expected a regular file
     """
     path = os.fspath(path)
     try:
