@@ -20,9 +20,9 @@ Cases
     single ``simulate`` calls on the first 20 initial conditions over that of the batch.
 
 (c) laws, Table 1's set-up: the built-in bounded controller against the same law written by a
-    user with :mod:`omnitrack.lawkit` and compiled with ``numba.njit`` (target: within 3x the
-    built-in's time, ISI equal to 1e-9), and against it as a plain Python function (scipy's
-    DOP853; no target, shown for scale).
+    user with :mod:`omnitrack.lawkit` and compiled with ``numba.njit`` (target: within 2x the
+    built-in's time, ISI equal to 1e-9; the table shows both), and against it as a plain Python
+    function (scipy's DOP853; no target, shown for scale).
 (d) references: the bounded controller on the paper's ellipse (4.2) against a figure-eight
     ``(20 sin t, 10 sin 2t)`` with the heading turning at 2 rad/s, as a HarmonicReference, as a
     SampledReference (every 10 ms) and as a CallableReference (scipy's DOP853), T = 120 s.
@@ -39,6 +39,14 @@ Cases
     process, ``python -m omnitrack simulate`` on Table 1's set-up against
     ``benchmarks/plain_solve_ivp.py``, the same run written with numpy and ``solve_ivp``
     (target: at least 2x faster, imports included).
+(h) a new compiled law's first ``simulate`` (T = 1 s, so that the integration, reported beside it,
+    is negligible), for the law of (c) and the README's tanh law, each built by a factory here:
+    in a fresh process (best of 3; one untimed process first keeps the package's cache warm),
+    after ``import numba, omnitrack`` and one built-in ``simulate`` (both reported separately), and
+    again with the law first called directly on the arguments the integrator hands it (float,
+    strided arrays), which times its own compilation apart from the rest of the first ``simulate``;
+    and in this process, the law defined anew (a second call of its factory, as a Jupyter cell
+    run again does), best of 3. Targets: at most 1 s each.
 
 Times are ``time.perf_counter`` wall clock, best of N repetitions (25 single runs, 7 batches),
 numba compilation (or loading its cache) excluded and reported separately. On a shared machine
@@ -75,7 +83,11 @@ SINGLE_TARGET_MS = 8.0                 # and at most 8 ms, output grid included
 BATCH_TARGET_MS = 0.6                  # ms per trajectory <= 0.6
 ATLAS_TARGET_S = 40.0                  # the atlas chapter's execution
 N_LOOP = 20
-LAW_TARGET = 3.0                       # compiled user law / built-in <= 3
+LAW_TARGET = 2.0                       # compiled user law / built-in <= 2
+LAW_ISI_TARGET = 1e-9                  # and its ISI relative to the built-in's
+FIRST_LAW_TARGET = 1.0                 # s, a new law's first simulate in a fresh process
+REDEFINED_LAW_TARGET = 1.0             # s, and of a law defined anew in the same process
+T_FIRST = 1.0                          # the horizon of a law's first simulate
 REFERENCE_TARGET = 3.0                 # sampled figure-eight / ellipse <= 3
 STARTUP_TARGET = 0.3                   # s beyond import numba and the integration
 PROCESS_TARGET = 2.0                   # plain script / CLI >= 2
@@ -153,6 +165,29 @@ def user_laws(params):
     return numba.njit(python_law), python_law
 
 
+def tanh_law(params):
+    """The README's compiled law: the bounded controller with tanh in place of arctan, with lawkit."""
+    import numba
+    from omnitrack import lawkit
+
+    par = params.kernel_vector()
+    gamma = np.asarray(GAMMA)
+
+    @numba.njit
+    def tanh_compiled(t, q, dq, ref):
+        q0, dq0, ddq0 = ref
+        f = lawkit.feedforward(q[2], q0, dq0, ddq0, par)
+        return lawkit.wheel_inputs(q[2], f[0] - gamma[0] * np.tanh(q[0] - q0[0]),
+                                   f[1] - gamma[1] * np.tanh(q[1] - q0[1]),
+                                   f[2] - gamma[2] * np.tanh(q[2] - q0[2]), par)
+
+    return tanh_compiled
+
+
+#: The compiled laws of case (h), each a factory ``params -> law`` that defines it anew when called.
+LAWS = {"bounded": lambda params: user_laws(params)[0], "tanh": tanh_law}
+
+
 def figure_eight(t):
     """``(20 sin t, 10 sin 2t, pi/4 + 2t)`` and its two derivatives (floats or arrays)."""
     return ((20.0 * np.sin(t), 10.0 * np.sin(2.0 * t), math.pi / 4 + 2.0 * t),
@@ -224,6 +259,60 @@ def whole_process(reps, python=sys.executable):
         cli.append(_wall([python, *CLI]))
         plain.append(_wall([python, str(HERE / "plain_solve_ivp.py")]))
     return min(cli), min(plain)
+
+
+# --------------------------------------------------------------------------- a new law's first call
+# argv: this folder, the law's name in LAWS, 1 to call the law directly before simulate (else 0).
+# Prints: import numba and omnitrack, the built-in's first simulate, the law's definition and direct
+# first call, its first simulate, its second (the integration), numba's compile time of the law
+# (its metadata's "timers", not a documented key: NaN without it) and the law's compiled signatures.
+LAW_FIRST_CALL = textwrap.dedent("""
+    import sys, time
+    sys.path.insert(0, sys.argv[1])
+    t0 = time.perf_counter()
+    import numba, omnitrack
+    t1 = time.perf_counter()
+    omnitrack.simulate(omnitrack.BoundedController((32.0, 32.0, 1.5)), (101.0, -98.0, -2.21), (25.0, -15.0, 20.0), 1.0)
+    t2 = time.perf_counter()
+    import numpy as np
+    from bench_simulation import DQ0, LAWS, Q0, T_FIRST
+    params = omnitrack.RobotParameters.paper()
+    t3 = time.perf_counter()
+    law = LAWS[sys.argv[2]](params)
+    if sys.argv[3] == "1":
+        a = np.zeros(6)[::2]  # as the integrator hands them over: strided (numba's layout "A")
+        law(0.0, a, a, (a, a, a))
+    t4 = time.perf_counter()
+    omnitrack.simulate(law, Q0, DQ0, T_FIRST, params=params)
+    t5 = time.perf_counter()
+    omnitrack.simulate(law, Q0, DQ0, T_FIRST, params=params)
+    t6 = time.perf_counter()
+    timers = law.get_metadata(law.signatures[0]).get("timers", {})
+    print(t1 - t0, t2 - t1, t4 - t3, t5 - t4, t6 - t5, timers.get("compiler_lock", float("nan")), len(law.signatures))
+""")
+
+
+def law_first_calls(reps):
+    """Per (law, direct call first): the numbers of ``LAW_FIRST_CALL`` in the fresh process, of
+    ``reps`` alternated ones, whose law cost least (definition, direct call and first simulate)."""
+    _python(LAW_FIRST_CALL, str(HERE), "bounded", "0")  # untimed: the package's cache is warm
+    runs = {}
+    for _ in range(reps):
+        for name in LAWS:
+            for direct in ("0", "1"):
+                runs.setdefault((name, direct), []).append(_python(LAW_FIRST_CALL, str(HERE), name, direct))
+    return {key: min(found, key=lambda r: r[2] + r[3]) for key, found in runs.items()}
+
+
+def law_redefinitions(params, reps):
+    """Per law: the best of ``reps`` first simulate calls (T_FIRST) of the law defined anew in this
+    process (its factory called again; one untimed definition first), its definition included."""
+    best = {}
+    for name, factory in LAWS.items():
+        omnitrack.simulate(factory(params), Q0, DQ0, T_FIRST, params=params)
+        best[name], _ = best_of(reps, lambda factory=factory: omnitrack.simulate(factory(params), Q0, DQ0, T_FIRST,
+                                                                                  params=params))
+    return best
 
 
 # --------------------------------------------------------------------------- the cases
@@ -375,6 +464,12 @@ def main(argv=None) -> int:
     t_cli, t_plain = whole_process(reps_proc, args.python)
     ratio_process = t_plain / t_cli
 
+    # (h) a new law's first simulate
+    print("(h) a new law's first simulate: fresh processes, redefinitions ...", flush=True)
+    reps_first = 1 if args.quick else 3
+    firsts = law_first_calls(reps_first)
+    redefined = law_redefinitions(params, reps_first)
+
     # report
     rows = [
         ("(a) single, Table 1, T=120 s", f"{t_omni * 1e3:9.2f} ms", f"{ratio_single:8.1f}x",
@@ -382,8 +477,8 @@ def main(argv=None) -> int:
          t_omni * 1e3 <= SINGLE_TARGET_MS and ratio_single >= SINGLE_TARGET),
         (f"(b) batch {n_batch}, T=50 s, tol 1e-8", f"{per_batch * 1e3:9.3f} ms/traj",
          f"{ratio_batch:8.1f}x", f"<= {BATCH_TARGET_MS:g} ms/traj", per_batch * 1e3 <= BATCH_TARGET_MS),
-        ("(c) compiled user law / built-in", f"{t_law * 1e3:9.2f} ms", f"{ratio_law:8.2f}x",
-         f"<= {LAW_TARGET:g}x", ratio_law <= LAW_TARGET),
+        ("(c) compiled user law / built-in", f"{t_law * 1e3:9.2f} ms", f"{ratio_law:8.2f}x, ISI {law_rel:.0e}",
+         f"<= {LAW_TARGET:g}x, ISI to {LAW_ISI_TARGET:g}", ratio_law <= LAW_TARGET and law_rel <= LAW_ISI_TARGET),
         ("(c) Python user law / built-in", f"{t_py * 1e3:9.0f} ms", f"{t_py / t_omni:8.0f}x", "(for scale)", None),
         ("(d) figure-eight, harmonic / ellipse", f"{t_harm * 1e3:9.2f} ms", f"{t_harm / t_omni:8.2f}x", "(for scale)", None),
         ("(d) figure-eight, sampled / ellipse", f"{t_samp * 1e3:9.2f} ms", f"{ratio_ref:8.2f}x",
@@ -395,6 +490,7 @@ def main(argv=None) -> int:
          first_excess - numba_first <= STARTUP_TARGET),
         ("(e) whole process: plain script / CLI", f"{t_cli:9.2f} s", f"{ratio_process:8.2f}x",
          f">= {PROCESS_TARGET:g}x", ratio_process >= PROCESS_TARGET),
+        *law_first_rows(firsts, redefined),
     ]
     print()
     header = ("case", "time", "ratio", "target", "result")
@@ -426,7 +522,41 @@ def main(argv=None) -> int:
           f"which its integration {first_run * 1e3:.1f} ms; numba's own first use of a cached function "
           f"{numba_first:.3f} s (its compiler target: registries, scipy.linalg, cffi); whole process: "
           f"CLI {t_cli:.2f} s, plain script {t_plain:.2f} s (best of {reps_proc}, {args.python})")
+    print_law_first_calls(firsts, redefined, reps_first)
     return 0
+
+
+def law_first_rows(firsts, redefined):
+    """The table's rows of case (h), from :func:`law_first_calls` and :func:`law_redefinitions`."""
+    rows = []
+    for name in LAWS:
+        first = firsts[name, "0"][2] + firsts[name, "0"][3]
+        direct = firsts[name, "1"]
+        compile_share = direct[2] / (direct[2] + direct[3])
+        rows += [(f"(h) {name} law, first simulate, fresh process", f"{first:9.3f} s", "",
+                  f"<= {FIRST_LAW_TARGET:g} s", first <= FIRST_LAW_TARGET),
+                 ("(h)   of which its compilation (called first)", f"{direct[2]:9.3f} s", f"{compile_share:8.0%}",
+                  "(for scale)", None),
+                 (f"(h) {name} law, first simulate, redefined", f"{redefined[name]:9.3f} s", "",
+                  f"<= {REDEFINED_LAW_TARGET:g} s", redefined[name] <= REDEFINED_LAW_TARGET)]
+    return rows
+
+
+def print_law_first_calls(firsts, redefined, reps):
+    """The details of case (h)."""
+    built_in = min(firsts.values(), key=lambda r: r[1])
+    print(f"(h) fresh processes (best of {reps}): import numba and omnitrack {built_in[0]:.3f} s, the built-in's "
+          f"first simulate (T = 1 s) {built_in[1]:.3f} s; then the law, T = {T_FIRST:g} s:")
+    for name in LAWS:
+        plain, direct = firsts[name, "0"], firsts[name, "1"]
+        print(f"    {name}: first simulate {plain[2] + plain[3]:.3f} s (its integration, the second call, "
+              f"{plain[4] * 1e3:.1f} ms; numba's own record of the law's compilation {plain[5]:.3f} s); "
+              f"called directly first: the call {direct[2]:.3f} s, then the first simulate {direct[3]:.3f} s "
+              f"(the rest: the adapter's compilation, the law integrator's cache load, the checks, the "
+              f"integration); redefined in this process {redefined[name]:.3f} s")
+        if direct[6] != 1:
+            print(f"    {name}: the law was compiled for {direct[6]:.0f} signatures, not 1: simulate compiled it "
+                  "again for other argument types, so its direct call did not time all of its compilation")
 
 
 def _numba_threads() -> int:
