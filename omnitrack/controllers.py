@@ -384,10 +384,11 @@ class ControlLaw:
       law and the time, chained from the law's exception.
 
     A plain Python function runs in scipy's DOP853; a function compiled with ``numba.njit`` runs
-    inside omnitrack's compiled integrator, at close to the built-in controllers' speed. The
-    integrator is compiled once for every law (``_compiled_law.py``, kept in numba's cache); a law
-    costs its own compilation, and a small adapter's, once per process (about 1 s in all for a
-    law written with :mod:`omnitrack.lawkit`, and less when it is redefined).
+    inside omnitrack's compiled integrator, in about twice the built-in controllers' time (it
+    computes its own feedforward, and the integrator the plant's for the split below). The
+    integrator is compiled once for every law (``_compiled_law.py``, kept in the package's cache);
+    a law costs its own compilation, and a small adapter's, once per process: about 0.5 s for a
+    law written with :mod:`omnitrack.lawkit`, whose functions a law calls compiled and cached.
     :func:`~omnitrack.simulation.simulate` wraps a bare function in this class itself; wrap it yourself to
     give it a ``name``.
 

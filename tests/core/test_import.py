@@ -22,8 +22,9 @@ def test_core_modules_import_no_book_layer_and_no_book_dependency():
 
     root = pathlib.Path(__file__).resolve().parents[2]
     forbidden = {"sympy", "pandas", "matplotlib", "ipywidgets"}
-    files = sorted((root / "omnitrack").glob("*.py")) + sorted((root / "tests" / "core").glob("*.py"))
-    assert len(files) > 15
+    files = (sorted((root / "omnitrack").glob("*.py")) + sorted((root / "omnitrack" / "cli").glob("*.py"))
+             + sorted((root / "tests" / "core").glob("*.py")))
+    assert len(files) > 25
     offending = []
     allowed = set()  # the nodes of the to_frame methods' lazy "import pandas"
     for path in files:
@@ -37,14 +38,17 @@ def test_core_modules_import_no_book_layer_and_no_book_dependency():
             if isinstance(node, ast.Import):
                 names = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom):
-                names = [("." * node.level) + (node.module or "")]
-                if node.level and not node.module:  # "from . import x"
-                    names = ["." + alias.name for alias in node.names]
+                names = [node.module or ""] if not node.module or not node.level else [node.module]
+                if node.level:  # relative: resolved against the file's package
+                    package = path.relative_to(root).parent.parts
+                    base = ".".join(package[:len(package) - node.level + 1])
+                    names = ([f"{base}.{node.module}"] if node.module
+                             else [f"{base}.{alias.name}" for alias in node.names])
             else:
                 continue
             for name in names:
-                top = name.lstrip(".").split(".")[0]
-                if top in forbidden or name.startswith(("omnitrack.book", ".book")) or name == "omnitrack.book":
+                top = name.split(".")[0]
+                if top in forbidden or name == "omnitrack.book" or name.startswith("omnitrack.book."):
                     offending.append(f"{path.relative_to(root)}: {name}")
     assert offending == []
 

@@ -17,6 +17,7 @@ import pandas as pd
 
 from omnitrack import (BoundedController, CylindricalController, HarmonicReference, PDPlusController,
                        SimulationError, UnboundedController, simulate, simulate_sampled)
+from omnitrack._search import bisect_brackets
 from omnitrack._validation import positive_float
 
 from ..paper import GAMMA_BOUNDED, GAMMA_PDPLUS, GAMMA_UNBOUNDED, MU_UNBOUNDED
@@ -125,14 +126,9 @@ def lowest_tracking_rate(name: str, threshold: float, *, noise: float = 0.0, low
         return math.inf
     if good(low):
         return float(low)
-    a, b = math.log(low), math.log(high)
-    while b - a > math.log1p(rel_tol):
-        mid = 0.5 * (a + b)
-        if good(math.exp(mid)):
-            b = mid
-        else:
-            a = mid
-    return float(max(1, round(math.exp(b) * t_final)) / t_final)
+    found = bisect_brackets(lambda rates, index: np.array([good(float(r)) for r in rates]), low, high,
+                            midpoint="geometric", rel_tol=rel_tol)
+    return float(max(1, round(found.hi[0] * t_final)) / t_final)
 
 
 def summary(frame: pd.DataFrame, names: Mapping[str, str] | None = None) -> pd.DataFrame:
