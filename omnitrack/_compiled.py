@@ -42,29 +42,30 @@ from ._tableau import C, C_EXTRA, N_STAGES
 _SOURCES = ("_kernels.py", "_stages.py", "_tableau.py", "_layout.py", "_compiled.py", "_compiled_law.py", "lawkit.py")
 
 
-def _cache_folder() -> str:
+def _code_folder() -> str:
     """The folder of the package's compiled code, named by a hash of :data:`_SOURCES`, so that an edit
-    of any of them compiles afresh. It lies in ``NUMBA_CACHE_DIR`` when that is set, else beside
-    the package (``__pycache__``) when that is writable, else in the user's cache folder; older
-    folders of the package beside it are removed."""
+    of any of them compiles afresh. It lies in ``NUMBA_CACHE_DIR`` when that is set, else in the
+    package's ``__pycache__`` when that is writable (where all but the two newest folders of older
+    sources are removed: a process still running older sources keeps its own), else in the user's
+    cache folder, which several installations may share (nothing is removed there)."""
     here = pathlib.Path(__file__).parent
-    digest = hashlib.sha256(b"".join((here / name).read_bytes() for name in _SOURCES)).hexdigest()[:16]
+    name = "omnitrack-" + hashlib.sha256(b"".join((here / f).read_bytes() for f in _SOURCES)).hexdigest()[:16]
     if numba.config.CACHE_DIR:
-        return str(pathlib.Path(numba.config.CACHE_DIR) / f"omnitrack-{digest}")
+        return str(pathlib.Path(numba.config.CACHE_DIR) / name)
     base = here / "__pycache__"
     if not os.access(base if base.exists() else here, os.W_OK):
-        base = pathlib.Path(os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache") / "omnitrack"
-    for older in base.glob("omnitrack-*") if base.exists() else ():
-        if older.name != f"omnitrack-{digest}":
-            shutil.rmtree(older, ignore_errors=True)
-    return str(base / f"omnitrack-{digest}")
+        return str(pathlib.Path(os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache") / "omnitrack" / name)
+    older = sorted((f for f in base.glob("omnitrack-*") if f.name != name), key=lambda f: f.stat().st_mtime)
+    for folder in older[:-2]:
+        shutil.rmtree(folder, ignore_errors=True)
+    return str(base / name)
 
 
-_FOLDER = _cache_folder()
+_FOLDER = _code_folder()
 
 
 def jit(function=None, **options):
-    """``numba.njit(cache=True, error_model="numpy", **options)``, cached in :func:`_cache_folder`
+    """``numba.njit(cache=True, error_model="numpy", **options)``, cached in :func:`_code_folder`
     (numba reads ``numba.config.CACHE_DIR`` when a function is decorated; it is restored after)."""
     def decorate(f):
         previous = numba.config.CACHE_DIR

@@ -3,6 +3,7 @@ convergence of the tracking error, failures and input checking."""
 import math
 import os
 import pathlib
+import time
 
 import numpy as np
 import pytest
@@ -490,8 +491,8 @@ def test_batch_records_what_it_ran_with():
 def test_compiled_cache_follows_every_compiled_source(tmp_path):
     """numba's cache checks only the file that defines a function; the package keeps its compiled code
     in a folder named by a hash of every compiled source, so an edit of any of them (here
-    ``_kernels.py``, which the integrators only call into) compiles afresh, and removes the folder of
-    the older sources. Run on a copy of the package, in fresh processes."""
+    ``_kernels.py``, which the integrators only call into) compiles afresh, and removes the folders
+    of older sources but the two newest. Run on a copy of the package, in fresh processes."""
     import shutil
     import subprocess
     import sys
@@ -501,7 +502,10 @@ def test_compiled_cache_follows_every_compiled_source(tmp_path):
     package = tmp_path / "omnitrack"
     shutil.copytree(pathlib.Path(omnitrack.__file__).parent, package,
                     ignore=shutil.ignore_patterns("__pycache__", "book"))
-    (package / "__pycache__" / "omnitrack-0123456789abcdef").mkdir(parents=True)  # an older version's
+    for k, age in enumerate((3000, 2000, 1000)):  # three folders of older sources, the oldest first
+        older = package / "__pycache__" / f"omnitrack-{k:016x}"
+        older.mkdir(parents=True)
+        os.utime(older, (time.time() - age, time.time() - age))
     probe = ("import pathlib, numpy as np\n"
              "from omnitrack import _compiled\n"
              "@_compiled.jit\n"
@@ -518,12 +522,15 @@ def test_compiled_cache_follows_every_compiled_source(tmp_path):
 
     first, cached = folder()
     assert first.parent == package / "__pycache__" and cached == 1
-    assert not (package / "__pycache__" / "omnitrack-0123456789abcdef").exists()
+    kept = sorted(f.name for f in first.parent.glob("omnitrack-*"))
+    assert kept == sorted([f"omnitrack-{1:016x}", f"omnitrack-{2:016x}", first.name])  # the oldest removed
     assert folder() == (first, 1)  # unchanged sources: the same folder, its cache kept
     kernels = package / "_kernels.py"
     kernels.write_text(kernels.read_text() + "\n# an edit\n")
     second, cached = folder()
-    assert second != first and second.parent == first.parent and cached == 1 and not first.exists()
+    assert second != first and second.parent == first.parent and cached == 1 and first.exists()
+    assert sorted(f.name for f in first.parent.glob("omnitrack-*")) == sorted([f"omnitrack-{2:016x}", first.name,
+                                                                              second.name])
 
 
 def test_a_subclass_that_changes_the_law_is_refused_not_replaced():
