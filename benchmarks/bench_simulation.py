@@ -386,8 +386,8 @@ def main(argv=None) -> int:
 
     params = omnitrack.RobotParameters.paper()
     controller = omnitrack.BoundedController(GAMMA)
-    cache_dir = pathlib.Path(omnitrack.__file__).parent / "__pycache__"
-    cached = any(cache_dir.glob("_compiled.*.nbi"))
+    from omnitrack import _compiled
+    cached = any(pathlib.Path(_compiled._FOLDER).rglob("_compiled.integrate_one-*.nbi"))
 
     def single():
         return omnitrack.simulate(controller, Q0, DQ0, T_SINGLE, params=params,

@@ -6,19 +6,21 @@ This module imports numba and is imported only when a simulation first needs it,
 step-size control are scipy's, and the dense output is its 7th-order interpolant.
 
 One integrator, :func:`integrate`, runs every closed loop: it takes the right-hand side ``rhs`` as
-its first argument, ``rhs(t, y, loop, ref, kind, gains, work, law, out)``, the closed loop's
-vectors (``_layout.py`` lays out each) passed one by one: unpacking them from a tuple at every
-evaluation measured 15 % slower. Elsewhere they travel as ``system = (loop, ref, kind, gains, work)``. Here ``rhs`` is :func:`builtin_rhs`, a built-in controller on
-a harmonic or sampled reference; ``_compiled_law.py`` passes its own, under a compiled law of the
-user's (``law``, which the built-in right-hand side ignores). In the batch entry point every
-trajectory has its own adaptive step, so each one meets ``rtol``/``atol`` on its own, exactly as
-if integrated alone.
+its first argument, ``rhs(t, y, loop, ref, kind, gains, work, law, out)``. Here that is
+:func:`builtin_rhs`, a built-in controller on a harmonic or sampled reference; ``_compiled_law.py``
+passes its own, under a compiled law of the user's (``law``, which the built-in right-hand side
+ignores). The closed loop's vectors (``_layout.py`` lays out each) travel between the functions as
+``system = (loop, ref, kind, gains, work)``, but reach the right-hand side one by one: a tuple
+unpacked at every evaluation costs atomic reference counts on its arrays, which measured 15 %
+slower on a single run. In the batch entry point every trajectory has its own adaptive step, so
+each one meets ``rtol``/``atol`` on its own, exactly as if integrated alone.
 
 Every function compiles with ``error_model="numpy"``: a division by zero gives inf or NaN, which
 the step control turns into a failure status, instead of raising inside a parallel loop.
 """
 from __future__ import annotations
 
+import collections
 import hashlib
 import os
 import pathlib
@@ -29,13 +31,22 @@ import numpy as np
 from numba.extending import register_jitable
 
 from . import _kernels
-from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, NONFINITE, OK, P_ALPHA, P_M0D,
-                      S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL, S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0,
+from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_STATE, NONFINITE, OK, P_ALPHA,
+                      P_M0D, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL, S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0,
                       S_T_FINAL, SD_SAMPLES, SD_STATUS, SD_T_END, ST_NFEV, ST_NREJECTED, ST_NSTEPS, ST_STATUS,
                       ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL, VELOCITY_EXACT,
                       VELOCITY_FILTERED, Y_DQ, Y_E2, Y_Q)
 from ._stages import dense_coefficients, error_norm, extra_stage_state, solution, stage_state
 from ._tableau import C, C_EXTRA, N_STAGES
+
+# Rows of the stage derivatives K: the stages (0 to N_STAGES - 1), the derivative at the step's end
+# (K_END), and the dense output's three extra stages (K_EXTRA on).
+K_END = N_STAGES
+K_EXTRA = N_STAGES + 1
+N_K = N_STAGES + 4
+N_DENSE = 7  # rows of the step's dense-output coefficients F (DOP853's 7th-order interpolant)
+PLAIN, MODULO = 0, 1  # the settling flags: of the error, and of the error modulo the settling period
+Scratch = collections.namedtuple("Scratch", "K y_new ytmp scale F")
 
 # The sources of every compiled function of the package: numba's cache checks the file that defines
 # a function, not the files it calls into or takes constants from.
@@ -106,7 +117,7 @@ def builtin_rhs(t, y, loop, ref, kind, gains, work, law, out):
         sp, cp = sm, cm
     else:
         sp, cp = _kernels.displaced_mass_terms(y[Y_Q + 2], loop[LOOP_PLANT + P_M0D], loop[LOOP_PLANT + P_ALPHA])
-    d = _kernels.closed_loop_derivative_sc(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3,
+    d = _kernels.closed_loop_derivative_sc(y[Y_Q], y[Y_Q + 1], y[Y_Q + 2], y[Y_DQ], y[Y_DQ + 1], y[Y_DQ + 2], r1, r2, r3,
                                            loop, kind, gains, sm, cm, sp, cp)
     for i in range(N_AUG):
         out[i] = d[i]
@@ -123,7 +134,7 @@ def error_norm2(t, q1, q2, q3, ref, period):
 def _initial_step(rhs, law, system, settings, y, f, scratch):
     """The first step size, as ``scipy.integrate._ivp.common.select_initial_step`` (order 7), capped
     by the interval and ``max_step``; evaluates ``rhs`` once (into the second stage row)."""
-    K, _, ytmp, scale, _ = scratch
+    K, ytmp, scale = scratch.K, scratch.ytmp, scratch.scale
     loop, ref, kind, gains, work = system
     n = y.size
     rtol = settings[S_RTOL]
@@ -162,7 +173,7 @@ def _accepted_step(rhs, law, system, settings, t, h_abs, y, f, scratch, stats):
     """Try steps from ``(t, y)`` until one meets the tolerances; its end state is left in the
     scratch's ``y_new`` and its stages in ``K``. Returns ``(t_new, h_abs)``: the step's end and the
     next step size to try, or ``t_new = t`` when the step size fell below 10 ulp of t."""
-    K, y_new, ytmp, scale, _ = scratch
+    K, y_new, ytmp, scale = scratch.K, scratch.y_new, scratch.ytmp, scratch.scale
     loop, ref, kind, gains, work = system
     n = y.size
     tf = settings[S_T_FINAL]
@@ -189,7 +200,7 @@ def _accepted_step(rhs, law, system, settings, t, h_abs, y, f, scratch, stats):
             stage_state(s, y, h, K, ytmp)
             rhs(t + C[s] * h, ytmp, loop, ref, kind, gains, work, law, K[s])
         solution(y, h, K, y_new)
-        rhs(t_new, y_new, loop, ref, kind, gains, work, law, K[N_STAGES])
+        rhs(t_new, y_new, loop, ref, kind, gains, work, law, K[K_END])
         stats[ST_NFEV] += N_STAGES
         for i in range(n):
             scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
@@ -222,11 +233,11 @@ def _above(ref, tol, period, t, y, f_e2):
 @register_jitable(error_model="numpy")
 def _dense_output(rhs, law, system, t, h, y, f, scratch):
     """The step's dense-output coefficients (into the scratch's ``F``): three more evaluations."""
-    K, y_new, ytmp, _, F = scratch
+    K, y_new, ytmp, F = scratch.K, scratch.y_new, scratch.ytmp, scratch.F
     loop, ref, kind, gains, work = system
     for s in range(3):
         extra_stage_state(s, y, h, K, ytmp)
-        rhs(t + C_EXTRA[s] * h, ytmp, loop, ref, kind, gains, work, law, K[N_STAGES + 1 + s])
+        rhs(t + C_EXTRA[s] * h, ytmp, loop, ref, kind, gains, work, law, K[K_EXTRA + s])
     dense_coefficients(y, y_new, f, h, K, F)
 
 
@@ -236,9 +247,9 @@ def _crossings(ref, tol, period, t, t_new, y, F, was, now, stats):
     (above at ``t``, below at ``t_new``; plainly and modulo ``period``, as the flags ``was`` and
     ``now`` say), located on the step's dense output ``F``."""
     tol2 = tol * tol
-    if was[0] and not now[0]:
+    if was[PLAIN] and not now[PLAIN]:
         stats[ST_T_SETTLE] = _kernels.settling_crossing(error_norm2, t, t_new - t, y, F, ref, 0.0, tol2)
-    if was[1] and not now[1]:
+    if was[MODULO] and not now[MODULO]:
         stats[ST_T_SETTLE_MODULO] = _kernels.settling_crossing(error_norm2, t, t_new - t, y, F, ref, period, tol2)
 
 
@@ -247,7 +258,7 @@ def _check_state(y, blowup):
     """The status of an accepted state from its pose and rate: NONFINITE if one is NaN or inf, else
     BLOWUP if one exceeds ``blowup`` in magnitude, else OK."""
     status = OK
-    for i in range(Y_Q, Y_DQ + 3):
+    for i in range(Y_Q, Y_Q + N_STATE):
         if not np.isfinite(y[i]):
             return NONFINITE
         if abs(y[i]) > blowup:
@@ -268,8 +279,8 @@ def integrate(rhs, law, system, y, t_eval, y_eval, settings, stats):
     is reduced modulo the period (``ST_T_SETTLE_MODULO``).
     """
     n = y.size
-    scratch = (np.empty((N_STAGES + 4, n)), np.empty(n), np.empty(n), np.empty(n), np.empty((7, n)))
-    K, y_new = scratch[0], scratch[1]
+    scratch = Scratch(np.empty((N_K, n)), np.empty(n), np.empty(n), np.empty(n), np.empty((N_DENSE, n)))
+    K, y_new = scratch.K, scratch.y_new
     f = np.empty(n)
     t = settings[S_T0]
     loop, ref, kind, gains, work = system
@@ -280,8 +291,8 @@ def integrate(rhs, law, system, y, t_eval, y_eval, settings, stats):
     stats[ST_NSTEPS] = 0
     stats[ST_NREJECTED] = 0
     was = _above(ref, tol, period, t, y, f[Y_E2])
-    stats[ST_T_SETTLE] = t if was[0] else -1.0
-    stats[ST_T_SETTLE_MODULO] = t if was[1] else -1.0
+    stats[ST_T_SETTLE] = t if was[PLAIN] else -1.0
+    stats[ST_T_SETTLE_MODULO] = t if was[MODULO] else -1.0
     i_eval = 0
     while i_eval < t_eval.size and t_eval[i_eval] <= t:
         for i in range(n):
@@ -299,27 +310,27 @@ def integrate(rhs, law, system, y, t_eval, y_eval, settings, stats):
             status = STEP_TOO_SMALL
             break
         h = t_new - t
-        now = _above(ref, tol, period, t_new, y_new, K[N_STAGES, Y_E2])
-        crossing = (was[0] and not now[0]) or (was[1] and not now[1])
+        now = _above(ref, tol, period, t_new, y_new, K[K_END, Y_E2])
+        crossing = (was[PLAIN] and not now[PLAIN]) or (was[MODULO] and not now[MODULO])
         if crossing or (i_eval < t_eval.size and t_eval[i_eval] <= t_new):
             _dense_output(rhs, law, system, t, h, y, f, scratch)
             stats[ST_NFEV] += 3
         if crossing:
-            _crossings(ref, tol, period, t, t_new, y, scratch[4], was, now, stats)
-        if now[0]:  # above the tolerance at the step's end: not settled before it
+            _crossings(ref, tol, period, t, t_new, y, scratch.F, was, now, stats)
+        if now[PLAIN]:  # above the tolerance at the step's end: not settled before it
             stats[ST_T_SETTLE] = t_new
-        if now[1]:
+        if now[MODULO]:
             stats[ST_T_SETTLE_MODULO] = t_new
         was = now
         while i_eval < t_eval.size and t_eval[i_eval] <= t_new:
             x = (t_eval[i_eval] - t) / h
             for i in range(n):
-                y_eval[i_eval, i] = _kernels.dense_value(x, y, scratch[4], i)
+                y_eval[i_eval, i] = _kernels.dense_value(x, y, scratch.F, i)
             i_eval += 1
         t = t_new
         for i in range(n):
             y[i] = y_new[i]
-            f[i] = K[N_STAGES, i]
+            f[i] = K[K_END, i]
         stats[ST_NSTEPS] += 1
         status = _check_state(y, settings[S_BLOWUP])
         if status == OK and stats[ST_NSTEPS] >= settings[S_MAX_STEPS] and t < settings[S_T_FINAL]:
@@ -348,7 +359,7 @@ def integrate_batch(systems, Y, t_eval, Y_eval, settings, STATS):
 @jit
 def _held_rhs(t, y, loop, ref, u, out):
     r1, r2, r3 = _kernels.reference_at(t, ref)
-    d = _kernels.driven_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3, u[0], u[1], u[2], loop)
+    d = _kernels.driven_derivative(y[Y_Q], y[Y_Q + 1], y[Y_Q + 2], y[Y_DQ], y[Y_DQ + 1], y[Y_DQ + 2], r1, r2, r3, u[0], u[1], u[2], loop)
     for i in range(N_AUG):
         out[i] = d[i]
 
@@ -415,16 +426,15 @@ def _measure(y, noise, period, velocity, smoothing, first, q_prev, v):
 def integrate_sampled(y, timing, loop, ref, kind, gains, noise, estimate, records, stats):
     """A built-in controller sampled every ``period`` s with a zero-order hold on its inputs.
 
-    ``timing = (period, n_samples, substeps)``, ``estimate = (velocity, smoothing)``, ``records =
-    (Y, Q_MEAS, DQ_EST, U_HELD)``. At each sample time ``t_k = k period`` the controller sees the
+    ``timing = (period, n_samples, substeps, blowup)``, ``estimate = (velocity, smoothing)``,
+    ``records = (Y, Q_MEAS, DQ_EST, U_HELD)``. At each sample time ``t_k = k period`` the controller sees the
     pose plus ``noise[k]`` and a velocity: the true one (``VELOCITY_EXACT``), the backward
     difference of the last two measured poses (``VELOCITY_DIFFERENCE``), or that difference through
     the first-order filter ``v <- v + smoothing (difference - v)`` (``VELOCITY_FILTERED``); at
     ``t_0`` the estimate is the true initial rate. Its wheel inputs are held until ``t_{k+1}``,
     over which the robot (2.6) and the running integrals are integrated by ``substeps`` classical
     Runge-Kutta steps. Fills the records (the true augmented state at each sample time, n_samples
-    + 1 rows; the measurements, estimates and held inputs) and ``stats``; the blow-up bound is the
-    last entry of ``timing``.
+    + 1 rows; the measurements, estimates and held inputs) and ``stats``.
     """
     period, n_samples, substeps, blowup = timing
     velocity, smoothing = estimate

@@ -21,7 +21,8 @@ from numba.extending import register_jitable
 
 from . import _kernels
 from ._compiled import integrate, jit
-from ._layout import N_AUG, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_Q, W_REF, W_T, W_U, Y_DQ, Y_Q
+from ._layout import (N_AUG, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, W_U,
+                      Y_DQ, Y_Q)
 
 _VECTOR = types.Array(types.float64, 1, "A")
 #: ``adapter(t, q, dq, q0, dq0, ddq0, out)``: the law at ``t``, writing its inputs into ``out``.
@@ -47,12 +48,12 @@ def law_rhs(t, y, loop, ref, kind, gains, work, law, out):
     for i in range(3):
         r = (r1, r2, r3)[i]
         work[W_REF + i] = r[0]
-        work[W_REF + 3 + i] = r[1]
-        work[W_REF + 6 + i] = r[2]
+        work[W_REF_DQ + i] = r[1]
+        work[W_REF_DDQ + i] = r[2]
         work[W_Q + i] = y[Y_Q + i]
         work[W_DQ + i] = y[Y_DQ + i]
-    law(t, work[W_Q:W_Q + 3], work[W_DQ:W_DQ + 3], work[W_REF:W_REF + 3], work[W_REF + 3:W_REF + 6],
-        work[W_REF + 6:W_REF + 9], work[W_U:W_U + 3])
+    law(t, work[W_Q:W_Q + 3], work[W_DQ:W_DQ + 3], work[W_REF:W_REF + 3], work[W_REF_DQ:W_REF_DQ + 3],
+        work[W_REF_DDQ:W_REF_DDQ + 3], work[W_U:W_U + 3])
     u1 = work[W_U]
     u2 = work[W_U + 1]
     u3 = work[W_U + 2]
@@ -66,7 +67,7 @@ def law_rhs(t, y, loop, ref, kind, gains, work, law, out):
         for i in range(N_AUG):
             out[i] = np.nan
         return
-    d = _kernels.driven_derivative(y[0], y[1], y[2], y[3], y[4], y[5], r1, r2, r3, u1, u2, u3, loop)
+    d = _kernels.driven_derivative(y[Y_Q], y[Y_Q + 1], y[Y_Q + 2], y[Y_DQ], y[Y_DQ + 1], y[Y_DQ + 2], r1, r2, r3, u1, u2, u3, loop)
     for i in range(N_AUG):
         out[i] = d[i]
 
@@ -116,7 +117,8 @@ _ADAPTERS: dict = {}
 
 def law_function(law):
     """The adapter of the compiled law ``law`` (a numba dispatcher), of :data:`LAW_TYPE`: compiled
-    once per law and process (the law inlined into it), kept while the law lives."""
+    once per law and process (the law inlined into it) and kept for the process's life: the adapter
+    holds its law, so a law redefined in a notebook keeps the older one's adapter too."""
     found = _ADAPTERS.get(id(law))
     if found is not None and found[0] is law:
         return found[1]

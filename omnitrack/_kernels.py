@@ -339,8 +339,8 @@ def closed_loop_derivative(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind, ga
     """Time derivative of the augmented closed-loop state.
 
     The state is ``q, q'`` and five running integrals: ``||U||^2`` (ISI), ``||e||^2``,
-    ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2``. ``loop`` holds the plant's
-    parameters, the controller's and the input bound; with the
+    ``||e'||^2``, ``||P^-1 U0||^2`` and ``||P^-1 (U1 + U2)||^2`` (``P^-1`` of the controller's
+    wheel distance). ``loop`` holds the plant's parameters, the controller's and the input bound; with the
     controller's parameters equal to the plant's and no bound this is exactly (2.6) under
     (3.1)/(3.16)/(4.7)/(4.9) or computed torque. Under a bound, ISI integrates the applied (saturated) inputs.
     Returns the eleven derivatives.
@@ -362,7 +362,7 @@ def closed_loop_derivative_sc(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind,
     plant = loop[LOOP_PLANT:LOOP_MODEL]
     model = loop[LOOP_MODEL:LOOP_BOUND]
     bound = loop[LOOP_BOUND]
-    a = plant[P_A]
+    a = model[P_A]  # the controller's wheel distance: its U = P^-1 v
     f01, f02, f03 = feedforward_sc(sm, cm, r1, r2, r3, model)
     u11, u12, u13, u21, u22, u23 = stabilizing_forces_sc(kind, sm, cm, dq1, dq2, dq3, r1, r2, r3,
                                                          e1, e2, e3, de1, de2, de3, gains, model)
@@ -373,12 +373,14 @@ def closed_loop_derivative_sc(q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, loop, kind,
     v2 = f02 + s2
     v3 = f03 + s3
     isi_rate = inverse_input_norm2(v1, v2, v3, a)
-    if bound < np.inf:
+    if bound < np.inf or a != plant[P_A]:
+        # the wheel inputs, limited, through the plant's wheels (else P_plant P^-1 v = v)
         w1, w2, w3 = inverse_input(q3, v1, v2, v3, a)
-        w1 = saturate(w1, bound)
-        w2 = saturate(w2, bound)
-        w3 = saturate(w3, bound)
-        v1, v2, v3 = input_force(q3, w1, w2, w3, a)
+        if bound < np.inf:
+            w1 = saturate(w1, bound)
+            w2 = saturate(w2, bound)
+            w3 = saturate(w3, bound)
+        v1, v2, v3 = input_force(q3, w1, w2, w3, plant[P_A])
         isi_rate = w1 * w1 + w2 * w2 + w3 * w3
     b1, b2, b3 = gyro_damping_times_sc(sp, cp, dq3, dq1, dq2, dq3, plant)
     dd1, dd2, dd3 = solve_mass_matrix_sc(sp, cp, v1 - b1, v2 - b2, v3 - b3, plant)

@@ -1,9 +1,9 @@
 """Where each value sits in the flat float vectors that the kernels and the compiled integrators read.
 
-numba compiles module-level integers as constants, so ``loop[LOOP_MODEL + P_M0D]`` costs what
-``loop[10]`` did. Every slot index used by ``_kernels.py``, ``_compiled.py``, ``_compiled_law.py``
-and the Python code that fills and reads these vectors comes from here
-(``tests/core/test_layout.py`` checks that the two sides agree).
+numba compiles module-level integers as constants, so a named slot costs what a bare index would.
+The kernels, the integrators and the Python code that fills and reads these vectors index them by
+these names (``tests/core/test_layout.py`` checks that the two sides agree). The reference triples
+the kernels pass around, ``r_i = (q0_i, q0_i', q0_i'')``, are tuples, not vectors.
 """
 from __future__ import annotations
 
@@ -36,6 +36,8 @@ Y_DE2 = 8
 Y_FEEDFORWARD = 9
 Y_STABILIZING = 10
 N_AUG = 11
+N_STATE = 6  # q and q' (Y_Q to Y_DQ + 2): what the blow-up bound and the finiteness check look at
+STATE = slice(Y_Q, Y_Q + N_STATE)  # for numpy code
 
 # Reference vector ``ref``: its kind first.
 R_KIND = 0
@@ -98,7 +100,9 @@ LAW_OUTPUT = 5  # a user's law returned something other than three finite number
 # Work row of a run under a compiled user law: the reference handed to the law (q0, q0', q0''),
 # copies of q and q' (a write into them cannot reach the integrator's state), the law's output, and
 # the record of its first non-finite output (a flag, the time, the state and what it returned).
-W_REF = 0
+W_REF = 0  # q0 (3), then q0' at W_REF_DQ and q0'' at W_REF_DDQ
+W_REF_DQ = 3
+W_REF_DDQ = 6
 W_Q = 9
 W_DQ = 12
 W_U = 15
@@ -114,6 +118,7 @@ N_WORK = 29
 VELOCITY_EXACT = 0
 VELOCITY_DIFFERENCE = 1
 VELOCITY_FILTERED = 2
+VELOCITY = {"exact": VELOCITY_EXACT, "difference": VELOCITY_DIFFERENCE, "filtered": VELOCITY_FILTERED}
 SD_STATUS = 0
 SD_T_END = 1
 SD_SAMPLES = 2

@@ -5,17 +5,20 @@ The runs still going share one step sequence (one vectorized right-hand side). W
 some runs non-finite or past the blow-up bound, those runs stop there and the rest go on from that
 time; when scipy cannot take a step at all, the runs go on one by one from the last accepted step;
 when the group reaches the step limit (a limit per run), each run starts over alone. So only the
-runs at fault fail. Statuses, statistics and settling times are those of the compiled integrator
+runs at fault fail. The statuses and the settling times follow the compiled integrator's rules
 (``_compiled.integrate``), the settling crossing found by the same search
-(``_kernels.settling_crossing``) on scipy's dense output, whose interpolant is the same.
+(``_kernels.settling_crossing``) on scipy's dense output, whose interpolant is the same. Two things
+differ: scipy does not report rejected steps (``ST_NREJECTED`` stays 0), and a blow-up is dated where
+the state crosses the bound inside the step (the compiled integrator dates it at the step's end).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from . import _kernels
-from ._layout import (BLOWUP, LAW_OUTPUT, LOOP_BOUND, MAX_STEPS, N_AUG, NONFINITE, OK, ST_NFEV, ST_NSTEPS,
-                      ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL, Y_DQ, Y_Q)
+from ._layout import (BLOWUP, G_VARIANT, LAW_OUTPUT, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_GAINS,
+                      N_STATE, NONFINITE, OK, P_A, STATE, ST_NFEV, ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO,
+                      STEP_TOO_SMALL, Y_DQ, Y_Q)
 from .controllers import LawFailure, read_only
 
 _SETTLE_SLOTS = (ST_T_SETTLE, ST_T_SETTLE_MODULO)
@@ -30,15 +33,19 @@ def reference_error2(t, q1, q2, q3, reference, period):
 
 def closed_loop_rhs(loop, gains, reference, kind):
     """The vectorized closed-loop right-hand side of built-in controllers, one run per row of
-    ``loop`` and ``gains`` (one input bound and one reading of (4.10) for all)."""
+    ``loop`` and ``gains`` (one input bound, one reading of (4.10) and one wheel distance of the
+    plant and of the controller for all: they select branches of the kernel)."""
     n = loop.shape[0]
     loop_t = [loop[:, i] for i in range(LOOP_BOUND)] + [float(loop[0, LOOP_BOUND])]
-    gains_t = list(gains.T[:-1]) + [gains[0, -1]]
+    for slot in (LOOP_PLANT + P_A, LOOP_MODEL + P_A):  # a branch of the kernel compares them
+        loop_t[slot] = float(loop[0, slot])
+    gains_t = [gains[:, i] for i in range(N_GAINS)]
+    gains_t[G_VARIANT] = gains[0, G_VARIANT]
 
     def rhs(t, flat):
         s = flat.reshape(n, N_AUG)
         rows = _kernels.axis_triples(*reference.evaluate(t))
-        d = _kernels.closed_loop_derivative(*(s[:, i] for i in range(6)), *rows, loop_t, kind, gains_t)
+        d = _kernels.closed_loop_derivative(*(s[:, i] for i in range(Y_Q, Y_Q + N_STATE)), *rows, loop_t, kind, gains_t)
         return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
 
     return rhs
@@ -69,7 +76,7 @@ def law_rhs(loop, reference, law):
         def rhs_one(t, y):
             ref, U = inputs(t, y[None, :])
             rows = tuple((float(ref[0][i]), float(ref[1][i]), float(ref[2][i])) for i in range(3))
-            return np.array(_kernels.driven_derivative(*(float(v) for v in y[:6]), *rows,
+            return np.array(_kernels.driven_derivative(*(float(v) for v in y[STATE]), *rows,
                                                        float(U[0, 0]), float(U[0, 1]), float(U[0, 2]), loop_1))
 
         return rhs_one
@@ -79,7 +86,7 @@ def law_rhs(loop, reference, law):
         s = flat.reshape(n, N_AUG)
         ref, U = inputs(t, s)
         rows = _kernels.axis_triples(*ref)
-        d = _kernels.driven_derivative(*(s[:, i] for i in range(6)), *rows, U[:, 0], U[:, 1], U[:, 2], loop_t)
+        d = _kernels.driven_derivative(*(s[:, i] for i in range(Y_Q, Y_Q + N_STATE)), *rows, U[:, 0], U[:, 1], U[:, 2], loop_t)
         return np.stack(np.broadcast_arrays(*d), axis=-1).ravel()
 
     return rhs
@@ -107,7 +114,7 @@ class ScipyRuns:
         stats[:] = 0.0
         with np.errstate(over="ignore", invalid="ignore"):  # a start past the bound fails below
             self._start(everyone)
-        stats[np.max(np.abs(self.y[:, :6]), axis=1) > p.blowup, ST_STATUS] = BLOWUP
+        stats[np.max(np.abs(self.y[:, STATE]), axis=1) > p.blowup, ST_STATUS] = BLOWUP
         going = np.flatnonzero(stats[:, ST_STATUS] == OK)
         pending = [(going, 0.0)] if going.size and p.t_final > 0.0 else []
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # failures get a status
@@ -192,8 +199,8 @@ class ScipyRuns:
         and failures; returns which of them are still good (finite and within the bound)."""
         p, stats = self.problem, self.stats
         state = solver.y.reshape(-1, N_AUG)
-        non_finite = ~np.all(np.isfinite(state[:, :6]), axis=1)
-        past_bound = ~non_finite & (np.max(np.abs(state[:, :6]), axis=1) > p.blowup)
+        non_finite = ~np.all(np.isfinite(state[:, STATE]), axis=1)
+        past_bound = ~non_finite & (np.max(np.abs(state[:, STATE]), axis=1) > p.blowup)
         good = ~(non_finite | past_bound)
         dense = solver.dense_output()
         inside = np.flatnonzero((p.t_eval > t_old) & (p.t_eval <= solver.t))
@@ -212,7 +219,7 @@ class ScipyRuns:
     def _settle(self, dense, group, good, state):
         """Update the settling times of the good runs of ``group`` after the step of ``dense``: a
         crossing below the tolerance is located on the dense output, a step that ends above it moves
-        the settling time to its end (as ``_compiled._settle``)."""
+        the settling time to its end (as ``_compiled.integrate`` and ``_compiled._crossings`` do)."""
         p = self.problem
         now = self._flags(dense.t, state)
         tol2 = p.settle_tol * p.settle_tol
@@ -243,6 +250,6 @@ def _bound_crossing(dense, k, blowup):
     from scipy.optimize import brentq
 
     def excess(t):
-        return np.max(np.abs(dense(t)[k * N_AUG:k * N_AUG + 6])) - blowup
+        return np.max(np.abs(dense(t).reshape(-1, N_AUG)[k, STATE])) - blowup
 
     return float(brentq(excess, dense.t_old, dense.t, xtol=1e-12)) if excess(dense.t_old) < 0 else float(dense.t_old)

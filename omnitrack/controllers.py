@@ -33,6 +33,7 @@ from typing import ClassVar
 import numpy as np
 
 from . import _kernels
+from ._layout import G_GAMMA, G_MU, G_VARIANT, N_GAINS
 from ._validation import vector3
 from .parameters import RobotParameters
 
@@ -127,6 +128,16 @@ class ControlParts:
         return self._inputs(self.stabilizing)
 
 
+def _gains(position, velocity=(0.0, 0.0, 0.0), variant: int = 0) -> np.ndarray:
+    """A built-in controller's gains vector: position gains (gamma, Kp), velocity gains (mu, Kd), the
+    reading of (4.10)'s third component."""
+    g = np.zeros(N_GAINS)
+    g[G_GAMMA:G_GAMMA + 3] = position
+    g[G_MU:G_MU + 3] = velocity
+    g[G_VARIANT] = variant
+    return g
+
+
 class BuiltinController:
     """The base of the built-in controllers: the feedforward (3.2) plus stabilizing terms.
 
@@ -139,15 +150,17 @@ class BuiltinController:
     equation: ClassVar[str]
 
     def gains_vector(self) -> np.ndarray:  # pragma: no cover - overridden
+        """The gains as the kernels read them (the ``G_*`` slots of ``_layout``)."""
         raise NotImplementedError
 
     def parts(self, t, q, dq, params: RobotParameters, reference) -> ControlParts:
         """Feedforward and stabilizing terms at times ``t`` and states ``q, dq`` (shape (..., 3))."""
-        return self._parts_on(np.asarray(q, dtype=float), np.asarray(dq, dtype=float), params,
+        return self.parts_on(np.asarray(q, dtype=float), np.asarray(dq, dtype=float), params,
                               *reference.evaluate(t))
 
-    def _parts_on(self, q, dq, params: RobotParameters, q0, dq0, ddq0) -> ControlParts:
-        """:meth:`parts` with the reference ``q0, q0', q0''`` already evaluated at the times."""
+    def parts_on(self, q, dq, params: RobotParameters, q0, dq0, ddq0) -> ControlParts:
+        """:meth:`parts` with the reference ``q0, q0', q0''`` already evaluated at the times (as
+        :func:`~omnitrack.simulation.simulate` has it on its output grid)."""
         from .model import input_matrix_inverse
 
         U0 = _kernels.feedforward(q[..., 2], *_kernels.axis_triples(q0, dq0, ddq0), params.kernel_vector())
@@ -209,7 +222,7 @@ class UnboundedController(BuiltinController):
         object.__setattr__(self, "mu", vector3(self.mu, "mu", nonnegative=True))
 
     def gains_vector(self) -> np.ndarray:
-        return np.array(self.gamma + self.mu + (0.0,))
+        return _gains(self.gamma, self.mu)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -220,7 +233,7 @@ class _PositionFeedbackController(BuiltinController):
         object.__setattr__(self, "gamma", vector3(self.gamma, "gamma", positive=True))
 
     def gains_vector(self) -> np.ndarray:
-        return np.array(self.gamma + (0.0, 0.0, 0.0, 0.0))
+        return _gains(self.gamma)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -278,7 +291,7 @@ class CylindricalController(BuiltinController):
             raise ValueError(f"`third` must be one of {sorted(THIRD_READINGS)}, got {self.third!r}.")
 
     def gains_vector(self) -> np.ndarray:
-        return np.array(self.gamma + (0.0, 0.0, 0.0, float(THIRD_READINGS[self.third])))
+        return _gains(self.gamma, variant=THIRD_READINGS[self.third])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -319,7 +332,7 @@ class ComputedTorqueController(BuiltinController):
         object.__setattr__(self, "kd", vector3(self.kd, "kd", nonnegative=True))
 
     def gains_vector(self) -> np.ndarray:
-        return np.array(self.kp + self.kd + (0.0,))
+        return _gains(self.kp, self.kd)
 
 
 def read_only(values) -> np.ndarray:

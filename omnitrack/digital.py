@@ -35,26 +35,23 @@ import math
 
 import numpy as np
 
-from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP, N_SAMPLED_STATS, NONFINITE,
-                      OK, SD_STATUS, SD_T_END, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
+from ._layout import (LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP, N_SAMPLED_STATS, OK, SD_STATUS, SD_T_END,
+                      VELOCITY, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
+from ._results import STATUS_TEXT, Value, pandas_for, summary
 from ._validation import nonnegative_float, positive_float, states
 from .controllers import BuiltinController
 from .parameters import RobotParameters
 from .reference import HarmonicReference, SampledReference
-from .simulation import DEFAULT_BLOWUP, SimulationError, _pandas, _summary, _Value
+from .simulation import DEFAULT_BLOWUP, SimulationError
 
 __all__ = ["SampledRun", "simulate_sampled", "VELOCITY_ESTIMATES"]
 
 #: The velocity estimates :func:`simulate_sampled` offers.
-VELOCITY_ESTIMATES = ("exact", "difference", "filtered")
-_STATUS_TEXT = {
-    NONFINITE: "the state became non-finite (NaN or inf)",
-    BLOWUP: "the state exceeded the blow-up bound `blowup` in magnitude",
-}
+VELOCITY_ESTIMATES = tuple(VELOCITY)  # "exact", "difference", "filtered"
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class SampledRun(_Value):
+class SampledRun(Value):
     """One run of a sampled controller, at its sample times ``t`` (s).
 
     Attributes
@@ -134,7 +131,7 @@ class SampledRun(_Value):
         >>> frame.shape, list(frame.columns[-3:])
         ((11, 22), ['U1', 'U2', 'U3'])
         """
-        pd = _pandas("to_frame")
+        pd = pandas_for("to_frame")
         last = np.full((1, 3), np.nan)
         columns = {"t": self.t}
         for name, values in (("q", self.q), ("dq", self.dq), ("e", self.e), ("de", self.de),
@@ -151,7 +148,7 @@ class SampledRun(_Value):
     def summary(self) -> dict:
         """The final values and indices as plain Python numbers, as
         :meth:`~omnitrack.simulation.SimulationResult.summary` gives them, with the sampling."""
-        return _summary(self, rate=self.rate, velocity=self.velocity, pose_noise=list(self.noise))
+        return summary(self, rate=self.rate, velocity=self.velocity, pose_noise=list(self.noise))
 
 
 def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
@@ -253,10 +250,10 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
     stats = np.zeros(N_SAMPLED_STATS)
     _compiled.integrate_sampled(y, (period, n_samples, substeps, blowup), loop, np.array(reference.kernel_vector()),
                                 controller.kind, controller.gains_vector(), noise,
-                                (VELOCITY_ESTIMATES.index(velocity), smoothing), (Y, q_meas, dq_est, held), stats)
+                                (VELOCITY[velocity], smoothing), (Y, q_meas, dq_est, held), stats)
     status = int(stats[SD_STATUS])
     if status != OK:
-        raise SimulationError(f"simulation failed: {_STATUS_TEXT[status]} at t = {stats[SD_T_END]:.6g} s.")
+        raise SimulationError(f"simulation failed: {STATUS_TEXT[status]} at t = {stats[SD_T_END]:.6g} s.")
     t = np.arange(n_samples + 1) * period
     q0, dq0, _ = reference.evaluate(t)
     e = Y[:, Y_Q:Y_Q + 3] - q0

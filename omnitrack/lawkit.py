@@ -10,7 +10,7 @@ freezes into the compiled code.
 
 Importing this module imports numba. Compiled code calls each function's own compilation, kept in
 the package's cache (one per set of argument types), so a law that uses them compiles only its own
-body: about 0.4 s, where compiling these functions into every law took about 1 s.
+body (about 0.4 s for the law below, in a fresh process).
 
 Examples
 --------

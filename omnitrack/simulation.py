@@ -20,24 +20,29 @@ are integrated to the solver's tolerance rather than summed afterwards. With a
 numba, the compiled DOP853 of ``_compiled.py`` runs; with a
 :class:`~omnitrack.reference.CallableReference` or a Python law, scipy's DOP853 runs the same
 equations. Both keep ``max_steps`` per run and, in a batch, let a run fail without stopping
-the others; the compiled path gives every run its own steps, the scipy path lets the runs share
-one step sequence (one vectorized right-hand side) and splits them up when one fails.
+the others. The compiled path gives every run its own steps, so each meets the tolerances on its
+own; the scipy path lets the runs of a batch share one step sequence (one vectorized right-hand
+side, one error norm over all of them), so a run's error there depends on the runs beside it, and
+splits them up when one fails. scipy's path does not count rejected steps (``nrejected`` is 0
+there), and dates a blow-up where the state crosses the bound inside the step, where the compiled
+integrator dates it at the end of the step that crossed it.
 """
 from __future__ import annotations
 
 import dataclasses
+import functools
+import sys
 from typing import Sequence
 
 import numpy as np
 
-import sys
-
 from . import _kernels
 from ._layout import (BLOWUP, G_VARIANT, LAW_OUTPUT, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_LOOP,
-                      N_SETTINGS, N_STATS, N_WORK, NONFINITE, OK, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS,
-                      S_RTOL, S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0, S_T_FINAL, ST_NFEV, ST_NREJECTED, ST_NSTEPS,
-                      ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL, W_AT_DQ, W_AT_Q,
-                      W_AT_U, W_FAILED, W_T, Y_DE2, Y_DQ, Y_E2, Y_FEEDFORWARD, Y_ISI, Y_Q, Y_STABILIZING)
+                      N_SETTINGS, N_STATS, N_WORK, OK, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL,
+                      S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0, S_T_FINAL, ST_NFEV, ST_NREJECTED, ST_NSTEPS, ST_STATUS,
+                      ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STATE, W_AT_DQ, W_AT_Q, W_AT_U, W_FAILED, W_T,
+                      Y_DE2, Y_DQ, Y_E2, Y_FEEDFORWARD, Y_ISI, Y_Q, Y_STABILIZING)
+from ._results import STATUS_TEXT, Value, pandas_for, same, summary
 from ._validation import DEFAULT_MEMORY_SHARE, check_memory, integer, memory_share as _memory_share, positive_float, states
 from .controllers import ControlLaw, ControlParts, LawFailure
 from .parameters import RobotParameters
@@ -57,17 +62,10 @@ DEFAULT_BLOWUP = 1e12
 DEFAULT_MAX_STEPS = 10_000_000
 DEFAULT_MAX_STEPS_SCIPY = 10_000
 
-_STATUS_TEXT = {
-    STEP_TOO_SMALL: "the step size fell below 10 ulp of t (the solution varies too fast to follow)",
-    NONFINITE: "the state became non-finite (NaN or inf)",
-    BLOWUP: "the state exceeded the blow-up bound `blowup` in magnitude",
-    MAX_STEPS: "the step limit `max_steps` was reached",
-    LAW_OUTPUT: "the control law returned non-finite inputs (NaN or inf)",
-}
 # Bytes an output time costs: in a batch, its augmented state; in one run also the reference on
-# the grid (9 floats), the errors (6) and, when read, the inputs U0, U1, U2, U and P^-1 (21).
+# the grid (q0, q0', q0''), the errors (e, e') and, when read, the inputs U0, U1, U2, U and P^-1.
 _GRID_BYTES = 8 * N_AUG
-_GRID_BYTES_ONE = _GRID_BYTES + 8 * (9 + 6 + 21)
+_GRID_BYTES_ONE = _GRID_BYTES + 8 * (3 * 3 + 2 * 3 + (4 * 3 + 9))
 
 
 class SimulationError(RuntimeError):
@@ -76,7 +74,8 @@ class SimulationError(RuntimeError):
 
 @dataclasses.dataclass(frozen=True)
 class SolverStats:
-    """What the integrator did: backend, tolerances, evaluations, steps and its final message."""
+    """What the integrator did: backend, tolerances, evaluations, steps (accepted; rejected, which
+    scipy's path does not count and reports as 0) and its final message."""
 
     backend: str
     rtol: float
@@ -87,69 +86,8 @@ class SolverStats:
     message: str
 
 
-def _pandas(method: str):
-    """pandas, which ``to_frame`` needs and the core does not depend on."""
-    try:
-        import pandas
-    except ModuleNotFoundError:
-        raise ModuleNotFoundError(f"`{method}` needs pandas (pip install pandas, or omnitrack[book]).") from None
-    return pandas
-
-
-def _summary(result, **extra) -> dict:
-    """The final values and indices of a run (a :class:`SimulationResult` or a sampled run) as plain
-    Python numbers, in the order the CLI prints them, with ``extra`` after the indices."""
-    head = {
-        "controller": result.controller.describe(),
-        "t_final": result.t_final,
-        "q_final": result.q_final.tolist(), "dq_final": result.dq_final.tolist(),
-        "e_final": result.e_final.tolist(), "de_final": result.de_final.tolist(),
-        "isi": result.isi, "rmse_e": result.rmse_e, "rmse_de": result.rmse_de,
-    }
-    keys = [k for k in extra if k in ("isi_feedforward", "isi_stabilizing")]
-    head.update({k: extra.pop(k) for k in keys})
-    head.update({
-        "t_settle": result.t_settle if np.isfinite(result.t_settle) else None,
-        "settle_tol": result.settle_tol,
-        "h": result.params.h,
-        "input_limit": result.input_limit if np.isfinite(result.input_limit) else None,
-    })
-    head.update(extra)
-    return head
-
-
-def _same(a, b) -> bool:
-    """Whether two values of a result are the same: arrays of one shape and dtype, element by element
-    (NaN equal to NaN), floats likewise, sequences and dicts item by item, anything else by ``==``."""
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape
-                and a.dtype == b.dtype and bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc")))
-    if isinstance(a, float) and isinstance(b, float):
-        return a == b or (a != a and b != b)
-    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
-        return type(a) is type(b) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
-    if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
-    if dataclasses.is_dataclass(a) and not isinstance(a, type):
-        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name))
-                                          for f in dataclasses.fields(a))
-    return bool(a == b)
-
-
-class _Value:
-    """Results are values: equal when every field is the same (:func:`_same`), and pickled whole."""
-
-    __hash__ = None  # they hold arrays
-
-    def __eq__(self, other):
-        if type(other) is not type(self):
-            return NotImplemented
-        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self)
-                   if f.compare)
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
-class SimulationResult(_Value):
+class SimulationResult(Value):
     """One closed-loop run, on the output grid ``t`` (dense output of the integrator).
 
     The indices (``isi``, ``rmse_e``, ``rmse_de``, ...) and the final values come from the
@@ -160,7 +98,7 @@ class SimulationResult(_Value):
     Attributes
     ----------
     controller_params : RobotParameters
-        The parameters the controller's feedforward used (the plant's unless told otherwise).
+        The parameters the controller believed (the plant's unless told otherwise).
     input_limit : float
         Bound on each wheel input (``inf``: none); see :attr:`U_applied`.
     t : ndarray, shape (n,)
@@ -214,8 +152,8 @@ class SimulationResult(_Value):
     stats: SolverStats
 
     def __eq__(self, other):
-        same = _Value.__eq__(self, other)
-        return same if same is not True else _same(self.controls, other.controls)
+        equal = Value.__eq__(self, other)
+        return equal if equal is not True else same(self.controls, other.controls)
 
     def __getstate__(self):
         """The run with its inputs computed, so that an unpickled result does not evaluate its law
@@ -257,7 +195,7 @@ class SimulationResult(_Value):
         >>> list(res.to_frame().columns[:4]), len(res.to_frame())
         (['t', 'q1', 'q2', 'q3'], 3)
         """
-        pd = _pandas("to_frame")
+        pd = pandas_for("to_frame")
         columns = {"t": self.t}
         for name, values in (("q", self.q), ("dq", self.dq), ("e", self.e), ("de", self.de), ("U", self.U)):
             columns.update({f"{name}{j + 1}": values[:, j] for j in range(3)})
@@ -267,12 +205,12 @@ class SimulationResult(_Value):
 
     def summary(self) -> dict:
         """The final values and indices as plain Python numbers (what the CLI prints)."""
-        return _summary(self, isi_feedforward=self.isi_feedforward, isi_stabilizing=self.isi_stabilizing,
+        return summary(self, isi_feedforward=self.isi_feedforward, isi_stabilizing=self.isi_stabilizing,
                         solver=dataclasses.asdict(self.stats))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class BatchResult(_Value):
+class BatchResult(Value):
     """N closed-loop runs from N initial conditions, integrated in one call.
 
     Every array has the batch as its first axis. A run that failed (``status != 0``, see
@@ -326,7 +264,7 @@ class BatchResult(_Value):
     @property
     def messages(self) -> list:
         """One line per run: ``"ok"`` or what failed and when."""
-        return ["ok" if s == OK else f"{_STATUS_TEXT[int(s)]} at t = {te:.6g} s"
+        return ["ok" if s == OK else f"{STATUS_TEXT[int(s)]} at t = {te:.6g} s"
                 for s, te in zip(self.status, self.t_end)]
 
     def __len__(self) -> int:
@@ -351,7 +289,7 @@ class BatchResult(_Value):
         >>> frame.shape, list(frame["message"])
         ((2, 14), ['ok', 'ok'])
         """
-        pd = _pandas("to_frame")
+        pd = pandas_for("to_frame")
         columns = {}
         for name, values in (("q", self.q_initial), ("dq", self.dq_initial)):
             columns.update({f"{name}{j + 1}_initial": values[:, j] for j in range(3)})
@@ -450,7 +388,7 @@ def _check_controllers(controller, n):
         # The integrators run the law that `kind` names, never a subclass's Python methods: a
         # subclass that changes the law, or names a kind of its own, would be silently replaced.
         base = next((b for b in type(c).__mro__ if b in builtin), None)
-        changed = [m for m in ("parts", "__call__", "gains_vector")
+        changed = [m for m in ("parts", "parts_on", "__call__", "gains_vector")
                    if base is not None and getattr(type(c), m) is not getattr(base, m)]
         if base is None or changed or type(c).kind != base.kind:
             what = (f"overrides {', '.join(changed)} of {base.__name__}" if changed
@@ -514,7 +452,7 @@ class _Problem:
     def kind(self) -> int:
         return _kernels.LAW if self.law is not None else self.controllers[0].kind
 
-    @property
+    @functools.cached_property
     def loop(self) -> np.ndarray:
         """(N, N_LOOP): each run's plant, the parameters its controller believes, its input bound."""
         loop = np.empty((len(self.params), N_LOOP))
@@ -523,7 +461,7 @@ class _Problem:
         loop[:, LOOP_BOUND] = self.limits
         return loop
 
-    @property
+    @functools.cached_property
     def gains(self) -> np.ndarray:
         """(N, N_GAINS): each built-in controller's gains; (N, 0) under a law."""
         if self.law is not None:
@@ -614,7 +552,8 @@ def _check_steps(max_steps, max_step, t_final, scipy_path):
 def _problem(*, controller, q_initial, dq_initial, t_final, params, reference, rtol, atol, t_eval, n_points,
              max_step, settle_tol, settle_period, max_steps, blowup, on_failure, controller_params,
              input_limit, progress, memory_share) -> _Problem:
-    """Check every argument of :func:`simulate` (in the order of its signature) and describe the run."""
+    """Check every argument of :func:`simulate` and describe the run (the numbers first, then the
+    initial states, the robots, the controller, the reference, the grid, the limits and the law)."""
     t_final = positive_float(t_final, "t_final")
     rtol, atol = _check_tolerances(rtol, atol)
     max_step = np.inf if max_step == np.inf else positive_float(max_step, "max_step")
@@ -695,10 +634,16 @@ def _check_scipy_batch(problem: _Problem) -> None:
     """The input bound and the reading of (4.10)'s third component select branches of the kernel,
     so each must be one number for the whole vectorized right-hand side of scipy's path."""
     if np.unique(problem.limits).size > 1:
-        raise ValueError("with a CallableReference, every run of a batch must use the same `input_limit`.")
-    if problem.law is None and np.unique(problem.gains[:, G_VARIANT]).size > 1:
+        raise ValueError("on scipy's path (a CallableReference or a Python law), every run of a batch must use "
+                         "the same `input_limit`.")
+    if problem.law is not None:
+        return
+    if np.unique(problem.gains[:, G_VARIANT]).size > 1:
         raise ValueError("with a CallableReference, every controller of a batch must use the same "
                          "`third` reading.")
+    if len({p.a for p in problem.params}) > 1 or len({p.a for p in problem.models}) > 1:
+        raise ValueError("with a CallableReference, every run of a batch must have one wheel distance `a` "
+                         "in `params` and one in `controller_params`.")
 
 
 def _compiled_entries(problem: _Problem):
@@ -729,7 +674,7 @@ def _run_compiled(problem: _Problem, out: _Outcome) -> None:
     ref = np.array(problem.reference.kernel_vector())  # a writable copy: the entry points take writable arrays
     loop, gains, settings = problem.loop, problem.gains, problem.settings()
     work = np.zeros((n, N_WORK if problem.law is not None else 0))
-    go = np.flatnonzero(np.max(np.abs(out.y[:, Y_Q:Y_DQ + 3]), axis=1) <= problem.blowup)
+    go = np.flatnonzero(np.max(np.abs(out.y[:, STATE]), axis=1) <= problem.blowup)
     out.stats[:, ST_STATUS] = BLOWUP
     if n == 1:  # one run: the serial integrator (the parallel one need not even be loaded)
         if go.size:
@@ -739,19 +684,22 @@ def _run_compiled(problem: _Problem, out: _Outcome) -> None:
         return
     chunk = max(1, -(-go.size // 20)) if problem.progress else max(go.size, 1)
     for start in range(0, go.size, chunk):
-        rows = go[start:start + chunk]
-        part = [np.ascontiguousarray(a[rows]) for a in (loop, gains, work, out.y, out.y_eval, out.stats)]
+        # rows as a slice (views: the runs write into the outcome's arrays) unless some runs were left out
+        rows = slice(start, start + chunk) if go.size == n else go[start:start + chunk]
+        loop_p, gains_p, work_p, y_p, y_eval_p, stats_p = (a[rows] for a in
+                                                           (loop, gains, work, out.y, out.y_eval, out.stats))
         try:
-            batch((part[0], ref, problem.kind, part[1], part[2]), part[3], t_eval, part[4], settings, part[5])
+            batch((loop_p, ref, problem.kind, gains_p, work_p), y_p, t_eval, y_eval_p, settings, stats_p)
         except Exception:
             if problem.law is not None:
                 # an exception of the law in numba's parallel loop arrives as a SystemError without
                 # the law's own: the runs of this part again, one by one, raise the law's own
-                for k in rows:
+                for k in np.arange(n)[rows]:
                     one((loop[k], ref, problem.kind, gains[k], work[k].copy()), out.y[k].copy(), t_eval,
                         out.y_eval[k].copy(), settings, out.stats[k].copy())
             raise
-        work[rows], out.y[rows], out.y_eval[rows], out.stats[rows] = part[2], part[3], part[4], part[5]
+        if not isinstance(rows, slice):
+            work[rows], out.y[rows], out.y_eval[rows], out.stats[rows] = work_p, y_p, y_eval_p, stats_p
         if problem.progress:
             done = min(start + chunk, go.size)
             print(f"\rsimulate: {done}/{go.size} runs ({100 * done // go.size}%)",
@@ -785,7 +733,7 @@ def _raise_failure(problem: _Problem, out: _Outcome) -> np.ndarray:
     if problem.batch:
         where = (f"run {k} of {status.size} (q_initial={problem.q_initial[k].tolist()}, "
                  f"dq_initial={problem.dq_initial[k].tolist()}; {failed.size} runs failed): ")
-    what = out.details.get(int(k), f"{_STATUS_TEXT[status[k]]} at t = {out.stats[k, ST_T_END]:.6g} s")
+    what = out.details.get(int(k), f"{STATUS_TEXT[status[k]]} at t = {out.stats[k, ST_T_END]:.6g} s")
     if status[k] == MAX_STEPS and problem.default_steps:
         what += (f" ({problem.max_steps:,} steps, the default of {out.backend}"
                  + (";" if problem.compiled else "; a Python law's steps are slow: compile it with numba.njit, or")
@@ -838,7 +786,7 @@ def _single_result(problem: _Problem, out: _Outcome) -> SimulationResult:
             return controller.parts(t_eval, q, dq, model, reference)
     else:
         def controls():
-            return controller._parts_on(q, dq, model, q_ref, dq_ref, ddq_ref)
+            return controller.parts_on(q, dq, model, q_ref, dq_ref, ddq_ref)
     stats = out.stats[0]
     solver = SolverStats(backend=out.backend, rtol=problem.rtol, atol=problem.atol, nfev=int(stats[ST_NFEV]),
                          nsteps=int(stats[ST_NSTEPS]), nrejected=int(stats[ST_NREJECTED]),
@@ -884,7 +832,9 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         integrator (with a built-in controller or a compiled law); a sampled one must cover
         ``[0, t_final]``.
     rtol, atol : float
-        Tolerances of the DOP853 error control (every run of a batch meets them on its own).
+        Tolerances of the DOP853 error control. In the compiled integrator every run of a batch
+        meets them on its own; on scipy's path the runs of a batch share their steps and one error
+        norm (see the module's description).
     t_eval : array_like, optional
         Output times in ``[0, t_final]``. Default: 2001 equally spaced points for one run, none
         for a batch.
@@ -910,9 +860,11 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
         For a batch: raise on any failed run, or record failures in ``status``.
         A single run always raises.
     controller_params : RobotParameters or sequence of them, optional
-        The parameters the controller's feedforward :math:`U^{(0)}` believes (by default the
-        plant's ``params``): e.g. ``d = 0`` for the centered-mass design of [24] of the paper
-        run on the displaced plant, or a wrong load offset.
+        The parameters the controller believes (by default the plant's ``params``): those of its
+        feedforward :math:`U^{(0)}`, of computed torque's model, and the wheel distance of its
+        :math:`P^{-1}` (the plant receives :math:`P U` through its own wheels). E.g. ``d = 0`` for
+        the centered-mass design of [24] of the paper run on the displaced plant, or a wrong load
+        offset.
     input_limit : float or sequence of floats, optional
         Saturation of every wheel input, :math:`|U_j| \le` ``input_limit`` (the voltages are
         :math:`u_j = r U_j / c_u`). ``None``: no saturation. ISI then integrates the applied inputs.
@@ -943,7 +895,12 @@ def simulate(controller, q_initial, dq_initial, t_final: float, *, params: Robot
     >>> bool(abs(res.e_final).max() < 1e-3)
     True
     """
-    problem = _problem(**locals())  # simulate's arguments, checked in the order of its signature
+    problem = _problem(controller=controller, q_initial=q_initial, dq_initial=dq_initial, t_final=t_final,
+                       params=params, reference=reference, rtol=rtol, atol=atol, t_eval=t_eval, n_points=n_points,
+                       max_step=max_step, settle_tol=settle_tol, settle_period=settle_period,
+                       max_steps=max_steps, blowup=blowup, on_failure=on_failure,
+                       controller_params=controller_params, input_limit=input_limit, progress=progress,
+                       memory_share=memory_share)
     outcome = _run(problem)
     failed = _raise_failure(problem, outcome)
     return _batch_result(problem, outcome, failed) if problem.batch else _single_result(problem, outcome)

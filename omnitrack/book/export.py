@@ -92,7 +92,7 @@ def _check_out_dir(out_dir: str) -> None:
     except FileNotFoundError:
         return
     if not stat.S_ISDIR(status.st_mode):
-        kind = _files._kind(status.st_mode) if not stat.S_ISREG(status.st_mode) else "a file"
+        kind = _files.kind_of(status.st_mode) if not stat.S_ISREG(status.st_mode) else "a file"
         raise NotADirectoryError(f"cannot write `out_dir` {os.fspath(out_dir)!r}: it is {kind}, expected a directory")
 
 

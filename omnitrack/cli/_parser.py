@@ -64,8 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     argparse.ArgumentParser
         A parser whose ``error`` raises :class:`UsageError` (rather than printing a usage block
         and exiting); :func:`main` turns that into one line on stderr and status 2. The values
-        of the ``simulate`` and ``batch`` options are kept as strings and checked by
-        :func:`main`, which names the offending option in its message.
+        of the ``simulate`` and ``batch`` options are kept as strings and checked by the
+        commands (``_options.py``), which name the offending option in their messages.
     """
     from .. import __version__
 

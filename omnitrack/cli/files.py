@@ -53,7 +53,7 @@ import stat
 import threading
 import weakref
 
-__all__ = ["AtomicFile", "TargetError", "check_target", "describe"]
+__all__ = ["AtomicFile", "TargetError", "check_target", "describe", "kind_of"]
 
 # What an existing target is, when it is not a regular file.
 _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
@@ -84,7 +84,13 @@ def describe(path, label: str | None = None) -> str:
     return f"{label} {path!r}" if label else repr(path)
 
 
-def _kind(mode: int) -> str:
+def kind_of(mode: int) -> str:
+    """What a file of mode ``mode`` (``os.stat``'s ``st_mode``) is, in words: "a directory", ...
+
+    >>> import stat
+    >>> kind_of(stat.S_IFDIR)
+    'a directory'
+    """
     for test, name in _KINDS:
         if test(mode):
             return name
@@ -114,9 +120,9 @@ def check_target(path, label: str | None = None) -> str:
     if status is not None:
         if not stat.S_ISREG(status.st_mode):
             through = " (through a symbolic link)" if link else ""
-            error = TargetError(f"cannot write {describe(path, label)}: it is {_kind(status.st_mode)}{through}, "
+            error = TargetError(f"cannot write {describe(path, label)}: it is {kind_of(status.st_mode)}{through}, "
                                 "expected a regular file")
-            error.kind = _kind(status.st_mode) + through
+            error.kind = kind_of(status.st_mode) + through
             raise error
         if not os.access(path, os.W_OK):
             error = PermissionError(f"cannot write {describe(path, label)}: permission denied (the file is "

@@ -95,8 +95,8 @@ def closed_loop_by_matrices(t, q, dq, reference, plant, controller_params, contr
     return np.linalg.solve(A, Pm @ U - B @ dq), U
 
 
-@pytest.mark.parametrize("mismatch", [None, {"alpha": 0.9}, {"d": 0.08}, {"d": 0.08, "alpha": 0.9}],
-                         ids=["model=plant", "alpha", "d", "d,alpha"])
+@pytest.mark.parametrize("mismatch", [None, {"alpha": 0.9}, {"d": 0.08}, {"d": 0.08, "alpha": 0.9}, {"a": 0.3}],
+                         ids=["model=plant", "alpha", "d", "d,alpha", "a"])
 @pytest.mark.parametrize("key", list(CONTROLLERS))
 def test_compiled_right_hand_side_is_the_closed_loop_of_the_matrices(key, mismatch):
     controller = CONTROLLERS[key]

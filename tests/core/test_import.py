@@ -30,7 +30,7 @@ def test_core_modules_import_no_book_layer_and_no_book_dependency():
     for path in files:
         tree = ast.parse(path.read_text())
         for fn in ast.walk(tree):
-            if isinstance(fn, ast.FunctionDef) and fn.name == "_pandas" and path.parent.name == "omnitrack":
+            if isinstance(fn, ast.FunctionDef) and fn.name == "pandas_for" and path.name == "_results.py":
                 allowed |= {id(n) for n in ast.walk(fn) if isinstance(n, ast.Import)}
         for node in ast.walk(tree):
             if id(node) in allowed:

@@ -111,8 +111,7 @@ def test_harmonic_reference_slots_hold_offsets_rates_and_the_grouped_harmonics()
 def test_sampled_reference_slots_hold_the_grid_and_one_quintic_per_interval_and_axis():
     t = np.linspace(2.0, 5.0, 31)
     q = np.column_stack([np.sin(t), t ** 2, np.cos(3 * t)])
-    ref = omnitrack.SampledReference.from_samples(t, q) if hasattr(omnitrack.SampledReference, "from_samples") \
-        else omnitrack.SampledReference(0.1, q, np.zeros_like(q), np.zeros_like(q), t0=2.0)
+    ref = omnitrack.SampledReference.from_samples(t, q)
     v = ref.kernel_vector()
     assert v[L.R_KIND] == L.SAMPLED and v[L.RS_INTERVALS] == 30 and v[L.RS_T0] == 2.0
     assert v[L.RS_STEP] == pytest.approx(0.1, rel=1e-12)
@@ -184,25 +183,39 @@ def test_the_work_row_records_a_laws_first_non_finite_output_in_its_slots():
     # the reference the law was last handed, in its slots
     q0, dq0, ddq0 = p.reference.evaluate(work[L.W_T])
     np.testing.assert_array_equal(work[L.W_REF:L.W_REF + 3], q0)
-    np.testing.assert_array_equal(work[L.W_REF + 3:L.W_REF + 6], dq0)
-    np.testing.assert_array_equal(work[L.W_REF + 6:L.W_REF + 9], ddq0)
+    np.testing.assert_array_equal(work[L.W_REF_DQ:L.W_REF_DQ + 3], dq0)
+    np.testing.assert_array_equal(work[L.W_REF_DDQ:L.W_REF_DDQ + 3], ddq0)
     # and the simulator reads the record from the same slots
     with pytest.raises(omnitrack.SimulationError, match=r"returned U = \[nan, 0\.5"):
         simulate(nan_after_half_a_second, (1.0, 2.0, 0.3), (0.5, 0.0, 0.0), 2.0, n_points=2)
 
 
 def test_every_failure_status_has_a_text_and_the_statuses_are_distinct():
-    from omnitrack.simulation import _STATUS_TEXT
+    from omnitrack._results import STATUS_TEXT
 
     statuses = (L.OK, L.STEP_TOO_SMALL, L.NONFINITE, L.BLOWUP, L.MAX_STEPS, L.LAW_OUTPUT)
     assert len(set(statuses)) == len(statuses)
-    assert set(_STATUS_TEXT) == set(statuses) - {L.OK}
+    assert set(STATUS_TEXT) == set(statuses) - {L.OK}
 
 
 def test_the_slots_of_each_vector_are_distinct_and_inside_it():
-    groups = {"P_": L.N_PARAMETERS, "S_": L.N_SETTINGS, "ST_": L.N_STATS, "SD_": L.N_SAMPLED_STATS}
-    for prefix, size in groups.items():
-        slots = [v for k, v in vars(L).items() if k.startswith(prefix) and isinstance(v, int)]
-        assert sorted(slots) == list(range(size)), prefix
-    assert L.LOOP_BOUND == L.N_LOOP - 1 and L.Y_STABILIZING == L.N_AUG - 1
-    assert L.W_AT_U + 3 == L.N_WORK
+    def slots(prefix, exclude=()):
+        return sorted(v for k, v in vars(L).items() if k.startswith(prefix) and isinstance(v, int) and k not in exclude)
+
+    assert slots("P_") == list(range(L.N_PARAMETERS))
+    assert slots("S_") == list(range(L.N_SETTINGS))
+    assert slots("ST_") == list(range(L.N_STATS))
+    assert slots("SD_") == list(range(L.N_SAMPLED_STATS))
+    assert slots("Y_") == [L.Y_Q, L.Y_DQ] + list(range(L.N_STATE, L.N_AUG))  # q and q' three each, five integrals
+    assert L.STATE == slice(L.Y_Q, L.Y_DQ + 3) and L.Y_DQ == L.Y_Q + 3
+    assert slots("G_") == [L.G_GAMMA, L.G_MU, L.G_VARIANT] == [0, 3, 6] and L.N_GAINS == 7
+    assert slots("LOOP_") == [L.LOOP_PLANT, L.LOOP_MODEL, L.LOOP_BOUND] and L.LOOP_MODEL == L.N_PARAMETERS
+    assert L.LOOP_BOUND == L.N_LOOP - 1 == 2 * L.N_PARAMETERS
+    # the work row: q0, q0', q0'', q, q', U, the flag, t, and q, q', U at the failure, three each
+    work = [(L.W_REF, 3), (L.W_REF_DQ, 3), (L.W_REF_DDQ, 3), (L.W_Q, 3), (L.W_DQ, 3), (L.W_U, 3), (L.W_FAILED, 1),
+            (L.W_T, 1), (L.W_AT_Q, 3), (L.W_AT_DQ, 3), (L.W_AT_U, 3)]
+    assert [w for w, _ in work] == slots("W_")
+    assert all(a + n == b for (a, n), (b, _) in zip(work, work[1:])) and L.W_AT_U + 3 == L.N_WORK
+    assert slots("RH_") == [L.R_KIND + 1, L.RH_OFFSET, L.RH_RATE, L.RH_FIRST_GROUP] == [1, 2, 5, 8]
+    assert slots("RS_") == [1, 2, 3, 4] and L.INTERVAL_SIZE == 3 * L.QUINTIC_SIZE == 18
+    assert sorted(L.VELOCITY.values()) == [0, 1, 2]

@@ -587,3 +587,22 @@ def test_a_run_that_starts_past_the_blowup_bound_fails_at_once_on_both_paths(ref
     with pytest.raises(SimulationError, match="blow-up bound `blowup` in magnitude at t = 0 s"):
         simulate(ctrl, (1e300, 0.0, 0.0), (0.0, 0.0, 0.0), 1.0)
 
+
+
+def test_a_controller_that_believes_another_wheel_distance_drives_the_plant_through_the_plants_wheels():
+    """With ``controller_params`` of another wheel distance a, the controller computes its inputs
+    U = P^-1 v with its own a and the plant receives P U with the plant's: as the same law written
+    as a user's law, which the plant always receives through its own wheels."""
+    ellipse = HarmonicReference.paper()
+    believed = RobotParameters.paper().replace(a=0.3)
+
+    def law(t, q, dq, ref):
+        return CTRL(t, q, dq, believed, ellipse)
+
+    want = simulate(law, Q0, DQ0, 3.0, n_points=2)
+    for reference in (ellipse, CallableReference(ellipse.evaluate)):
+        got = simulate(CTRL, Q0, DQ0, 3.0, controller_params=believed, reference=reference, n_points=2)
+        np.testing.assert_allclose(got.q_final, want.q_final, rtol=1e-7, atol=1e-7)
+        assert got.isi == pytest.approx(want.isi, rel=1e-7)
+    saturated = simulate(CTRL, Q0, DQ0, 3.0, controller_params=believed, input_limit=200.0, n_points=2)
+    assert saturated.isi < want.isi
