@@ -617,3 +617,19 @@ def test_a_reader_that_stops_early_gets_no_traceback(tmp_path):
     pipeline = subprocess.run(" ".join(f"'{a}'" for a in args) + " | head -c 1 >/dev/null; exit ${PIPESTATUS[0]}",
                               shell=True, executable="/bin/bash", capture_output=True, text=True, timeout=120)
     assert "Traceback" not in pipeline.stderr and pipeline.returncode == 1, pipeline.stderr
+
+
+def test_the_options_that_take_a_value_are_those_the_parsers_declare():
+    """attach_negative_values keeps its own list of the value-taking options (it runs before
+    argparse); it must be exactly the long options of the commands' parsers that take a value."""
+    import argparse
+
+    from omnitrack.cli import _parser
+
+    declared = set()
+    for action in _parser.build_parser()._actions:  # argparse offers no public walk of subparsers
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                declared |= {option for a in sub._actions if a.nargs != 0
+                             for option in a.option_strings if option.startswith("--")}
+    assert set(_parser._VALUE_OPTIONS) == declared
