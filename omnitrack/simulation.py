@@ -566,7 +566,8 @@ def _problem(*, controller, q_initial, dq_initial, t_final, params, reference, r
         raise ValueError(f"`on_failure` must be 'raise' or 'record', got {on_failure!r}.")
     q_initial, dq_initial, batch = _initial_conditions(q_initial, dq_initial)
     n = q_initial.shape[0]
-    param_list = _per_run(RobotParameters.paper() if params is None else params, n, "params", batch, None)
+    params = RobotParameters.paper() if params is None else params
+    param_list = _per_run(params, n, "params", batch, None)
     controllers, many_ctrl = _check_controllers(controller, n)
     if not batch and many_ctrl:
         raise ValueError("a sequence of controllers needs q_initial of shape (N, 3).")
@@ -581,8 +582,7 @@ def _problem(*, controller, q_initial, dq_initial, t_final, params, reference, r
         _check_law(law, controller_params, (q_initial[0], dq_initial[0]), reference, batch, on_failure)
     scipy_path = not isinstance(reference, (HarmonicReference, SampledReference)) or (law is not None and not law.compiled)
     max_steps, default_steps = _check_steps(max_steps, max_step, t_final, scipy_path)
-    given = dict(controller=controller, params=RobotParameters.paper() if params is None else params,
-                 controller_params=controller_params)
+    given = dict(controller=controller, params=params, controller_params=controller_params)
     return _Problem(controllers=controllers, law=law, q_initial=q_initial, dq_initial=dq_initial, batch=batch,
                     params=param_list, models=model_list, limits=limits, reference=reference, t_final=t_final,
                     t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step, settle_tol=settle_tol,
