@@ -17,8 +17,8 @@ import numpy as np
 
 from . import _kernels
 from ._layout import (BLOWUP, G_VARIANT, LAW_OUTPUT, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_GAINS,
-                      N_STATE, NONFINITE, OK, P_A, STATE, ST_NFEV, ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO,
-                      STEP_TOO_SMALL, Y_DQ, Y_Q)
+                      N_STATE, NONFINITE, OK, P_A, ST_NFEV, ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE,
+                      ST_T_SETTLE_MODULO, STATE, STEP_TOO_SMALL, Y_DQ, Y_Q)
 from .controllers import LawFailure, read_only
 
 _SETTLE_SLOTS = (ST_T_SETTLE, ST_T_SETTLE_MODULO)
@@ -34,7 +34,8 @@ def reference_error2(t, q1, q2, q3, reference, period):
 def closed_loop_rhs(loop, gains, reference, kind):
     """The vectorized closed-loop right-hand side of built-in controllers, one run per row of
     ``loop`` and ``gains`` (one input bound, one reading of (4.10) and one wheel distance of the
-    plant and of the controller for all: they select branches of the kernel)."""
+    plant and of the controller for all: they select branches of the kernel; see
+    :meth:`ScipyRuns._alike`)."""
     n = loop.shape[0]
     loop_t = [loop[:, i] for i in range(LOOP_BOUND)] + [float(loop[0, LOOP_BOUND])]
     for slot in (LOOP_PLANT + P_A, LOOP_MODEL + P_A):  # a branch of the kernel compares them
@@ -116,12 +117,22 @@ class ScipyRuns:
             self._start(everyone)
         stats[np.max(np.abs(self.y[:, STATE]), axis=1) > p.blowup, ST_STATUS] = BLOWUP
         going = np.flatnonzero(stats[:, ST_STATUS] == OK)
-        pending = [(going, 0.0)] if going.size and p.t_final > 0.0 else []
+        pending = [(group, 0.0) for group in self._alike(going)] if going.size and p.t_final > 0.0 else []
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # failures get a status
             while pending:
                 group, t0 = pending.pop()
                 pending += self._integrate(group, t0)
         return self.details
+
+    def _alike(self, runs):
+        """``runs`` in groups that one vectorized right-hand side can take: for built-in controllers,
+        one group per pair of wheel distances (the plant's and the controller's), which select a
+        branch of the kernel; under a law, all of them."""
+        if self.problem.law is not None:
+            return [runs]
+        loop = self.problem.loop
+        pairs = loop[runs][:, [LOOP_PLANT + P_A, LOOP_MODEL + P_A]]
+        return [runs[np.all(pairs == pair, axis=1)] for pair in np.unique(pairs, axis=0)]
 
     def _start(self, group):
         """Put the runs ``group`` at their initial states at t = 0, with nothing recorded after it."""

@@ -641,9 +641,6 @@ def _check_scipy_batch(problem: _Problem) -> None:
     if np.unique(problem.gains[:, G_VARIANT]).size > 1:
         raise ValueError("with a CallableReference, every controller of a batch must use the same "
                          "`third` reading.")
-    if len({p.a for p in problem.params}) > 1 or len({p.a for p in problem.models}) > 1:
-        raise ValueError("with a CallableReference, every run of a batch must have one wheel distance `a` "
-                         "in `params` and one in `controller_params`.")
 
 
 def _compiled_entries(problem: _Problem):

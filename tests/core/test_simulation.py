@@ -606,3 +606,18 @@ def test_a_controller_that_believes_another_wheel_distance_drives_the_plant_thro
         assert got.isi == pytest.approx(want.isi, rel=1e-7)
     saturated = simulate(CTRL, Q0, DQ0, 3.0, controller_params=believed, input_limit=200.0, n_points=2)
     assert saturated.isi < want.isi
+
+
+def test_a_callable_reference_batch_of_robots_with_several_wheel_distances_runs_as_its_runs_alone():
+    """scipy's vectorized path groups the runs by their wheel distances (a branch of the kernel):
+    a batch of robots with two values of a gives each run what it gives alone."""
+    ellipse = HarmonicReference.paper()
+    reference = CallableReference(ellipse.evaluate)
+    robots = [RobotParameters.paper().replace(a=a) for a in (0.2, 0.25, 0.2)]
+    believed = [RobotParameters.paper().replace(a=a) for a in (0.2, 0.2, 0.3)]
+    batch = simulate(CTRL, np.tile(Q0, (3, 1)), DQ0, 2.0, params=robots, controller_params=believed,
+                     reference=reference, rtol=1e-9, atol=1e-9)
+    for k in range(3):
+        alone = simulate(CTRL, Q0, DQ0, 2.0, params=robots[k], controller_params=believed[k], reference=reference,
+                         rtol=1e-9, atol=1e-9, n_points=2)
+        np.testing.assert_allclose(batch.q_final[k], alone.q_final, rtol=1e-6, atol=1e-6)
