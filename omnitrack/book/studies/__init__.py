@@ -3,7 +3,8 @@
 ``atlas`` (global convergence), ``angles`` (angle errors beyond ±pi), ``sweeps`` (the theorems'
 conditions against simulation), ``energy`` (what the ISI comparison shows), ``mismatch`` (the
 displaced center of mass and unknown loads), ``saturation`` (bounded wheel inputs), ``baseline``
-(computed torque against the paper's controllers), ``units`` (the runs in physical units, and a
+(computed torque against the paper's controllers), ``laws`` (the literature's baselines as compiled
+laws: computed torque, Paden-Panja PD+, Slotine-Li, sliding mode), ``units`` (the runs in physical units, and a
 realistic reference), ``digital`` (the controllers sampled, with a hold and noisy poses). They are
 imported explicitly (``from omnitrack.book.studies import atlas``), never by ``import omnitrack``.
 """

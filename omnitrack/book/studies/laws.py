@@ -1,0 +1,118 @@
+r"""The baselines of the control literature, written as a user writes a law: compiled with numba from
+:mod:`omnitrack.lawkit`.
+
+Each factory returns a law ``law(t, q, dq, ref) -> U`` for :func:`~omnitrack.simulation.simulate`, for a robot
+the law believes (``params``) and its gains. With :math:`e = q - q^{(0)}` and the model (2.6),
+:math:`A(q_3)\ddot q + B(q_3, \dot q_3)\dot q = v`, :math:`v = P(q_3) U`, each law commands a
+generalized force :math:`v` and returns :math:`U = P^{-1}(q_3)\,v`:
+
+* computed torque (:func:`computed_torque`),
+  :math:`v = A(q_3)(\ddot q^{(0)} - K_d\dot e - K_p e) + B(q_3, \dot q_3)\dot q`; on the model,
+  :math:`\ddot e + K_d \dot e + K_p e = 0`, axis by axis;
+* the PD+ law of Paden and Panja (:func:`pd_plus`),
+  :math:`v = A(q_3)\ddot q^{(0)} + B(q_3, \dot q_3)\dot q^{(0)} - K_d\dot e - K_p e`; on the model,
+  :math:`A\ddot e + (B(q_3, \dot q_3) + K_d)\dot e + K_p e = 0` (the paper's PD+ (4.7) has no
+  velocity term);
+* the passivity-based law of Slotine and Li (:func:`slotine_li`), with the sliding variable
+  :math:`s = \dot e + \Lambda e` and the reference velocity :math:`\dot q_r = \dot q^{(0)} - \Lambda e`,
+  :math:`v = A(q_3)\ddot q_r + B(q_3, \dot q_3)\dot q_r - K s`; on the model,
+  :math:`A\dot s + (B(q_3, \dot q_3) + K)s = 0`;
+* a sliding-mode law with a boundary layer (:func:`sliding_mode`), the same with
+  :math:`-K\,\mathrm{sat}(s/\phi)` in place of :math:`-Ks` (componentwise, :math:`\mathrm{sat}`
+  clips to :math:`[-1, 1]`): inside the layer :math:`|s_j| < \phi` it is Slotine-Li with the gains
+  :math:`K/\phi`.
+
+Saturated computed torque is :func:`computed_torque` run with ``simulate(..., input_limit=...)``:
+the integrator clips every wheel input to the bound. The gains are three per axis (x, y, heading).
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ... import lawkit
+from ..._validation import positive_float, vector3
+from ...parameters import RobotParameters
+
+__all__ = ["computed_torque", "pd_plus", "slotine_li", "sliding_mode"]
+
+
+def _gains(values, name: str) -> np.ndarray:
+    return np.array(vector3(values, name, positive=True))
+
+
+def _robot(params) -> np.ndarray:
+    if params is None:
+        params = RobotParameters.paper()
+    if not isinstance(params, RobotParameters):
+        raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+    return params.kernel_vector()
+
+
+def computed_torque(kp, kd, params: RobotParameters | None = None):
+    """Computed torque (feedback linearization) with the gains ``kp``, ``kd`` (1/s², 1/s; per axis)
+    for the robot ``params`` (the paper's by default)."""
+    par, kp, kd = _robot(params), _gains(kp, "kp"), _gains(kd, "kd")
+
+    @numba.njit
+    def computed_torque_law(t, q, dq, ref):
+        q0, dq0, ddq0 = ref
+        a = lawkit.mass_times(q[2], ddq0[0] - kd[0] * (dq[0] - dq0[0]) - kp[0] * (q[0] - q0[0]),
+                              ddq0[1] - kd[1] * (dq[1] - dq0[1]) - kp[1] * (q[1] - q0[1]),
+                              ddq0[2] - kd[2] * (dq[2] - dq0[2]) - kp[2] * (q[2] - q0[2]), par)
+        b = lawkit.gyro_damping_times(q[2], dq[2], dq[0], dq[1], dq[2], par)
+        return lawkit.wheel_inputs(q[2], a[0] + b[0], a[1] + b[1], a[2] + b[2], par)
+
+    return computed_torque_law
+
+
+def pd_plus(kp, kd, params: RobotParameters | None = None):
+    """The PD+ law of Paden and Panja with the gains ``kp`` (N/m, N/m, N·m/rad) and ``kd``
+    (N·s/m, N·s/m, N·m·s/rad) for the robot ``params``."""
+    par, kp, kd = _robot(params), _gains(kp, "kp"), _gains(kd, "kd")
+
+    @numba.njit
+    def pd_plus_law(t, q, dq, ref):
+        q0, dq0, ddq0 = ref
+        a = lawkit.mass_times(q[2], ddq0[0], ddq0[1], ddq0[2], par)
+        b = lawkit.gyro_damping_times(q[2], dq[2], dq0[0], dq0[1], dq0[2], par)
+        return lawkit.wheel_inputs(q[2], a[0] + b[0] - kd[0] * (dq[0] - dq0[0]) - kp[0] * (q[0] - q0[0]),
+                                   a[1] + b[1] - kd[1] * (dq[1] - dq0[1]) - kp[1] * (q[1] - q0[1]),
+                                   a[2] + b[2] - kd[2] * (dq[2] - dq0[2]) - kp[2] * (q[2] - q0[2]), par)
+
+    return pd_plus_law
+
+
+def slotine_li(lam, k, params: RobotParameters | None = None):
+    """The passivity-based law of Slotine and Li with the sliding-surface slopes ``lam`` (1/s) and
+    the gains ``k`` (N·s/m, N·s/m, N·m·s/rad) for the robot ``params``."""
+    return _passivity_law(lam, k, None, params)
+
+
+def sliding_mode(lam, k, phi: float, params: RobotParameters | None = None):
+    """A sliding-mode law with the boundary layer ``phi`` (m/s and rad/s: the width in ``s``), the
+    slopes ``lam`` (1/s) and the switching gains ``k`` (N, N, N·m) for the robot ``params``."""
+    return _passivity_law(lam, k, positive_float(phi, "phi"), params)
+
+
+def _passivity_law(lam, k, phi, params):
+    par, lam, k = _robot(params), _gains(lam, "lam"), _gains(k, "k")
+    layer = 0.0 if phi is None else phi  # 0: the linear term -K s (Slotine-Li)
+
+    def passivity_law(t, q, dq, ref):
+        q0, dq0, ddq0 = ref
+        e0, e1, e2 = q[0] - q0[0], q[1] - q0[1], q[2] - q0[2]
+        de0, de1, de2 = dq[0] - dq0[0], dq[1] - dq0[1], dq[2] - dq0[2]
+        s0, s1, s2 = de0 + lam[0] * e0, de1 + lam[1] * e1, de2 + lam[2] * e2
+        if layer > 0.0:
+            s0 = min(1.0, max(-1.0, s0 / layer))
+            s1 = min(1.0, max(-1.0, s1 / layer))
+            s2 = min(1.0, max(-1.0, s2 / layer))
+        a = lawkit.mass_times(q[2], ddq0[0] - lam[0] * de0, ddq0[1] - lam[1] * de1, ddq0[2] - lam[2] * de2, par)
+        b = lawkit.gyro_damping_times(q[2], dq[2], dq0[0] - lam[0] * e0, dq0[1] - lam[1] * e1,
+                                      dq0[2] - lam[2] * e2, par)
+        return lawkit.wheel_inputs(q[2], a[0] + b[0] - k[0] * s0, a[1] + b[1] - k[1] * s1,
+                                   a[2] + b[2] - k[2] * s2, par)
+
+    passivity_law.__name__ = passivity_law.__qualname__ = "slotine_li_law" if phi is None else "sliding_mode_law"
+    return numba.njit(passivity_law)
