@@ -7,7 +7,6 @@ compiled kernel or integrator given the vector behaves as that quantity requires
 """
 from __future__ import annotations
 
-import dataclasses
 
 import numba
 import numpy as np
