@@ -24,6 +24,18 @@ generalized force :math:`v` and returns :math:`U = P^{-1}(q_3)\,v`:
 
 Saturated computed torque is :func:`computed_torque` run with ``simulate(..., input_limit=...)``:
 the integrator clips every wheel input to the bound. The gains are three per axis (x, y, heading).
+
+**One gain per law** (:func:`family`). To compare the laws by one rule, each is reduced to one
+number, a rate :math:`\omega` (rad/s), that places the error dynamics on the model at a double
+pole :math:`-\omega` on every axis (ignoring the coupling and the damping in :math:`B`), with
+:math:`M_j` the diagonal of :math:`A(q_3)` (it does not depend on :math:`q_3`):
+
+* computed torque: :math:`K_p = \omega^2`, :math:`K_d = 2\omega` (critically damped);
+* PD+: :math:`K_{p,j} = M_j\omega^2`, :math:`K_{d,j} = 2M_j\omega`;
+* Slotine-Li: :math:`\Lambda = \omega`, :math:`K_j = M_j\omega` (so :math:`s` and then
+  :math:`e` decay at :math:`\omega`);
+* sliding mode: the same, with the layer :data:`LAYER` and the switching gains
+  :math:`K_j = M_j\omega\,\phi`, so that inside the layer it is Slotine-Li at :math:`\omega`.
 """
 from __future__ import annotations
 
@@ -34,7 +46,13 @@ from ... import lawkit
 from ..._validation import positive_float, vector3
 from ...parameters import RobotParameters
 
-__all__ = ["computed_torque", "pd_plus", "slotine_li", "sliding_mode"]
+__all__ = ["computed_torque", "pd_plus", "slotine_li", "sliding_mode", "LAWS", "LAYER", "family"]
+
+#: The baselines of :func:`family`, by name, with how the book labels them.
+LAWS = {"computed_torque": "computed torque", "pd_plus": "PD+ of Paden and Panja",
+        "slotine_li": "Slotine-Li", "sliding_mode": "sliding mode with a boundary layer"}
+#: The boundary layer of :func:`family`'s sliding-mode law, in s (m/s on x and y, rad/s on the heading).
+LAYER = 1.0
 
 
 def _gains(values, name: str) -> np.ndarray:
@@ -116,3 +134,36 @@ def _passivity_law(lam, k, phi, params):
 
     passivity_law.__name__ = passivity_law.__qualname__ = "slotine_li_law" if phi is None else "sliding_mode_law"
     return numba.njit(passivity_law)
+
+
+def family(name: str, omega: float, params: RobotParameters | None = None):
+    r"""The baseline ``name`` (a key of :data:`LAWS`) with the one gain ``omega`` (rad/s), for the
+    robot ``params`` (the paper's by default): the gain rule of the module's description.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from omnitrack import simulate
+    >>> run = simulate(family("slotine_li", 2.0), (1.0, 2.0, 0.9), (0.0, 0.0, 10.0), 10.0, n_points=2)
+    >>> bool(np.abs(run.e_final).max() < 1e-5)
+    True
+    >>> family("lqr", 1.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: `name` must be one of ['computed_torque', 'pd_plus', 'slotine_li', 'sliding_mode'], got 'lqr'.
+    """
+    if name not in LAWS:
+        raise ValueError(f"`name` must be one of {list(LAWS)}, got {name!r}.")
+    omega = positive_float(omega, "omega")
+    par = RobotParameters.paper() if params is None else params
+    _robot(par)
+    from ...model import mass_matrix
+
+    m = np.diag(mass_matrix(0.0, par))
+    if name == "computed_torque":
+        return computed_torque((omega ** 2,) * 3, (2.0 * omega,) * 3, par)
+    if name == "pd_plus":
+        return pd_plus(m * omega ** 2, 2.0 * m * omega, par)
+    if name == "slotine_li":
+        return slotine_li((omega,) * 3, m * omega, par)
+    return sliding_mode((omega,) * 3, m * omega * LAYER, LAYER, par)
