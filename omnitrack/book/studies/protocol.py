@@ -1,0 +1,425 @@
+r"""One protocol for every law: the paper's four controllers and the literature's baselines, compared
+under the same input bound, from the same starts, with their gains chosen by one rule.
+
+**The laws** (:data:`LAWS`). The paper's four (unbounded (3.1)-(3.2), bounded (3.16)-(3.17), PD+
+(4.7), cylindrical (4.9)-(4.10)) with the paper's gains scaled by one factor :math:`c`
+(:math:`\gamma \to c\gamma`; for the unbounded law also :math:`\mu \to \sqrt{c}\,\mu`, so that its
+damping ratio is kept), and the baselines of :mod:`omnitrack.book.studies.laws` with their one rate
+:math:`\omega` (:func:`~omnitrack.book.studies.laws.family`): computed torque (run with the bound, and
+once more without it), the PD+ law of Paden and Panja, Slotine and Li's law and a sliding-mode law
+with a boundary layer.
+
+**The scenarios** (:func:`scenario`). ``"paper"``: the robot (4.1) on the ellipse (4.2), every wheel
+input bounded by the bounded controller's own peak from Table 1's start (:func:`bounded_peak`), from
+four starts: Table 1's (4.6), 140 m off; Table 2's as the book reads it; at rest on the reference's
+initial pose; and on the reference with the heading 3 rad off. ``"motor"``: chapter 19's platform,
+the 12 V gear motor (a 30 N bound and its back-EMF damping) on the small ellipse of that chapter,
+from rest 1 m and 1 rad off in four directions.
+
+**The rule** (:func:`tune`). Each law's one gain is the one that minimizes the mean settling time
+into :math:`\|e\| \le` :data:`SETTLE_TOL` over the scenario's starts, under its bound; a start that
+has not settled by the scenario's settling horizon counts as twice that horizon. The search scans
+:data:`SCAN` gains evenly in the logarithm across the law's range and refines the best with
+``scipy.optimize.minimize_scalar`` between its neighbours.
+
+**The measures** (:func:`measure`): settling time, peak applied wheel input, the time spent at the
+bound, the ISI of the applied input beyond the feedforward,
+:math:`\int_0^T \|U - P^{-1}(q_3)U^{(0)}\|^2 dt` (with :math:`U^{(0)}` of (3.2) for the plant, the
+same function of the state for every law), and the RMS position and heading errors over the
+scenario's horizon, separately. :func:`robustness` reruns each tuned law with the plant or the
+model changed (:data:`VARIANTS`) and reports the error that remains at the end.
+
+The module imports pandas and scipy; it is imported explicitly
+(``from omnitrack.book.studies import protocol``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from ... import BoundedController, CylindricalController, PDPlusController, UnboundedController, simulate
+from ...controllers import BuiltinController, feedforward_at
+from ...model import input_matrix_inverse
+from ...parameters import RobotParameters
+from ...reference import HarmonicReference
+from ..._validation import integer, positive_float
+from .. import paper
+from . import laws, units
+
+__all__ = ["SETTLE_TOL", "SETTLE_HORIZON", "GRID_STEP", "SCAN", "Law", "LAWS", "Scenario", "scenario",
+           "bounded_peak", "run", "measure", "tune", "Tuned", "tuned_laws", "comparison", "VARIANTS",
+           "robustness"]
+
+#: The band of "settled": ``||e|| <= SETTLE_TOL``, m and rad together (the book's one definition).
+SETTLE_TOL = 0.01
+#: Length of the runs that measure the settling time on the paper's scenario, s (the motor
+#: scenario's are :attr:`Scenario.settle_horizon` long).
+SETTLE_HORIZON = 300.0
+#: Spacing of the output grid of the measured runs, s.
+GRID_STEP = 0.005
+#: Number of gains the search of :func:`tune` scans before it refines.
+SCAN = 9
+
+
+@dataclasses.dataclass(frozen=True)
+class Law:
+    """A law of the protocol with its one gain.
+
+    Attributes
+    ----------
+    key, label : str
+    origin : {"paper", "baseline"}
+    gain : str
+        What the gain is (``"c"``, a factor on the paper's gains, or ``"ω"``, rad/s).
+    bounds : (float, float)
+        The range :func:`tune` searches.
+    build : callable
+        ``build(gain, params)``: the controller or compiled law for a robot believed to be ``params``.
+    saturated : bool
+        Whether the scenario's bound applies (``False`` only for computed torque without it).
+    """
+
+    key: str
+    label: str
+    origin: str
+    gain: str
+    bounds: tuple
+    build: Callable
+    saturated: bool = True
+
+    def controller(self, gain: float, params: RobotParameters):
+        """The law with ``gain``, for a robot believed to be ``params``."""
+        return self.build(positive_float(gain, "gain"), params)
+
+
+def _paper_law(cls, gamma, mu=None):
+    if mu is None:
+        return lambda c, params: cls(tuple(c * g for g in gamma))
+    return lambda c, params: cls(tuple(c * g for g in gamma), tuple(math.sqrt(c) * m for m in mu))
+
+
+def _baseline(name):
+    return lambda omega, params: laws.family(name, omega, params)
+
+
+#: Every law of the protocol, by key.
+LAWS = {law.key: law for law in (
+    Law("unbounded", "unbounded (3.1)-(3.2)", "paper", "c", (0.01, 100.0),
+        _paper_law(UnboundedController, paper.GAMMA_UNBOUNDED, paper.MU_UNBOUNDED)),
+    Law("bounded", "bounded (3.16)-(3.17)", "paper", "c", (0.01, 100.0),
+        _paper_law(BoundedController, paper.GAMMA_BOUNDED)),
+    Law("pdplus", "PD+ (4.7)", "paper", "c", (0.01, 100.0), _paper_law(PDPlusController, paper.GAMMA_PDPLUS)),
+    Law("cylindrical", "cylindrical (4.9)-(4.10)", "paper", "c", (0.01, 100.0),
+        _paper_law(CylindricalController, paper.GAMMA_BOUNDED)),
+    Law("computed_torque", "computed torque, saturated", "baseline", "ω", (0.01, 10.0),
+        _baseline("computed_torque")),
+    Law("computed_torque_free", "computed torque, not saturated", "baseline", "ω", (0.01, 10.0),
+        _baseline("computed_torque"), saturated=False),
+    Law("pd_plus", "PD+ of Paden and Panja", "baseline", "ω", (0.01, 10.0), _baseline("pd_plus")),
+    Law("slotine_li", "Slotine-Li", "baseline", "ω", (0.01, 10.0), _baseline("slotine_li")),
+    Law("sliding_mode", "sliding mode, boundary layer", "baseline", "ω", (0.01, 10.0), _baseline("sliding_mode")),
+)}
+
+
+def _law(law) -> Law:
+    if isinstance(law, Law):
+        return law
+    if isinstance(law, str) and law in LAWS:
+        return LAWS[law]
+    raise ValueError(f"`law` must be a Law or one of {list(LAWS)}, got {law!r}.")
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A robot, its reference, its input bound and the starts the laws are compared from.
+
+    Attributes
+    ----------
+    key, title : str
+    params : RobotParameters
+    reference : HarmonicReference
+    input_limit : float
+        The bound on every wheel input, N.
+    q_initial, dq_initial : ndarray, shape (n, 3)
+    start_labels : tuple of str
+    horizon : float
+        The horizon of the indices, s.
+    settle_horizon : float
+        The length of the runs that measure the settling time, s.
+    """
+
+    key: str
+    title: str
+    params: RobotParameters
+    reference: HarmonicReference
+    input_limit: float
+    q_initial: np.ndarray
+    dq_initial: np.ndarray
+    start_labels: tuple
+    horizon: float
+    settle_horizon: float
+
+    def start(self, i: int) -> tuple:
+        """The ``i``-th start, ``(q_initial, dq_initial)``."""
+        return self.q_initial[i], self.dq_initial[i]
+
+
+@functools.lru_cache(maxsize=None)
+def bounded_peak() -> float:
+    r"""The bounded controller's (4.5) peak wheel input from Table 1's start over its 120 s,
+    :math:`\max_t\max_j|U_j|` on a grid of :data:`GRID_STEP`, N.
+
+    Examples
+    --------
+    >>> round(bounded_peak(), 1)
+    514.3
+    """
+    run = simulate(BoundedController(paper.GAMMA_BOUNDED), paper.Q_INITIAL_FIG5, paper.DQ_INITIAL_FIG5, 120.0,
+                   n_points=int(round(120.0 / GRID_STEP)) + 1)
+    return float(np.max(np.abs(run.U)))
+
+
+@functools.lru_cache(maxsize=None)
+def scenario(key: str = "paper") -> Scenario:
+    """The scenario ``"paper"`` or ``"motor"`` (see the module's description).
+
+    Examples
+    --------
+    >>> s = scenario("motor")
+    >>> s.input_limit, s.q_initial.shape, round(s.params.h, 6)
+    (30.0, (4, 3), 9.0)
+    """
+    if key == "paper":
+        ref = HarmonicReference.paper()
+        q0, dq0, _ = ref.evaluate(0.0)
+        q = np.array([paper.Q_INITIAL_FIG5, paper.table2_initial_state()[0], q0, q0 + [0.0, 0.0, 3.0]], dtype=float)
+        dq = np.array([paper.DQ_INITIAL_FIG5, paper.table2_initial_state()[1], np.zeros(3), dq0], dtype=float)
+        labels = ("Table 1 (4.6)", "Table 2", "at rest on the reference", "heading 3 rad off")
+        return Scenario("paper", "the robot (4.1) on the ellipse (4.2)", RobotParameters.paper(), ref,
+                        bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON)
+    if key == "motor":
+        motor = units.ASSUMED_MOTOR
+        params = motor.parameters(RobotParameters.paper())
+        ref = units.realistic_reference()
+        q, dq = units.rest_starts(ref, 1.0, 1.0, (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi))
+        labels = tuple(f"1 m {d}, at rest" for d in ("east", "north", "west", "south"))
+        return Scenario("motor", "chapter 19's platform with a 12 V gear motor", params, ref,
+                        motor.input_limit(params.r), q, dq, labels, 60.0, 120.0)
+    raise ValueError(f"`key` must be 'paper' or 'motor', got {key!r}.")
+
+
+def _scenario(value) -> Scenario:
+    return value if isinstance(value, Scenario) else scenario(value)
+
+
+def run(law, gain: float, where="paper", *, start=None, plant: RobotParameters | None = None,
+        believed: RobotParameters | None = None, t_final: float | None = None, **options):
+    """One law with one gain in a scenario: every start in one batch (``start=None``) or one start.
+
+    ``plant`` replaces the scenario's robot, ``believed`` the robot the law is designed for (both
+    the scenario's by default); ``options`` go to :func:`~omnitrack.simulation.simulate`.
+
+    Examples
+    --------
+    >>> batch = run("bounded", 1.0, "motor", t_final=30.0)
+    >>> bool(batch.settled.all())
+    True
+    """
+    law, s = _law(law), _scenario(where)
+    plant = s.params if plant is None else plant
+    believed = plant if believed is None else believed
+    controller = law.controller(gain, believed)
+    if isinstance(controller, BuiltinController):
+        options["controller_params"] = believed
+    q, dq = (s.q_initial, s.dq_initial) if start is None else s.start(integer(start, "start", 0))
+    return simulate(controller, q, dq, s.settle_horizon if t_final is None else t_final, params=plant,
+                    reference=s.reference, input_limit=s.input_limit if law.saturated else None,
+                    settle_tol=SETTLE_TOL, **options)
+
+
+def _objective(law: Law, s: Scenario) -> Callable:
+    memo = {}
+
+    def mean_settling(log_gain: float) -> float:
+        if log_gain not in memo:
+            batch = run(law, math.exp(log_gain), s, on_failure="record")
+            t = np.where(batch.settled, batch.t_settle, 2.0 * s.settle_horizon)
+            memo[log_gain] = float(np.mean(t))
+        return memo[log_gain]
+
+    return mean_settling
+
+
+@dataclasses.dataclass(frozen=True)
+class Tuned:
+    """A law's gain chosen by the rule of :func:`tune`.
+
+    Attributes
+    ----------
+    law : str
+    gain : float
+    mean_settle : float
+        The objective there, s (unsettled starts counted as twice the settling horizon).
+    interior : bool
+        Whether the best scanned gain lies inside the range (not at one of its ends).
+    """
+
+    law: str
+    gain: float
+    mean_settle: float
+    interior: bool
+
+
+def tune(law, where="paper", *, n: int = SCAN) -> Tuned:
+    """The gain of ``law`` that settles fastest on average over the scenario's starts, under its bound.
+
+    Examples
+    --------
+    >>> best = tune("slotine_li", "motor", n=5)
+    >>> best.interior, 0.1 < best.gain < 10
+    (True, True)
+    """
+    from scipy.optimize import minimize_scalar
+
+    law, s = _law(law), _scenario(where)
+    n = integer(n, "n", 3)
+    f = _objective(law, s)
+    grid = np.linspace(math.log(law.bounds[0]), math.log(law.bounds[1]), n)
+    values = [f(float(x)) for x in grid]
+    i = int(np.argmin(values))
+    a, b = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
+    found = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 1e-2})
+    x, value = (float(found.x), float(found.fun)) if found.fun < values[i] else (float(grid[i]), values[i])
+    return Tuned(law.key, math.exp(x), value, 0 < i < n - 1)
+
+
+def tuned_laws(where="paper", keys: Sequence[str] | None = None) -> dict:
+    """:func:`tune` for every law (or those of ``keys``), by key. Computed torque without the bound
+    keeps the saturated one's gain (without a bound, a stiffer gain always settles sooner)."""
+    s = _scenario(where)
+    keys = list(LAWS) if keys is None else [_law(k).key for k in keys]
+    out = {}
+    for key in keys:
+        if key == "computed_torque_free":
+            continue
+        out[key] = tune(key, s)
+    if "computed_torque_free" in keys:
+        ct = out.get("computed_torque") or tune("computed_torque", s)
+        out["computed_torque_free"] = Tuned("computed_torque_free", ct.gain, math.nan, ct.interior)
+    return {k: out[k] for k in keys}
+
+
+def _grid(t_final: float) -> int:
+    return int(round(t_final / GRID_STEP)) + 1
+
+
+def measure(law, gain: float, where="paper", start: int = 0) -> dict:
+    """The measures of one law with one gain from one start of a scenario.
+
+    Returns
+    -------
+    dict
+        ``t_settle`` (s, ``inf`` if not settled by the scenario's settling horizon), ``peak`` (the largest
+        applied :math:`|U_j|`, N), ``at_bound`` (time with some :math:`|U_j|` at the bound, s),
+        ``isi_beyond`` (ISI of :math:`U - P^{-1}U^{(0)}`, N²·s), ``rms_position`` (m) and
+        ``rms_heading`` (rad), the last four over the scenario's horizon on a grid of
+        :data:`GRID_STEP`.
+
+    Examples
+    --------
+    >>> m = measure("bounded", 1.0)
+    >>> round(m["peak"], 1), m["at_bound"] < 0.01   # it touches its own peak, the bound, once
+    (514.3, True)
+    """
+    law, s = _law(law), _scenario(where)
+    # one run: settled or not by the settling horizon, on a grid over the scenario's horizon
+    grid = run(law, gain, s, start=start, t_eval=np.linspace(0.0, s.horizon, _grid(s.horizon)))
+    t, U = grid.t, grid.U_applied
+    ff = np.einsum("kij,kj->ki", input_matrix_inverse(grid.q[:, 2], s.params),
+                   feedforward_at(t, grid.q[:, 2], s.params, s.reference))
+    limit = s.input_limit if law.saturated else math.inf
+    at_bound = (np.max(np.abs(U), axis=1) >= limit * (1 - 1e-6)).astype(float)
+    return {"t_settle": float(grid.t_settle), "peak": float(np.max(np.abs(U))),
+            "at_bound": float(np.trapezoid(at_bound, t)),
+            "isi_beyond": float(np.trapezoid(np.sum((U - ff) ** 2, axis=1), t)),
+            "rms_position": float(np.sqrt(np.trapezoid(np.sum(grid.e[:, :2] ** 2, axis=1), t) / s.horizon)),
+            "rms_heading": float(np.sqrt(np.trapezoid(grid.e[:, 2] ** 2, t) / s.horizon))}
+
+
+def comparison(where="paper", tuned: dict | None = None) -> pd.DataFrame:
+    """Every law under the protocol, from every start of the scenario.
+
+    The paper's four appear twice: with the paper's gains (``c = 1``) and tuned; the baselines
+    tuned. ``tuned`` is :func:`tuned_laws`'s result, computed here if not given.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per law, gain and start: ``law`` (key), ``label``, ``origin``, ``gains``
+        (``"paper"`` or ``"tuned"``), ``gain``, ``start`` (index), ``start_label``, and the
+        columns of :func:`measure`.
+    """
+    s = _scenario(where)
+    tuned = tuned_laws(s) if tuned is None else tuned
+    rows = []
+    settings = [(k, "paper", 1.0) for k, law in LAWS.items() if law.origin == "paper"]
+    settings += [(k, "tuned", t.gain) for k, t in tuned.items()]
+    for key, which, gain in settings:
+        law = LAWS[key]
+        for i, label in enumerate(s.start_labels):
+            rows.append({"law": key, "label": law.label, "origin": law.origin, "gains": which, "gain": gain,
+                         "start": i, "start_label": label, **measure(law, gain, s, i)})
+    return pd.DataFrame(rows)
+
+
+def _changed(params: RobotParameters, **changes) -> RobotParameters:
+    return dataclasses.replace(params, **changes)
+
+
+#: The robustness runs: ``key -> (label, plant(params), believed(params))``.
+VARIANTS = {
+    "nominal": ("the model exact", lambda p: p, lambda p: p),
+    "centred": ("designed for a centred mass (d = 0)", lambda p: p, lambda p: _changed(p, d=0.0)),
+    "payload": ("a 4 kg payload the law does not know (m0 + 20 %)", lambda p: _changed(p, m0=1.2 * p.m0),
+                lambda p: p),
+    "damping": ("half the damping the law assumes (h / 2)", lambda p: _changed(p, cv=0.5 * p.cv), lambda p: p),
+    "torque_drive": ("a torque-mode drive, no back-EMF (h = 0, known)", lambda p: _changed(p, cv=0.0),
+                     lambda p: _changed(p, cv=0.0)),
+}
+
+
+def robustness(where="paper", tuned: dict | None = None, *, variants: Sequence[str] = tuple(VARIANTS),
+               window: float = 10.0) -> pd.DataFrame:
+    """Each tuned law with the plant or its model changed (:data:`VARIANTS`), from every start.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per law and variant: ``law``, ``label``, ``variant``, ``variant_label``, ``settled``
+        (starts settled by the horizon), ``late_position`` (m) and ``late_heading`` (rad): the
+        largest errors over the horizon's last ``window`` seconds, worst over the starts (``inf``
+        for a run that failed).
+    """
+    s = _scenario(where)
+    window = positive_float(window, "window")
+    tuned = tuned_laws(s) if tuned is None else tuned
+    t_eval = np.linspace(s.horizon - window, s.horizon, 401)
+    rows = []
+    for key, t in tuned.items():
+        for variant in variants:
+            label, plant, believed = VARIANTS[variant]
+            batch = run(key, t.gain, s, plant=plant(s.params), believed=believed(s.params), t_final=s.horizon,
+                        t_eval=t_eval, on_failure="record")
+            q0 = s.reference.evaluate(t_eval)[0]
+            e = batch.y[:, :, :3] - q0 if batch.y is not None else None
+            position = np.where(batch.ok, np.max(np.linalg.norm(e[:, :, :2], axis=2), axis=1), np.inf)
+            heading = np.where(batch.ok, np.max(np.abs(e[:, :, 2]), axis=1), np.inf)
+            rows.append({"law": key, "label": LAWS[key].label, "variant": variant, "variant_label": label,
+                         "settled": int(batch.settled.sum()), "late_position": float(position.max()),
+                         "late_heading": float(heading.max())})
+    return pd.DataFrame(rows)
