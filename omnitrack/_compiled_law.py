@@ -2,7 +2,8 @@
 
 A law ``law(t, q, dq, (q0, dq0, ddq0)) -> U`` compiled with ``numba.njit`` reaches the integrator
 as a first-class function: :func:`law_function` compiles a small adapter for it with the fixed
-signature :data:`LAW_SIGNATURE` (the law's three inputs written into ``out``), and the entry points
+signature :data:`LAW_SIGNATURE` (the law's three inputs written into ``out``; a law with gains
+gets them, the run's ``gains`` row, as its fifth argument), and the entry points
 here take that function as their first argument, typed :data:`LAW_TYPE`. Their explicit signatures
 make numba compile them once, into its cache, for every law: a new law costs the compilation of
 its adapter (the law itself inlined into it), not of the integrator.
@@ -25,8 +26,8 @@ from ._layout import (N_AUG, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_Q, W_REF
                       Y_DQ, Y_Q)
 
 _VECTOR = types.Array(types.float64, 1, "A")
-#: ``adapter(t, q, dq, q0, dq0, ddq0, out)``: the law at ``t``, writing its inputs into ``out``.
-LAW_SIGNATURE = types.void(types.float64, _VECTOR, _VECTOR, _VECTOR, _VECTOR, _VECTOR, _VECTOR)
+#: ``adapter(t, q, dq, q0, dq0, ddq0, gains, out)``: the law at ``t``, writing its inputs into ``out``.
+LAW_SIGNATURE = types.void(types.float64, _VECTOR, _VECTOR, _VECTOR, _VECTOR, _VECTOR, _VECTOR, _VECTOR)
 LAW_TYPE = types.FunctionType(LAW_SIGNATURE)
 
 _C1 = types.Array(types.float64, 1, "C")
@@ -38,8 +39,8 @@ _SYSTEMS = types.Tuple((_C2, _C1, types.int64, _C2, _C2))
 
 @register_jitable(error_model="numpy")
 def law_rhs(t, y, loop, ref, kind, gains, work, law, out):
-    """The closed loop under the law ``law`` (an adapter of :data:`LAW_TYPE`), its output checked
-    (``kind`` and ``gains`` are unused)."""
+    """The closed loop under the law ``law`` (an adapter of :data:`LAW_TYPE`) with the run's ``gains``
+    (the law's own; ``kind`` is unused), its output checked."""
     if work[W_FAILED] != 0.0:
         for i in range(N_AUG):
             out[i] = np.nan
@@ -53,7 +54,7 @@ def law_rhs(t, y, loop, ref, kind, gains, work, law, out):
         work[W_Q + i] = y[Y_Q + i]
         work[W_DQ + i] = y[Y_DQ + i]
     law(t, work[W_Q:W_Q + 3], work[W_DQ:W_DQ + 3], work[W_REF:W_REF + 3], work[W_REF_DQ:W_REF_DQ + 3],
-        work[W_REF_DDQ:W_REF_DDQ + 3], work[W_U:W_U + 3])
+        work[W_REF_DDQ:W_REF_DDQ + 3], gains, work[W_U:W_U + 3])
     u1 = work[W_U]
     u2 = work[W_U + 1]
     u3 = work[W_U + 2]
@@ -88,10 +89,10 @@ def integrate_batch(law, systems, Y, t_eval, Y_eval, settings, STATS):
 
 
 @jit
-def on_grid(law, t, q, dq, q0, dq0, ddq0, out):
-    """``law`` at every row: ``out[k] = U(t[k], q[k], dq[k], (q0[k], dq0[k], ddq0[k]))``."""
+def on_grid(law, t, q, dq, q0, dq0, ddq0, gains, out):
+    """``law`` at every row: ``out[k] = U(t[k], q[k], dq[k], (q0[k], dq0[k], ddq0[k]))`` (with ``gains``)."""
     for k in range(t.size):
-        law(t[k], q[k], dq[k], q0[k], dq0[k], ddq0[k], out[k])
+        law(t[k], q[k], dq[k], q0[k], dq0[k], ddq0[k], gains, out[k])
 
 
 # Each entry point has one signature, with the law as a LAW_TYPE: compiled (or loaded from the
@@ -100,7 +101,7 @@ def on_grid(law, t, q, dq, q0, dq0, ddq0, out):
 _SIGNATURES = {
     integrate_one: types.void(LAW_TYPE, _SYSTEM, _C1, _C1, _C2, _C1, _C1),
     integrate_batch: types.void(LAW_TYPE, _SYSTEMS, _C2, _C1, _C3, _C1, _C2),
-    on_grid: types.void(LAW_TYPE, _C1, _C2, _C2, _C2, _C2, _C2, _C2),
+    on_grid: types.void(LAW_TYPE, _C1, _C2, _C2, _C2, _C2, _C2, _C1, _C2),
 }
 
 
@@ -115,20 +116,29 @@ def entry(function):
 _ADAPTERS: dict = {}
 
 
-def law_function(law):
-    """The adapter of the compiled law ``law`` (a numba dispatcher), of :data:`LAW_TYPE`: compiled
-    once per law and process (the law inlined into it) and kept for the process's life: the adapter
-    holds its law, so a law redefined in a notebook keeps the older one's adapter too."""
-    found = _ADAPTERS.get(id(law))
+def law_function(law, with_gains: bool = False):
+    """The adapter of the compiled law ``law`` (a numba dispatcher), of :data:`LAW_TYPE`, for a law
+    that takes its gains as a fifth argument (``with_gains``) or not: compiled once per law and
+    process (the law inlined into it) and kept for the process's life: the adapter holds its law,
+    so a law redefined in a notebook keeps the older one's adapter too."""
+    key = (id(law), bool(with_gains))
+    found = _ADAPTERS.get(key)
     if found is not None and found[0] is law:
         return found[1]
 
-    def adapter(t, q, dq, q0, dq0, ddq0, out):
-        u = law(t, q, dq, (q0, dq0, ddq0))
-        out[0] = u[0]
-        out[1] = u[1]
-        out[2] = u[2]
+    if with_gains:
+        def adapter(t, q, dq, q0, dq0, ddq0, gains, out):
+            u = law(t, q, dq, (q0, dq0, ddq0), gains)
+            out[0] = u[0]
+            out[1] = u[1]
+            out[2] = u[2]
+    else:
+        def adapter(t, q, dq, q0, dq0, ddq0, gains, out):
+            u = law(t, q, dq, (q0, dq0, ddq0))
+            out[0] = u[0]
+            out[1] = u[1]
+            out[2] = u[2]
 
     function = numba.njit(LAW_SIGNATURE, error_model="numpy")(adapter)
-    _ADAPTERS[id(law)] = (law, function)
+    _ADAPTERS[key] = (law, function)
     return function

@@ -52,8 +52,9 @@ def closed_loop_rhs(loop, gains, reference, kind):
     return rhs
 
 
-def law_rhs(loop, reference, law):
-    """The closed-loop right-hand side of the runs of ``loop`` under a user's ``law`` (called once per
+def law_rhs(loop, reference, laws):
+    """The closed-loop right-hand side of the runs of ``loop`` under the user's ``laws`` (one per run,
+    one law or one function with each run's gains; called once per
     run and evaluation, on read-only copies of the state and the reference, so that not even a law
     that makes them writable again reaches the integrator's state; a
     :class:`~omnitrack.controllers.LawFailure` it raises carries the run's place in the group as
@@ -65,7 +66,7 @@ def law_rhs(loop, reference, law):
         U = np.empty((s.shape[0], 3))
         for k in range(s.shape[0]):
             try:
-                U[k] = law.evaluate(t, read_only(s[k, Y_Q:Y_Q + 3]), read_only(s[k, Y_DQ:Y_DQ + 3]), ref)
+                U[k] = laws[k].evaluate(t, read_only(s[k, Y_Q:Y_Q + 3]), read_only(s[k, Y_DQ:Y_DQ + 3]), ref)
             except LawFailure as exc:
                 exc.run = k
                 raise
@@ -166,8 +167,10 @@ class ScipyRuns:
         if t0 is None:
             t0 = 0.0
             self._start(group)
-        rhs = (closed_loop_rhs(p.loop[group], p.gains[group], p.reference, p.kind) if p.law is None
-               else law_rhs(p.loop[group], p.reference, p.law))
+        if p.law is None:
+            rhs = closed_loop_rhs(p.loop[group], p.gains[group], p.reference, p.kind)
+        else:
+            rhs = law_rhs(p.loop[group], p.reference, [p.controllers[k] for k in np.arange(len(p.controllers))[group]])
         try:  # the solver evaluates the right-hand side at t0 to choose its first step
             solver = DOP853(rhs, t0, self.y[group].ravel(), p.t_final, rtol=p.rtol, atol=p.atol,
                             max_step=p.max_step)

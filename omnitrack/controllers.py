@@ -344,10 +344,25 @@ def read_only(values) -> np.ndarray:
 
 
 def _strided(values) -> np.ndarray:
-    """A writable copy of the three floats ``values`` that is not contiguous (numba's layout "A")."""
-    room = np.zeros(6)
-    room[::2] = np.asarray(values, dtype=float).reshape(3)
+    """A writable copy of the floats ``values`` (1-D) that is not contiguous (numba's layout "A")."""
+    values = np.asarray(values, dtype=float).ravel()
+    room = np.zeros(2 * values.size)
+    room[::2] = values
     return room[::2]
+
+
+def _law_gains(gains) -> np.ndarray | None:
+    """``gains`` as a read-only 1-D float array of at least one finite number, or None."""
+    if gains is None:
+        return None
+    try:
+        values = None if isinstance(gains, str) else np.array(gains, dtype=float)
+    except (TypeError, ValueError):
+        values = None
+    if values is None or values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
+        raise ValueError(f"`gains` must be a 1-D sequence of finite numbers (at least one), got {gains!r}.")
+    values.flags.writeable = False
+    return values
 
 
 class LawFailure(Exception):
@@ -396,6 +411,13 @@ class ControlLaw:
     - **Raise.** The run stops with a :class:`~omnitrack.simulation.SimulationError` that names the
       law and the time, chained from the law's exception.
 
+    **Gains.** ``ControlLaw(law, gains=g)`` hands the law a fifth argument, the read-only 1-D array
+    ``g``: ``law(t, q, dq, ref, gains)``. A compiled law is then compiled once for every value of
+    its gains (numbers it captures from a closure are compiled into it, so each new value would
+    compile it anew), and a sequence of such laws, one function with different gains, runs as one
+    batch (a gain sweep, each run with its own): ``simulate([law.with_gains(g) for g in grid],
+    q_initial, ...)`` with ``q_initial`` of shape (N, 3).
+
     A plain Python function runs in scipy's DOP853; a function compiled with ``numba.njit`` runs
     inside omnitrack's compiled integrator, in about twice the built-in controllers' time (it
     computes its own feedforward, and the integrator the plant's for the split below). The
@@ -415,6 +437,9 @@ class ControlLaw:
         ``law(t, q, dq, ref) -> U``.
     name : str, optional
         A name for records (default: the function's ``__name__``).
+    gains : sequence of floats, optional
+        The law's own numbers (gains, or a model of the robot), passed as its fifth argument;
+        ``None`` (the default): the law takes four.
 
     Examples
     --------
@@ -430,10 +455,21 @@ class ControlLaw:
     >>> law = ControlLaw(tanh_law)
     >>> law.name, law.compiled
     ('tanh_law', False)
+
+    The same with its gains as an argument:
+
+    >>> def tanh_law_k(t, q, dq, ref, k):
+    ...     q0, dq0, ddq0 = ref
+    ...     U0 = mass_matrix(q[2], p) @ ddq0 + gyro_damping_matrix(q[2], dq0[2], p) @ dq0
+    ...     return input_matrix_inverse(q[2], p) @ (U0 - k * np.tanh(q - q0))
+    >>> ControlLaw(tanh_law_k, gains=(32, 32, 1.5)).with_gains((16, 16, 1.0)).gains.tolist()
+    [16.0, 16.0, 1.0]
     """
 
-    def __init__(self, law, name: str | None = None) -> None:
+    def __init__(self, law, name: str | None = None, gains=None) -> None:
         if isinstance(law, ControlLaw):
+            if gains is None:
+                gains = law.gains
             law = law.law
         if isinstance(law, BuiltinController) or not callable(law):
             raise TypeError(f"`law` must be a function law(t, q, dq, ref) -> U, got {law!r}"
@@ -444,12 +480,24 @@ class ControlLaw:
         self.law = law
         self.name = name if name is not None else getattr(law, "__name__", type(law).__name__)
         self.compiled = _is_compiled(law)
+        self.gains = _law_gains(gains)
+
+    def with_gains(self, gains) -> "ControlLaw":
+        """The same law and name with other ``gains`` (of the same length, if it had some)."""
+        new = ControlLaw(self.law, self.name, gains)
+        if self.gains is not None and new.gains.size != self.gains.size:
+            raise ValueError(f"`gains` must have {self.gains.size} entries, as the law's, got {new.gains.size}.")
+        return new
 
     def __repr__(self) -> str:
-        return f"ControlLaw({self.name!r}, compiled={self.compiled})"
+        gains = "" if self.gains is None else f", gains={tuple(self.gains.tolist())}"
+        return f"ControlLaw({self.name!r}, compiled={self.compiled}{gains})"
 
     def __eq__(self, other) -> bool:
-        return isinstance(other, ControlLaw) and other.law is self.law and other.name == self.name
+        same = (self.gains is None and other.gains is None) if isinstance(other, ControlLaw) else False
+        if isinstance(other, ControlLaw) and self.gains is not None and other.gains is not None:
+            same = self.gains.shape == other.gains.shape and bool(np.all(self.gains == other.gains))
+        return isinstance(other, ControlLaw) and other.law is self.law and other.name == self.name and same
 
     __hash__ = object.__hash__
 
@@ -461,7 +509,7 @@ class ControlLaw:
         except Exception as exc:
             raise pickle.PicklingError(f"the control law `{self.name}` cannot be pickled ({exc}); define it "
                                        "with def at the top level of a module to pickle it or its results.") from None
-        return (ControlLaw, (self.law, self.name))
+        return (ControlLaw, (self.law, self.name, self.gains))
 
     def inputs(self, t, q, dq, reference) -> np.ndarray:
         """``U`` at one time ``t`` and state ``q, dq`` (shape (3,)), checked: three finite numbers.
@@ -475,27 +523,33 @@ class ControlLaw:
             # (layout "A"), so the law is compiled once for both; the plain-Python run of
             # :meth:`precheck` is what refuses a write
             ref = tuple(_strided(v) for v in reference.evaluate(float(t)))
-            return self.evaluate(float(t), _strided(q), _strided(dq), ref)
+            gains = None if self.gains is None else _strided(self.gains)
+            return self.evaluate(float(t), _strided(q), _strided(dq), ref, gains)
         ref = tuple(read_only(v) for v in reference.evaluate(float(t)))
         return self.evaluate(float(t), read_only(q), read_only(dq), ref)
 
-    def evaluate(self, t: float, q, dq, ref) -> np.ndarray:
+    def evaluate(self, t: float, q, dq, ref, gains=None) -> np.ndarray:
         """The law at ``(t, q, dq, ref)``, its arguments already arrays of shape (3,) that it may not
-        write, checked as :meth:`inputs` says."""
+        write, checked as :meth:`inputs` says; ``gains`` (default: the law's own, read-only) is the
+        fifth argument of a law with gains."""
         try:
-            out = self.law(t, q, dq, ref)
+            if self.gains is None:
+                out = self.law(t, q, dq, ref)
+            else:
+                out = self.law(t, q, dq, ref, self.gains if gains is None else gains)
         except ValueError as exc:
             if "read-only" in str(exc):
-                raise ValueError(f"`controller` {self.name} must not modify its arguments q, dq or ref "
+                raise ValueError(f"`controller` {self.name} must not modify its arguments {self._names()} "
                                  f"(they are read-only): {exc}") from None
             raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
         except TypeError as exc:
-            if not self._takes_four():
-                raise TypeError(f"`controller` {self.name} must take (t, q, dq, ref): {exc}") from exc
+            if not self._takes_arguments():
+                what = "(t, q, dq, ref)" if self.gains is None else "(t, q, dq, ref, gains), as it has gains"
+                raise TypeError(f"`controller` {self.name} must take {what}: {exc}") from exc
             raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
         except Exception as exc:  # the law's own failure, reported with where it happened
             if "Cannot modify readonly array" in str(exc):  # numba, compiling it for read-only arrays
-                raise ValueError(f"`controller` {self.name} must not modify its arguments q, dq or ref "
+                raise ValueError(f"`controller` {self.name} must not modify its arguments {self._names()} "
                                  "(they are read-only, and numba refuses to compile the law's write "
                                  "into them).") from None
             raise LawFailure(self, t, q, dq, f"raised {type(exc).__name__}: {exc}") from exc
@@ -516,13 +570,18 @@ class ControlLaw:
             raise LawFailure(self, t, q, dq, f"returned U = {U.tolist()}", output=True)
         return U
 
-    def _takes_four(self) -> bool:
-        """Whether the law can be called as ``law(t, q, dq, ref)`` (so that a TypeError it raises is
-        its own, not its signature's); ``True`` where Python cannot tell."""
+    def _names(self) -> str:
+        return "q, dq or ref" if self.gains is None else "q, dq, ref or gains"
+
+    def _takes_arguments(self) -> bool:
+        """Whether the law can be called as ``law(t, q, dq, ref)`` (with gains, ``law(t, q, dq, ref,
+        gains)``), so that a TypeError it raises is its own, not its signature's; ``True`` where
+        Python cannot tell."""
         import inspect
 
+        arguments = (0.0, None, None, None) + (() if self.gains is None else (None,))
         try:
-            inspect.signature(getattr(self.law, "py_func", self.law)).bind(0.0, None, None, None)
+            inspect.signature(getattr(self.law, "py_func", self.law)).bind(*arguments)
         except TypeError:
             return False
         except ValueError:  # no signature to read (some built-in callables)
@@ -538,15 +597,17 @@ class ControlLaw:
         if not self.compiled or function is None:
             return
         ref = tuple(read_only(v) for v in reference.evaluate(float(t)))
+        gains = () if self.gains is None else (self.gains,)
         try:
-            function(float(t), read_only(q), read_only(dq), ref)
+            function(float(t), read_only(q), read_only(dq), ref, *gains)
         except IndexError as exc:
             raise ValueError(f"`controller` {self.name} reads past its arrays ({exc}); q, dq and each "
-                             "array of ref have three entries, and compiled code would read memory "
-                             "beyond them silently.") from None
+                             "array of ref have three entries"
+                             + ("" if self.gains is None else f", gains {self.gains.size}")
+                             + ", and compiled code would read memory beyond them silently.") from None
         except ValueError as exc:
             if "read-only" in str(exc):
-                raise ValueError(f"`controller` {self.name} must not modify its arguments q, dq or ref "
+                raise ValueError(f"`controller` {self.name} must not modify its arguments {self._names()} "
                                  f"(they are read-only): {exc}") from None
         except Exception:  # plain Python is stricter than numba about some code: not a finding
             pass
@@ -587,8 +648,10 @@ class ControlLaw:
             refs = [np.array(np.broadcast_to(v, (t_all.size, 3))) for v in reference.evaluate(t_all)]
             U = np.empty((t_all.size, 3))
             # copies: a law that writes into its arguments cannot reach the caller's arrays
-            _compiled_law.entry(_compiled_law.on_grid)(_compiled_law.law_function(self.law), np.array(t_all), np.array(q_all),
-                                  np.array(dq_all), *refs, U)
+            gains = np.zeros(0) if self.gains is None else np.array(self.gains)
+            _compiled_law.entry(_compiled_law.on_grid)(_compiled_law.law_function(self.law, self.gains is not None),
+                                                       np.array(t_all), np.array(q_all), np.array(dq_all), *refs,
+                                                       gains, U)
             bad = np.flatnonzero(~np.all(np.isfinite(U), axis=1))
             if bad.size:
                 k = bad[0]

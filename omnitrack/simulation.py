@@ -380,8 +380,7 @@ def _check_controllers(controller, n):
     if (isinstance(controller, Sequence) and not isinstance(controller, str)
             and any(isinstance(c, ControlLaw) or (callable(c) and not isinstance(c, BuiltinController))
                     for c in controller)):
-        raise TypeError("`controller` may be a sequence of built-in controllers (a gain sweep), not of laws: "
-                        "a batch runs one law from every initial condition; call simulate once per law.")
+        return _check_law_sweep(controller, n), True
     items, many = _as_list(controller, n, "controller", (BuiltinController,))
     builtin = tuple(CONTROLLERS.values())
     for c in items:
@@ -405,6 +404,23 @@ def _check_controllers(controller, n):
     return items, many
 
 
+def _check_law_sweep(controller, n) -> list:
+    """A sequence of laws as a batch: one function with gains, each run with its own."""
+    laws = list(controller)
+    if len(laws) != n:
+        raise ValueError(f"`controller` has {len(laws)} entries but there are {n} initial conditions.")
+    first = laws[0]
+    if not (all(isinstance(c, ControlLaw) for c in laws) and first.gains is not None
+            and all(c.law is first.law and c.gains is not None for c in laws)):
+        raise TypeError("`controller` may be a sequence of built-in controllers of one type, or of one law "
+                        "with different gains (ControlLaw(law, gains=...).with_gains(...)): a batch runs one "
+                        "law; call simulate once per law.")
+    sizes = sorted({c.gains.size for c in laws})
+    if len(sizes) > 1:
+        raise ValueError(f"every law of `controller` must have gains of one length, got lengths {sizes}.")
+    return laws
+
+
 # --------------------------------------------------------------------------- the problem
 @dataclasses.dataclass(frozen=True, eq=False)
 class _Problem:
@@ -413,7 +429,7 @@ class _Problem:
     Every per-run list and array has N entries; ``given`` keeps the caller's own ``controller``,
     ``params`` and ``controller_params`` for the batch result."""
 
-    controllers: list  # N built-in controllers, or the law N times
+    controllers: list  # N built-in controllers, or N laws (one law, or one function with N gains)
     law: ControlLaw | None
     q_initial: np.ndarray  # (N, 3)
     dq_initial: np.ndarray
@@ -463,9 +479,12 @@ class _Problem:
 
     @functools.cached_property
     def gains(self) -> np.ndarray:
-        """(N, N_GAINS): each built-in controller's gains; (N, 0) under a law."""
+        """(N, N_GAINS): each built-in controller's gains; under a law, each run's law's gains
+        ((N, 0) for a law without)."""
         if self.law is not None:
-            return np.zeros((len(self.controllers), 0))
+            if self.law.gains is None:
+                return np.zeros((len(self.controllers), 0))
+            return np.array([c.gains for c in self.controllers])
         return np.array([c.gains_vector() for c in self.controllers])
 
     def settings(self) -> np.ndarray:
@@ -651,7 +670,7 @@ def _compiled_entries(problem: _Problem):
         return integrate_one, integrate_batch
     from . import _compiled_law
 
-    function = _compiled_law.law_function(problem.law.law)
+    function = _compiled_law.law_function(problem.law.law, problem.law.gains is not None)
 
     def one(*arguments):
         _compiled_law.entry(_compiled_law.integrate_one)(function, *arguments)

@@ -205,7 +205,7 @@ def test_bad_laws_are_refused_before_any_work():
         run(lambda t, q: np.zeros(3))
     with pytest.raises(TypeError, match="`controller_params` sets the model of a built-in controller"):
         run(bounded_numpy, controller_params=P)
-    with pytest.raises(TypeError, match="not of laws"):
+    with pytest.raises(TypeError, match="one law with different gains"):
         simulate([bounded_numpy, tanh_numpy], np.zeros((2, 3)), (0, 0, 0), 1.0)
     with pytest.raises(TypeError, match="`law` must be a function"):
         ControlLaw(3.0)
