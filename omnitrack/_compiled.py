@@ -32,10 +32,10 @@ from numba.extending import register_jitable
 
 from . import _kernels
 from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_STATE, NONFINITE, OK, P_ALPHA,
-                      P_M0D, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL, S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0,
-                      S_T_FINAL, SD_SAMPLES, SD_STATUS, SD_T_END, ST_NFEV, ST_NREJECTED, ST_NSTEPS, ST_STATUS,
-                      ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL, VELOCITY_EXACT,
-                      VELOCITY_FILTERED, Y_DQ, Y_E2, Y_Q)
+                      P_M0D, PHASE_INPUTS, PHASE_MEASURE, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL,
+                      S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0, S_T_FINAL, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END,
+                      ST_NFEV, ST_NREJECTED, ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO,
+                      STEP_TOO_SMALL, VELOCITY_EXACT, VELOCITY_FILTERED, Y_DQ, Y_E2, Y_Q)
 from ._stages import dense_coefficients, error_norm, extra_stage_state, solution, stage_state
 from ._tableau import C, C_EXTRA, N_STAGES
 
@@ -396,72 +396,89 @@ def _rk4_hold(t, y, h, substeps, loop, ref, u, blowup):
 
 
 @register_jitable(error_model="numpy")
-def _measure(y, noise, period, velocity, smoothing, first, q_prev, v):
-    """What the controller sees at a sample: the pose plus ``noise`` (into ``q_prev``, the previous
-    measurement until then) and the velocity estimate ``v`` (see :func:`integrate_sampled`)."""
-    qm1 = y[Y_Q] + noise[0]
-    qm2 = y[Y_Q + 1] + noise[1]
-    qm3 = y[Y_Q + 2] + noise[2]
-    if first or velocity == VELOCITY_EXACT:
+def _measure(y, noise, period, velocity, smoothing, k, Q_MEAS, DQ_EST):
+    """What the controller sees at sample ``k``: the pose plus ``noise`` (into ``Q_MEAS[k]``) and the
+    velocity estimate (into ``DQ_EST[k]``, from the previous rows; see :func:`sampled_loop`)."""
+    for i in range(3):
+        Q_MEAS[k, i] = y[Y_Q + i] + noise[i]
+    if k == 0 or velocity == VELOCITY_EXACT:
         for i in range(3):
-            v[i] = y[Y_DQ + i]
-    else:
-        d1 = (qm1 - q_prev[0]) / period
-        d2 = (qm2 - q_prev[1]) / period
-        d3 = (qm3 - q_prev[2]) / period
+            DQ_EST[k, i] = y[Y_DQ + i]
+        return
+    for i in range(3):
+        d = (Q_MEAS[k, i] - Q_MEAS[k - 1, i]) / period
         if velocity == VELOCITY_FILTERED:
-            v[0] += smoothing * (d1 - v[0])
-            v[1] += smoothing * (d2 - v[1])
-            v[2] += smoothing * (d3 - v[2])
+            DQ_EST[k, i] = DQ_EST[k - 1, i] + smoothing * (d - DQ_EST[k - 1, i])
         else:
-            v[0] = d1
-            v[1] = d2
-            v[2] = d3
-    q_prev[0] = qm1
-    q_prev[1] = qm2
-    q_prev[2] = qm3
+            DQ_EST[k, i] = d
 
 
-@jit
-def integrate_sampled(y, timing, loop, ref, kind, gains, noise, estimate, records, stats):
-    """A built-in controller sampled every ``period`` s with a zero-order hold on its inputs.
+@register_jitable(error_model="numpy")
+def builtin_sample_inputs(t, q, v, loop, ref, kind, gains, work, law, u):
+    """A built-in controller's wheel inputs at the sample time ``t`` from the measured pose ``q`` and
+    the velocity estimate ``v``, into ``u``; returns OK (``work`` and ``law`` are unused)."""
+    r1, r2, r3 = _kernels.reference_at(t, ref)
+    w = _kernels.builtin_inputs(kind, q[0], q[1], q[2], v[0], v[1], v[2], r1, r2, r3, loop[LOOP_MODEL:LOOP_BOUND],
+                                gains)
+    for i in range(3):
+        u[i] = w[i]
+    return OK
 
-    ``timing = (period, n_samples, substeps, blowup)``, ``estimate = (velocity, smoothing)``,
-    ``records = (Y, Q_MEAS, DQ_EST, U_HELD)``. At each sample time ``t_k = k period`` the controller sees the
-    pose plus ``noise[k]`` and a velocity: the true one (``VELOCITY_EXACT``), the backward
-    difference of the last two measured poses (``VELOCITY_DIFFERENCE``), or that difference through
-    the first-order filter ``v <- v + smoothing (difference - v)`` (``VELOCITY_FILTERED``); at
-    ``t_0`` the estimate is the true initial rate. Its wheel inputs are held until ``t_{k+1}``,
-    over which the robot (2.6) and the running integrals are integrated by ``substeps`` classical
-    Runge-Kutta steps. Fills the records (the true augmented state at each sample time, n_samples
-    + 1 rows; the measurements, estimates and held inputs) and ``stats``.
+
+@register_jitable(error_model="numpy")
+def sampled_loop(inputs, law, system, y, timing, noise, estimate, records, stats):
+    """A controller sampled every ``period`` s with a zero-order hold on its inputs, ``inputs`` giving
+    them: ``inputs(t, q, v, loop, ref, kind, gains, work, law, u)`` writes the wheel inputs at the
+    sample time ``t`` from the measured pose ``q`` and the velocity estimate ``v`` into ``u`` and
+    returns OK, LAW_OUTPUT (a law's output was not finite: the run stops) or AWAITING_INPUTS (the
+    caller gives them: the run pauses). Here :func:`builtin_sample_inputs` is a built-in
+    controller; ``_compiled_law.py`` passes a compiled law's, and the pause for a Python law's.
+
+    ``system = (loop, ref, kind, gains, work)``, ``timing = (period, n_samples, substeps, blowup)``,
+    ``estimate = (velocity, smoothing)``, ``records = (Y, Q_MEAS, DQ_EST, U_HELD)``. At each sample
+    time ``t_k = k period`` the controller sees the pose plus ``noise[k]`` and a velocity: the true
+    one (``VELOCITY_EXACT``), the backward difference of the last two measured poses
+    (``VELOCITY_DIFFERENCE``), or that difference through the first-order filter
+    ``v <- v + smoothing (difference - v)`` (``VELOCITY_FILTERED``); at ``t_0`` the estimate is the
+    true initial rate. Its wheel inputs are held until ``t_{k+1}``, over which the robot (2.6) and
+    the running integrals are integrated by ``substeps`` classical Runge-Kutta steps. Fills the
+    records (the true augmented state at each sample time, n_samples + 1 rows, the first the
+    caller's; the measurements, estimates and held inputs) and ``stats``. The run starts at sample
+    ``stats[SD_SAMPLES]`` in the phase ``stats[SD_PHASE]``, so a paused run resumes: a caller that
+    writes the inputs into the sample's row of ``U_HELD`` and sets the phase to PHASE_GIVEN calls
+    again with the same arguments.
     """
+    loop, ref, kind, gains, work = system
     period, n_samples, substeps, blowup = timing
     velocity, smoothing = estimate
     Y, Q_MEAS, DQ_EST, U_HELD = records
     u = np.empty(3)
-    q_prev = np.empty(3)
-    v = np.empty(3)
-    model = loop[LOOP_MODEL:LOOP_BOUND]
     status = OK
-    done = 0
-    t = 0.0
-    Y[0, :] = y
-    for k in range(n_samples):
+    k = int(stats[SD_SAMPLES])
+    t = k * period
+    while k < n_samples:
         t = k * period
-        _measure(y, noise[k], period, velocity, smoothing, k == 0, q_prev, v)
-        r1, r2, r3 = _kernels.reference_at(t, ref)
-        w = _kernels.builtin_inputs(kind, q_prev[0], q_prev[1], q_prev[2], v[0], v[1], v[2], r1, r2, r3, model, gains)
+        if stats[SD_PHASE] == PHASE_MEASURE:
+            _measure(y, noise[k], period, velocity, smoothing, k, Q_MEAS, DQ_EST)
+            stats[SD_PHASE] = PHASE_INPUTS
+        if stats[SD_PHASE] == PHASE_INPUTS:
+            status = inputs(t, Q_MEAS[k], DQ_EST[k], loop, ref, kind, gains, work, law, U_HELD[k])
+            if status != OK:
+                break
         for i in range(3):
-            u[i] = w[i]
-            Q_MEAS[k, i] = q_prev[i]
-            DQ_EST[k, i] = v[i]
-            U_HELD[k, i] = w[i]
+            u[i] = U_HELD[k, i]
+        stats[SD_PHASE] = PHASE_MEASURE
         status, t = _rk4_hold(t, y, period / substeps, substeps, loop, ref, u, blowup)
-        done = k + 1
-        Y[k + 1, :] = y
+        k += 1
+        stats[SD_SAMPLES] = k
+        Y[k, :] = y
         if status != OK:
             break
     stats[SD_STATUS] = status
-    stats[SD_T_END] = t if status != OK else done * period
-    stats[SD_SAMPLES] = done
+    stats[SD_T_END] = t if status != OK else k * period
+
+
+@jit
+def integrate_sampled(system, y, timing, noise, estimate, records, stats):
+    """A built-in controller sampled (:func:`sampled_loop` with :func:`builtin_sample_inputs`)."""
+    sampled_loop(builtin_sample_inputs, 0, system, y, timing, noise, estimate, records, stats)

@@ -113,8 +113,10 @@ W_AT_DQ = 23
 W_AT_U = 26
 N_WORK = 29
 
-# A sampled-data run (``_compiled.integrate_sampled``): how the controller sees the velocity, and
-# the run's statistics.
+# A sampled-data run (``_compiled.sampled_loop``): how the controller sees the velocity, and the
+# run's statistics: its status, end time, the samples done, and where the current sample stands
+# (PHASE_*), so that a run paused for a Python law's inputs (AWAITING_INPUTS, not a run's final
+# status) resumes where it stopped.
 VELOCITY_EXACT = 0
 VELOCITY_DIFFERENCE = 1
 VELOCITY_FILTERED = 2
@@ -122,4 +124,9 @@ VELOCITY = {"exact": VELOCITY_EXACT, "difference": VELOCITY_DIFFERENCE, "filtere
 SD_STATUS = 0
 SD_T_END = 1
 SD_SAMPLES = 2
-N_SAMPLED_STATS = 3
+SD_PHASE = 3
+N_SAMPLED_STATS = 4
+PHASE_MEASURE = 0  # the sample's pose is still to be measured
+PHASE_INPUTS = 1  # measured (its row of the records filled), its inputs still to be computed
+PHASE_GIVEN = 2  # its inputs given by the caller in its row of the held inputs
+AWAITING_INPUTS = -1

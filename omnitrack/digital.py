@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from ._layout import (LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP, N_SAMPLED_STATS, OK, SD_STATUS, SD_T_END,
+from ._layout import (LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP, N_SAMPLED_STATS, N_WORK, OK, SD_STATUS, SD_T_END,
                       VELOCITY, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
 from ._results import STATUS_TEXT, Value, pandas_for, summary
 from ._validation import nonnegative_float, positive_float, states
@@ -248,8 +248,9 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
     Y = np.full((n_samples + 1, N_AUG), np.nan)
     q_meas, dq_est, held = (np.full((n_samples, 3), np.nan) for _ in range(3))
     stats = np.zeros(N_SAMPLED_STATS)
-    _compiled.integrate_sampled(y, (period, n_samples, substeps, blowup), loop, np.array(reference.kernel_vector()),
-                                controller.kind, controller.gains_vector(), noise,
+    Y[0] = y
+    system = (loop, np.array(reference.kernel_vector()), controller.kind, controller.gains_vector(), np.zeros(N_WORK))
+    _compiled.integrate_sampled(system, y, (period, n_samples, substeps, blowup), noise,
                                 (VELOCITY[velocity], smoothing), (Y, q_meas, dq_est, held), stats)
     status = int(stats[SD_STATUS])
     if status != OK:
