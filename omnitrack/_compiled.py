@@ -356,6 +356,9 @@ def integrate_batch(systems, Y, t_eval, Y_eval, settings, STATS):
 
 
 # --------------------------------------------------------------------------- sampled-data control
+# One loop, sampled_loop, runs every sampled controller: it takes the inputs at a sample as a
+# function, as integrate takes its right-hand side (a built-in's here, a user law's in
+# _compiled_law.py), and integrates each hold interval with classical Runge-Kutta steps.
 @jit
 def _held_rhs(t, y, loop, ref, u, out):
     r1, r2, r3 = _kernels.reference_at(t, ref)
@@ -396,24 +399,33 @@ def _rk4_hold(t, y, h, substeps, loop, ref, u, blowup):
 
 
 @register_jitable(error_model="numpy")
-def _measure(y, noise, period, velocity, smoothing, k, Q_MEAS, DQ_EST):
-    """What the controller sees at sample ``k``: the pose plus ``noise`` (into ``Q_MEAS[k]``) and the
-    velocity estimate (into ``DQ_EST[k]``, from the previous rows; see :func:`sampled_loop`)."""
-    for i in range(3):
-        Q_MEAS[k, i] = y[Y_Q + i] + noise[i]
-    if k == 0 or velocity == VELOCITY_EXACT:
+def _measure(y, noise, period, velocity, smoothing, first, q_prev, v):
+    """What the controller sees at a sample: the pose plus ``noise`` (into ``q_prev``, the previous
+    measurement until then) and the velocity estimate ``v`` (see :func:`sampled_loop`)."""
+    qm1 = y[Y_Q] + noise[0]
+    qm2 = y[Y_Q + 1] + noise[1]
+    qm3 = y[Y_Q + 2] + noise[2]
+    if first or velocity == VELOCITY_EXACT:
         for i in range(3):
-            DQ_EST[k, i] = y[Y_DQ + i]
-        return
-    for i in range(3):
-        d = (Q_MEAS[k, i] - Q_MEAS[k - 1, i]) / period
+            v[i] = y[Y_DQ + i]
+    else:
+        d1 = (qm1 - q_prev[0]) / period
+        d2 = (qm2 - q_prev[1]) / period
+        d3 = (qm3 - q_prev[2]) / period
         if velocity == VELOCITY_FILTERED:
-            DQ_EST[k, i] = DQ_EST[k - 1, i] + smoothing * (d - DQ_EST[k - 1, i])
+            v[0] += smoothing * (d1 - v[0])
+            v[1] += smoothing * (d2 - v[1])
+            v[2] += smoothing * (d3 - v[2])
         else:
-            DQ_EST[k, i] = d
+            v[0] = d1
+            v[1] = d2
+            v[2] = d3
+    q_prev[0] = qm1
+    q_prev[1] = qm2
+    q_prev[2] = qm3
 
 
-@register_jitable(error_model="numpy")
+@register_jitable(inline="always", error_model="numpy")
 def builtin_sample_inputs(t, q, v, loop, ref, kind, gains, work, law, u):
     """A built-in controller's wheel inputs at the sample time ``t`` from the measured pose ``q`` and
     the velocity estimate ``v``, into ``u``; returns OK (``work`` and ``law`` are unused)."""
@@ -453,27 +465,42 @@ def sampled_loop(inputs, law, system, y, timing, noise, estimate, records, stats
     velocity, smoothing = estimate
     Y, Q_MEAS, DQ_EST, U_HELD = records
     u = np.empty(3)
+    q = np.empty(3)  # the measured pose and the velocity estimate: the last sample's until measured
+    v = np.empty(3)
     status = OK
     k = int(stats[SD_SAMPLES])
+    phase = stats[SD_PHASE]
+    last = k if phase != PHASE_MEASURE else k - 1  # the row of the last measurement
+    if last >= 0:
+        for i in range(3):
+            q[i] = Q_MEAS[last, i]
+            v[i] = DQ_EST[last, i]
     t = k * period
     while k < n_samples:
         t = k * period
-        if stats[SD_PHASE] == PHASE_MEASURE:
-            _measure(y, noise[k], period, velocity, smoothing, k, Q_MEAS, DQ_EST)
-            stats[SD_PHASE] = PHASE_INPUTS
-        if stats[SD_PHASE] == PHASE_INPUTS:
-            status = inputs(t, Q_MEAS[k], DQ_EST[k], loop, ref, kind, gains, work, law, U_HELD[k])
+        if phase == PHASE_MEASURE:
+            _measure(y, noise[k], period, velocity, smoothing, k == 0, q, v)
+            for i in range(3):
+                Q_MEAS[k, i] = q[i]
+                DQ_EST[k, i] = v[i]
+            phase = PHASE_INPUTS
+        if phase == PHASE_INPUTS:
+            status = inputs(t, q, v, loop, ref, kind, gains, work, law, u)
+            for i in range(3):
+                U_HELD[k, i] = u[i]
             if status != OK:
                 break
-        for i in range(3):
-            u[i] = U_HELD[k, i]
-        stats[SD_PHASE] = PHASE_MEASURE
+        else:  # PHASE_GIVEN
+            for i in range(3):
+                u[i] = U_HELD[k, i]
+        phase = PHASE_MEASURE
         status, t = _rk4_hold(t, y, period / substeps, substeps, loop, ref, u, blowup)
         k += 1
-        stats[SD_SAMPLES] = k
+        stats[SD_SAMPLES] = k  # also where a law that raised was
         Y[k, :] = y
         if status != OK:
             break
+    stats[SD_PHASE] = phase
     stats[SD_STATUS] = status
     stats[SD_T_END] = t if status != OK else k * period
 

@@ -11,6 +11,12 @@ Every run has a work row of its own (``_layout.W_*``): the reference handed to t
 q and dq (a write into them cannot reach the integrator's state), the law's output, and the record
 of its first non-finite output. Once that record is set the right-hand side is NaN, so the run stops
 within a few rejected steps, and ``simulation.py`` reports it as ``LAW_OUTPUT``.
+
+The sampled loop (``_compiled.sampled_loop``) takes the law the same way: :func:`integrate_sampled`
+is its entry point for a compiled law (one signature, like the others), which stops at the first
+sample whose output is not finite (``LAW_OUTPUT``, recorded in the work row). A Python law runs
+through :func:`integrate_sampled_awaiting`, which hands the law's arguments over in the work row
+and pauses at every sample for ``digital.py`` to evaluate it.
 """
 from __future__ import annotations
 
@@ -20,9 +26,9 @@ from numba import types
 from numba.extending import register_jitable
 
 from . import _kernels
-from ._compiled import integrate, jit
-from ._layout import (N_AUG, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, W_U,
-                      Y_DQ, Y_Q)
+from ._compiled import integrate, jit, sampled_loop
+from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, N_AUG, OK, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_Q, W_REF,
+                      W_REF_DDQ, W_REF_DQ, W_T, W_U, Y_DQ, Y_Q)
 
 _VECTOR = types.Array(types.float64, 1, "A")
 #: ``adapter(t, q, dq, q0, dq0, ddq0, out)``: the law at ``t``, writing its inputs into ``out``.
@@ -34,6 +40,45 @@ _C2 = types.Array(types.float64, 2, "C")
 _C3 = types.Array(types.float64, 3, "C")
 _SYSTEM = types.Tuple((_C1, _C1, types.int64, _C1, _C1))
 _SYSTEMS = types.Tuple((_C2, _C1, types.int64, _C2, _C2))
+# a sampled run's (period, n_samples, substeps, blowup), (velocity, smoothing) and records
+_TIMING = types.Tuple((types.float64, types.int64, types.int64, types.float64))
+_ESTIMATE = types.Tuple((types.int64, types.float64))
+_RECORDS = types.UniTuple(_C2, 4)
+
+
+@register_jitable(error_model="numpy")
+def _hand_over(work, q1, q2, q3, dq1, dq2, dq3, r1, r2, r3):
+    """The law's arguments into the work row: the reference ``r1, r2, r3`` at its time, and copies of
+    the state it reads ``q, dq``."""
+    q = (q1, q2, q3)
+    dq = (dq1, dq2, dq3)
+    for i in range(3):
+        r = (r1, r2, r3)[i]
+        work[W_REF + i] = r[0]
+        work[W_REF_DQ + i] = r[1]
+        work[W_REF_DDQ + i] = r[2]
+        work[W_Q + i] = q[i]
+        work[W_DQ + i] = dq[i]
+
+
+@register_jitable(inline="always", error_model="numpy")
+def _law_output(law, t, q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, work):
+    """The law at ``t`` on the state ``q, dq`` (its output into the work row's ``W_U``); whether it is
+    three finite numbers. The first output that is not is recorded in the row (``W_FAILED`` on)."""
+    _hand_over(work, q1, q2, q3, dq1, dq2, dq3, r1, r2, r3)
+    law(t, work[W_Q:W_Q + 3], work[W_DQ:W_DQ + 3], work[W_REF:W_REF + 3], work[W_REF_DQ:W_REF_DQ + 3],
+        work[W_REF_DDQ:W_REF_DDQ + 3], work[W_U:W_U + 3])
+    if np.isfinite(work[W_U]) and np.isfinite(work[W_U + 1]) and np.isfinite(work[W_U + 2]):
+        return True
+    work[W_FAILED] = 1.0
+    work[W_T] = t
+    q = (q1, q2, q3)
+    dq = (dq1, dq2, dq3)
+    for i in range(3):
+        work[W_AT_Q + i] = q[i]
+        work[W_AT_DQ + i] = dq[i]
+        work[W_AT_U + i] = work[W_U + i]
+    return False
 
 
 @register_jitable(error_model="numpy")
@@ -45,31 +90,34 @@ def law_rhs(t, y, loop, ref, kind, gains, work, law, out):
             out[i] = np.nan
         return
     r1, r2, r3 = _kernels.reference_at(t, ref)
-    for i in range(3):
-        r = (r1, r2, r3)[i]
-        work[W_REF + i] = r[0]
-        work[W_REF_DQ + i] = r[1]
-        work[W_REF_DDQ + i] = r[2]
-        work[W_Q + i] = y[Y_Q + i]
-        work[W_DQ + i] = y[Y_DQ + i]
-    law(t, work[W_Q:W_Q + 3], work[W_DQ:W_DQ + 3], work[W_REF:W_REF + 3], work[W_REF_DQ:W_REF_DQ + 3],
-        work[W_REF_DDQ:W_REF_DDQ + 3], work[W_U:W_U + 3])
-    u1 = work[W_U]
-    u2 = work[W_U + 1]
-    u3 = work[W_U + 2]
-    if not (np.isfinite(u1) and np.isfinite(u2) and np.isfinite(u3)):
-        work[W_FAILED] = 1.0
-        work[W_T] = t
-        for i in range(3):
-            work[W_AT_Q + i] = y[Y_Q + i]
-            work[W_AT_DQ + i] = y[Y_DQ + i]
-            work[W_AT_U + i] = work[W_U + i]
+    if not _law_output(law, t, y[Y_Q], y[Y_Q + 1], y[Y_Q + 2], y[Y_DQ], y[Y_DQ + 1], y[Y_DQ + 2], r1, r2, r3, work):
         for i in range(N_AUG):
             out[i] = np.nan
         return
-    d = _kernels.driven_derivative(y[Y_Q], y[Y_Q + 1], y[Y_Q + 2], y[Y_DQ], y[Y_DQ + 1], y[Y_DQ + 2], r1, r2, r3, u1, u2, u3, loop)
+    d = _kernels.driven_derivative(y[Y_Q], y[Y_Q + 1], y[Y_Q + 2], y[Y_DQ], y[Y_DQ + 1], y[Y_DQ + 2], r1, r2, r3,
+                                   work[W_U], work[W_U + 1], work[W_U + 2], loop)
     for i in range(N_AUG):
         out[i] = d[i]
+
+
+@register_jitable(error_model="numpy")
+def law_sample_inputs(t, q, v, loop, ref, kind, gains, work, law, u):
+    """The inputs of the law ``law`` at a sample (``_compiled.sampled_loop``'s ``inputs``): OK, or
+    LAW_OUTPUT when they are not three finite numbers (recorded in the work row)."""
+    r1, r2, r3 = _kernels.reference_at(t, ref)
+    finite = _law_output(law, t, q[0], q[1], q[2], v[0], v[1], v[2], r1, r2, r3, work)
+    for i in range(3):
+        u[i] = work[W_U + i]
+    return OK if finite else LAW_OUTPUT
+
+
+@register_jitable(error_model="numpy")
+def awaited_sample_inputs(t, q, v, loop, ref, kind, gains, work, law, u):
+    """A Python law's arguments at a sample, handed over in the work row: the loop pauses
+    (AWAITING_INPUTS) for the caller to evaluate the law there."""
+    r1, r2, r3 = _kernels.reference_at(t, ref)
+    _hand_over(work, q[0], q[1], q[2], v[0], v[1], v[2], r1, r2, r3)
+    return AWAITING_INPUTS
 
 
 @jit
@@ -88,6 +136,19 @@ def integrate_batch(law, systems, Y, t_eval, Y_eval, settings, STATS):
 
 
 @jit
+def integrate_sampled(law, system, y, timing, noise, estimate, records, stats):
+    """A compiled law sampled (``_compiled.sampled_loop`` with :func:`law_sample_inputs`)."""
+    sampled_loop(law_sample_inputs, law, system, y, timing, noise, estimate, records, stats)
+
+
+@jit
+def integrate_sampled_awaiting(system, y, timing, noise, estimate, records, stats):
+    """A Python law sampled: ``_compiled.sampled_loop`` up to the next sample whose inputs the caller
+    gives (:func:`awaited_sample_inputs`); called again once it has, it goes on from there."""
+    sampled_loop(awaited_sample_inputs, 0, system, y, timing, noise, estimate, records, stats)
+
+
+@jit
 def on_grid(law, t, q, dq, q0, dq0, ddq0, out):
     """``law`` at every row: ``out[k] = U(t[k], q[k], dq[k], (q0[k], dq0[k], ddq0[k]))``."""
     for k in range(t.size):
@@ -101,6 +162,7 @@ _SIGNATURES = {
     integrate_one: types.void(LAW_TYPE, _SYSTEM, _C1, _C1, _C2, _C1, _C1),
     integrate_batch: types.void(LAW_TYPE, _SYSTEMS, _C2, _C1, _C3, _C1, _C2),
     on_grid: types.void(LAW_TYPE, _C1, _C2, _C2, _C2, _C2, _C2, _C2),
+    integrate_sampled: types.void(LAW_TYPE, _SYSTEM, _C1, _TIMING, _C2, _ESTIMATE, _RECORDS, _C1),
 }
 
 
@@ -125,6 +187,8 @@ def law_function(law):
 
     def adapter(t, q, dq, q0, dq0, ddq0, out):
         u = law(t, q, dq, (q0, dq0, ddq0))
+        if len(u) != 3:  # an array of another length (a tuple's length is checked when compiled)
+            raise TypeError("the control law returned other than three wheel inputs")
         out[0] = u[0]
         out[1] = u[1]
         out[2] = u[2]

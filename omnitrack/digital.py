@@ -1,4 +1,5 @@
-r"""The controllers as a digital controller runs them: sampled, with a zero-order hold, from noisy poses.
+r"""The controllers, and laws of your own, as a digital controller runs them: sampled, with a zero-order
+hold, from noisy poses.
 
 :func:`simulate` treats a controller as a continuous function of the exact state. A real one
 samples: every :math:`T_s = 1/f_s` seconds it reads the pose :math:`q(t_k) + n_k` (with
@@ -27,6 +28,14 @@ The velocity estimate :math:`\hat{\dot q}_k` is one of
 At :math:`t_0 = 0` every estimate starts from the true initial rate. Only the unbounded controller
 (3.1) and computed torque use the velocity; the bounded, PD+ and cylindrical controllers use the
 measured pose and the reference alone.
+
+A law of your own, :math:`\kappa(t, q, \dot q, \text{ref})` as
+:func:`~omnitrack.simulation.simulate` takes it, is sampled the same way: at :math:`t_k` it receives
+the measured pose, the velocity estimate and the reference :math:`(q_0, \dot q_0, \ddot q_0)(t_k)`.
+Compiled with ``numba.njit`` it runs inside the compiled sampled loop (the loop is compiled once,
+into the cache, for every law; a new law costs its adapter's compilation); a Python law is called
+from Python at each sample while compiled code integrates the hold intervals. Its output is checked
+at every sample as :func:`~omnitrack.simulation.simulate` checks it.
 """
 from __future__ import annotations
 
@@ -35,14 +44,16 @@ import math
 
 import numpy as np
 
-from ._layout import (LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP, N_SAMPLED_STATS, N_WORK, OK, SD_STATUS, SD_T_END,
-                      VELOCITY, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
+from . import _kernels
+from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP, N_SAMPLED_STATS,
+                      N_WORK, OK, PHASE_GIVEN, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, VELOCITY, W_AT_DQ, W_AT_Q,
+                      W_AT_U, W_DQ, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
 from ._results import STATUS_TEXT, Value, pandas_for, summary
 from ._validation import nonnegative_float, positive_float, states
-from .controllers import BuiltinController
+from .controllers import BuiltinController, ControlLaw, LawFailure, _strided, read_only
 from .parameters import RobotParameters
 from .reference import HarmonicReference, SampledReference
-from .simulation import DEFAULT_BLOWUP, SimulationError
+from .simulation import DEFAULT_BLOWUP, SimulationError, _check_controllers, _check_law
 
 __all__ = ["SampledRun", "simulate_sampled", "VELOCITY_ESTIMATES"]
 
@@ -68,6 +79,9 @@ class SampledRun(Value):
     t_settle : float
         The first sample time after which ``||e||`` stays below ``settle_tol`` at every sample
         (``inf`` if it is above at ``t_final``).
+    controller : BuiltinController or ControlLaw
+        What ran: the built-in controller, or the law (a bare function wrapped in a
+        :class:`~omnitrack.controllers.ControlLaw`).
     q_final, dq_final, e_final, de_final : ndarray, shape (3,)
         The true state and the errors at ``t_final`` (properties), as in
         :class:`~omnitrack.simulation.SimulationResult`.
@@ -89,7 +103,7 @@ class SampledRun(Value):
     rate: float
     noise: tuple
     velocity: str
-    controller: BuiltinController
+    controller: BuiltinController | ControlLaw
     params: RobotParameters
     input_limit: float
 
@@ -172,16 +186,23 @@ def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
     return generator.normal(0.0, 1.0, (n_samples, 3)) * sigma
 
 
-def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_final: float, *, rate: float,
+def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate: float,
                      pose_noise=0.0, velocity: str = "difference", filter_time: float = 0.0, seed=None,
                      params: RobotParameters | None = None, reference=None, input_limit: float | None = None,
                      max_step: float = 1e-3, settle_tol: float = 0.01, blowup: float = DEFAULT_BLOWUP) -> SampledRun:
-    r"""Simulate a built-in controller run digitally: sampled at ``rate`` Hz with a zero-order hold.
+    r"""Simulate a controller run digitally: sampled at ``rate`` Hz with a zero-order hold.
 
     Parameters
     ----------
-    controller : BuiltinController
-        One of the built-in controllers (their laws are evaluated at the sample times).
+    controller : BuiltinController, ControlLaw or callable
+        One of the built-in controllers, or a law of your own ``law(t, q, dq, ref) -> U`` as
+        :func:`~omnitrack.simulation.simulate` takes it (a function or a
+        :class:`~omnitrack.controllers.ControlLaw`). Either is evaluated at the sample times
+        ``t_k`` only, on what the controller sees there: ``q`` the measured pose (with its noise),
+        ``dq`` the velocity estimate, and ``ref = (q0, dq0, ddq0)`` the reference at ``t_k``. A law
+        compiled with ``numba.njit`` runs inside the compiled sampled integrator, at about the
+        built-in controllers' speed; any other is called from Python once per sample (the hold
+        intervals still integrated by compiled code).
     q_initial, dq_initial : array_like, shape (3,)
         The true initial state.
     t_final : float
@@ -209,7 +230,14 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
     Raises
     ------
     SimulationError
-        When the state becomes non-finite or passes ``blowup``.
+        When the state becomes non-finite or passes ``blowup``, or a law fails at a sample: it
+        returns anything but three finite numbers or raises. The message names the law, the
+        sample time, what it returned (or raised) and the ``q`` and ``dq`` it was given there (the
+        measured pose and the velocity estimate); a law's exception is the error's cause.
+    TypeError, ValueError
+        A law of the wrong signature, one whose output is not of shape (3,), one that writes into
+        its arguments or (compiled) reads past them, as :func:`~omnitrack.simulation.simulate`
+        refuses them.
 
     Examples
     --------
@@ -220,10 +248,30 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
     ...                        rate=100.0, velocity="exact")
     >>> run.t.shape, run.U.shape
     ((2001,), (2000, 3))
+
+    A law of your own compiled with numba, here the bounded controller's form written with
+    :mod:`omnitrack.lawkit`, sampled at 100 Hz from noisy poses: it runs as the built-in does.
+
+    >>> import numba, numpy as np
+    >>> from omnitrack import RobotParameters, lawkit
+    >>> PAR = RobotParameters.paper().kernel_vector()
+    >>> @numba.njit
+    ... def bounded_law(t, q, dq, ref):
+    ...     q0, dq0, ddq0 = ref
+    ...     f = lawkit.feedforward(q[2], q0, dq0, ddq0, PAR)
+    ...     return lawkit.wheel_inputs(q[2], f[0] - 32.0 * np.arctan(q[0] - q0[0]),
+    ...                                f[1] - 32.0 * np.arctan(q[1] - q0[1]),
+    ...                                f[2] - 1.5 * np.arctan(q[2] - q0[2]), PAR)
+    >>> setup = dict(q_initial=(101, -98, -2.21), dq_initial=(25, -15, 20), t_final=20.0, rate=100.0,
+    ...              pose_noise=0.01, seed=1)
+    >>> law = simulate_sampled(bounded_law, **setup)
+    >>> builtin = simulate_sampled(BoundedController((32, 32, 1.5)), **setup)
+    >>> law.controller
+    ControlLaw('bounded_law', compiled=True)
+    >>> bool(abs(law.isi / builtin.isi - 1) < 1e-12)
+    True
     """
-    if not isinstance(controller, BuiltinController):
-        raise TypeError("`controller` must be a built-in controller (UnboundedController, BoundedController, "
-                        f"PDPlusController, CylindricalController or ComputedTorqueController), got {controller!r}.")
+    controller, law = _controller(controller)
     t_final, n_samples, period, substeps = _timing(t_final, rate, max_step)
     rate = positive_float(rate, "rate")
     smoothing = _smoothing(velocity, filter_time, period)
@@ -237,22 +285,36 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
     limit = math.inf if input_limit is None else positive_float(input_limit, "input_limit")
     if max(np.max(np.abs(q_initial)), np.max(np.abs(dq_initial))) > blowup:
         raise ValueError(f"the initial state lies beyond the blow-up bound `blowup` = {blowup:g}.")
+    noise = _noise(pose_noise, n_samples, seed)
+    if law is not None:  # what simulate refuses before any work, on what the law sees at t_0
+        _check_law(law, None, (q_initial + noise[0], dq_initial), reference, False, "raise")
     from . import _compiled
 
-    noise = _noise(pose_noise, n_samples, seed)
     loop = np.empty(N_LOOP)
     loop[LOOP_PLANT:LOOP_MODEL] = loop[LOOP_MODEL:LOOP_BOUND] = params.kernel_vector()
     loop[LOOP_BOUND] = limit
     y = np.zeros(N_AUG)
     y[Y_Q:Y_Q + 3], y[Y_DQ:Y_DQ + 3] = q_initial, dq_initial
     Y = np.full((n_samples + 1, N_AUG), np.nan)
+    Y[0] = y
     q_meas, dq_est, held = (np.full((n_samples, 3), np.nan) for _ in range(3))
     stats = np.zeros(N_SAMPLED_STATS)
-    Y[0] = y
-    system = (loop, np.array(reference.kernel_vector()), controller.kind, controller.gains_vector(), np.zeros(N_WORK))
-    _compiled.integrate_sampled(system, y, (period, n_samples, substeps, blowup), noise,
-                                (VELOCITY[velocity], smoothing), (Y, q_meas, dq_est, held), stats)
+    work = np.zeros(N_WORK)
+    system = (loop, np.array(reference.kernel_vector()), _kernels.LAW if law is not None else controller.kind,
+              np.zeros(0) if law is not None else controller.gains_vector(), work)
+    arguments = (system, y, (period, n_samples, substeps, blowup), noise, (VELOCITY[velocity], smoothing),
+                 (Y, q_meas, dq_est, held), stats)
+    if law is None:
+        _compiled.integrate_sampled(*arguments)
+    elif law.compiled:
+        _run_compiled_law(law, arguments, period)
+    else:
+        _run_python_law(law, arguments, period)
     status = int(stats[SD_STATUS])
+    if status == LAW_OUTPUT:
+        failure = LawFailure(law, work[W_T], work[W_AT_Q:W_AT_Q + 3], work[W_AT_DQ:W_AT_DQ + 3],
+                             f"returned U = {work[W_AT_U:W_AT_U + 3].tolist()}", output=True)
+        raise SimulationError(f"simulation failed: {failure.text}.")
     if status != OK:
         raise SimulationError(f"simulation failed: {STATUS_TEXT[status]} at t = {stats[SD_T_END]:.6g} s.")
     t = np.arange(n_samples + 1) * period
@@ -266,7 +328,69 @@ def simulate_sampled(controller: BuiltinController, q_initial, dq_initial, t_fin
                       q_measured=q_meas, dq_estimated=dq_est, U=held, isi=float(final[Y_ISI]),
                       rmse_e=float(np.sqrt(final[Y_E2] / t_final)), rmse_de=float(np.sqrt(final[Y_DE2] / t_final)),
                       t_settle=t_settle, settle_tol=settle_tol, rate=rate, noise=sigma, velocity=velocity,
-                      controller=controller, params=params, input_limit=limit)
+                      controller=controller if law is None else law, params=params, input_limit=limit)
+
+
+def _controller(controller):
+    """``(controller, law)``: a built-in controller and None, or the law as a ControlLaw (checked as
+    :func:`~omnitrack.simulation.simulate` checks them)."""
+    if isinstance(controller, (str, bytes)) or not (isinstance(controller, BuiltinController) or callable(controller)):
+        raise TypeError("`controller` must be a built-in controller (UnboundedController, BoundedController, "
+                        "PDPlusController, CylindricalController or ComputedTorqueController) or a law "
+                        f"law(t, q, dq, ref) -> U, got {controller!r}.")
+    (checked,), _ = _check_controllers(controller, 1)
+    return (checked, None) if isinstance(checked, BuiltinController) else (checked, checked)
+
+
+def _law_arguments(work, compiled: bool):
+    """The arguments a law was handed at a sample, from the work row: ``(q, dq, ref)``, copies it
+    cannot write into, as :meth:`~omnitrack.controllers.ControlLaw.inputs` hands them over (for a
+    Python law, views of one read-only copy of the row: one copy a sample instead of five)."""
+    if compiled:
+        row, cut = work, _strided
+    else:
+        row, cut = read_only(work), lambda v: v
+    q, dq = cut(row[W_Q:W_Q + 3]), cut(row[W_DQ:W_DQ + 3])
+    return q, dq, tuple(cut(row[s:s + 3]) for s in (W_REF, W_REF_DQ, W_REF_DDQ))
+
+
+def _run_python_law(law, arguments, period):
+    """The sampled loop of a Python law: at each sample the compiled loop pauses with the law's
+    arguments in the work row, the law gives the inputs (checked by ControlLaw.evaluate), and the
+    loop goes on from there."""
+    from . import _compiled_law
+
+    system, _, _, _, _, (_, _, _, held), stats = arguments
+    work = system[4]
+    _compiled_law.integrate_sampled_awaiting(*arguments)
+    while stats[SD_STATUS] == AWAITING_INPUTS:
+        k = int(stats[SD_SAMPLES])
+        try:
+            held[k] = law.evaluate(k * period, *_law_arguments(work, False))
+        except LawFailure as failure:
+            raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+        stats[SD_PHASE] = PHASE_GIVEN
+        _compiled_law.integrate_sampled_awaiting(*arguments)
+
+
+def _run_compiled_law(law, arguments, period):
+    """The compiled sampled integrator under a compiled law. An exception the law raises leaves the
+    sample it was at in the statistics: the law is run once more there from Python, which reports
+    it as for a Python law (or, if the law does not raise again, the exception with the time)."""
+    from . import _compiled_law
+
+    function = _compiled_law.law_function(law.law)
+    try:
+        _compiled_law.entry(_compiled_law.integrate_sampled)(function, *arguments)
+    except Exception as exc:
+        stats, work = arguments[-1], arguments[0][4]
+        t = int(stats[SD_SAMPLES]) * period
+        try:
+            law.evaluate(t, *_law_arguments(work, True))
+        except LawFailure as failure:
+            raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+        raise SimulationError(f"simulation failed: the control law `{law.name}` raised {type(exc).__name__}: "
+                              f"{exc} at the sample t = {t:.6g} s.") from exc
 
 
 def _timing(t_final, rate, max_step):

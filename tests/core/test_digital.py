@@ -1,10 +1,14 @@
 """Sampled-data control: the hold, the measurements, the velocity estimates, and the approach to the
 continuous closed loop as the sampling rate grows."""
+import time
+
+import numba
 import numpy as np
 import pytest
 
-from omnitrack import (BoundedController, CylindricalController, HarmonicReference, RobotParameters,
-                       SimulationError, UnboundedController, simulate, simulate_sampled)
+from omnitrack import (BoundedController, ComputedTorqueController, ControlLaw, CylindricalController,
+                       HarmonicReference, RobotParameters, SimulationError, UnboundedController, lawkit, simulate,
+                       simulate_sampled)
 from section4 import SETUPS
 
 TABLE1 = SETUPS["fig5-7"]
@@ -106,7 +110,8 @@ def test_a_slow_sampler_can_destabilize_the_unbounded_controller():
 
 
 @pytest.mark.parametrize("options, error, match", [
-    (dict(controller=lambda t, q, dq, ref: np.zeros(3)), TypeError, "`controller` must be a built-in controller"),
+    (dict(controller="bounded"), TypeError, "`controller` must be a built-in controller .* or a law"),
+    (dict(controller=[CylindricalController((32, 32, 1.5))]), TypeError, "`controller` must be a built-in controller"),
     (dict(rate=30.0, t_final=0.05), ValueError, "whole number of samples"),
     (dict(rate=0.0), ValueError, "`rate` must be positive"),
     (dict(velocity="kalman"), ValueError, "`velocity` must be one of exact, difference, filtered"),
@@ -142,3 +147,150 @@ def test_controller_with_the_bounded_law_ignores_the_velocity_estimate():
     a = sampled(TABLE1, 5.0, rate=100.0, velocity="exact")
     b = sampled(TABLE1, 5.0, rate=100.0, velocity="difference")
     assert a.isi == b.isi
+
+
+# ----------------------------------------------------------------------------- a user's law, sampled
+PAR = P.kernel_vector()
+KP, KD = 4.0, 4.0
+
+
+def computed_torque(t, q, dq, ref):
+    """Computed torque written from lawkit's pieces: P^-1 [A (ddq0 - Kd de - Kp e) + B(q3, dq3) dq]."""
+    q0, dq0, ddq0 = ref
+    a = lawkit.mass_times(q[2], ddq0[0] - KD * (dq[0] - dq0[0]) - KP * (q[0] - q0[0]),
+                          ddq0[1] - KD * (dq[1] - dq0[1]) - KP * (q[1] - q0[1]),
+                          ddq0[2] - KD * (dq[2] - dq0[2]) - KP * (q[2] - q0[2]), PAR)
+    b = lawkit.gyro_damping_times(q[2], dq[2], dq[0], dq[1], dq[2], PAR)
+    return lawkit.wheel_inputs(q[2], a[0] + b[0], a[1] + b[1], a[2] + b[2], PAR)
+
+
+computed_torque_compiled = numba.njit(computed_torque)
+CT = ComputedTorqueController((KP,) * 3, (KD,) * 3)
+NOISY = dict(rate=100.0, pose_noise=0.01, seed=4)
+
+
+def sampled_law(law, t_final=3.0, **options):
+    return simulate_sampled(law, TABLE1.q_initial, TABLE1.dq_initial, t_final, **options)
+
+
+def assert_runs_close(a, b, rtol):
+    for name in ("q", "dq", "q_measured", "dq_estimated", "U"):
+        x, y = getattr(a, name), getattr(b, name)
+        np.testing.assert_allclose(x, y, rtol=rtol, atol=rtol * np.abs(y).max(), err_msg=name)
+    for name in ("isi", "rmse_e", "rmse_de", "t_settle"):
+        assert getattr(a, name) == pytest.approx(getattr(b, name), rel=rtol), name
+
+
+@pytest.mark.parametrize("velocity", ["exact", "difference"])
+def test_a_compiled_computed_torque_law_sampled_equals_the_builtin(velocity):
+    """Independent computation: computed torque written by hand with lawkit (compiled) and the
+    built-in ComputedTorqueController (its own kernel), both sampled at 100 Hz from noisy poses:
+    the states, measurements, estimates, held inputs and indices agree to 1e-12."""
+    law = sampled_law(computed_torque_compiled, velocity=velocity, **NOISY)
+    builtin = sampled_law(CT, velocity=velocity, **NOISY)
+    assert law.controller == ControlLaw(computed_torque_compiled) and law.controller.compiled
+    assert_runs_close(law, builtin, 1e-12)
+
+
+@pytest.mark.parametrize("velocity", ["exact", "difference"])
+def test_the_same_law_in_python_gives_the_compiled_run(velocity):
+    """The law as a plain Python function (evaluated from Python at each sample) against its
+    compilation (inside the compiled loop): the same run to 1e-12, under a named ControlLaw."""
+    python = sampled_law(ControlLaw(computed_torque, name="ct by hand"), velocity=velocity, **NOISY)
+    compiled = sampled_law(computed_torque_compiled, velocity=velocity, **NOISY)
+    assert python.controller.name == "ct by hand" and not python.controller.compiled
+    assert_runs_close(python, compiled, 1e-12)
+
+
+def test_a_law_is_handed_the_measured_pose_the_estimate_and_the_reference_at_each_sample():
+    """What a Python law receives, recorded by the law itself: at t_k = k / rate, the measured pose
+    and the filtered estimate the run reports, and the reference (numpy's evaluation) at t_k."""
+    seen = []
+
+    def recording(t, q, dq, ref):
+        seen.append((t, q.copy(), dq.copy(), [r.copy() for r in ref]))
+        return computed_torque(t, q, dq, ref)
+
+    run = sampled_law(recording, 0.5, velocity="filtered", filter_time=0.05, **NOISY)
+    seen = seen[1:]  # the first call is the check at t_0, before the run
+    assert len(seen) == 50 and [s[0] for s in seen] == pytest.approx(run.t[:-1], rel=0, abs=0)
+    np.testing.assert_array_equal(np.array([s[1] for s in seen]), run.q_measured)
+    np.testing.assert_array_equal(np.array([s[2] for s in seen]), run.dq_estimated)
+    for (t, _, _, ref) in seen[::7]:
+        for got, want in zip(ref, REF.evaluate(t)):
+            np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-12)
+    np.testing.assert_array_equal(run.U, np.array([computed_torque(t, q, dq, ref) for t, q, dq, ref in seen]))
+
+
+def test_a_sampled_law_approaches_its_continuous_run_at_first_order():
+    """Independent computation: the compiled law under simulate (continuous, DOP853) against the same
+    law sampled with exact velocities at 1 kHz and 10 kHz: the relative differences in ISI and
+    RMSE(e) shrink about tenfold per decade of rate and are below 1e-3 at 10 kHz."""
+    continuous = simulate(computed_torque_compiled, TABLE1.q_initial, TABLE1.dq_initial, 5.0, n_points=0)
+    gaps = []
+    for rate in (1000.0, 10000.0):
+        run = sampled_law(computed_torque_compiled, 5.0, rate=rate, velocity="exact")
+        gaps.append([abs(run.isi / continuous.isi - 1), abs(run.rmse_e / continuous.rmse_e - 1)])
+    gaps = np.array(gaps)
+    assert np.all(gaps[1] < 1e-3)
+    assert np.all((gaps[0] / gaps[1] > 5) & (gaps[0] / gaps[1] < 20))
+
+
+def nan_after_half_a_second(t, q, dq, ref):
+    return np.array([np.nan if t > 0.5 else 0.0, 0.0, 0.0])
+
+
+def two_inputs_after_half_a_second(t, q, dq, ref):
+    return np.zeros(2 if t > 0.5 else 3)
+
+
+def two_inputs(t, q, dq, ref):
+    return np.zeros(2)
+
+
+def raises_after_half_a_second(t, q, dq, ref):
+    if t > 0.5:
+        raise ZeroDivisionError("no gain left")
+    return np.zeros(3)
+
+
+# the first sample after 0.5 s at 100 Hz, and the law's arguments there as the message gives them
+AT_SAMPLE = r"at t = 0\.51 s \(q = \[[-0-9.e, ]+\], dq = \[[-0-9.e, ]+\]\)"
+
+
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "compiled"])
+@pytest.mark.parametrize("law, error, message", [
+    (nan_after_half_a_second, SimulationError,
+     r"simulation failed: the control law `nan_after_half_a_second` returned U = \[nan, 0\.0, 0\.0\] " + AT_SAMPLE),
+    (raises_after_half_a_second, SimulationError,
+     r"simulation failed: the control law `raises_after_half_a_second` raised ZeroDivisionError: no gain left "
+     + AT_SAMPLE),
+    (two_inputs_after_half_a_second, TypeError, r"`controller` two_inputs_after_half_a_second must return the three "
+                                                r"wheel inputs U \(shape \(3,\)\), got shape \(2,\) at t = 0\.51 s"),
+    (two_inputs, TypeError, r"`controller` two_inputs must return the three wheel inputs U \(shape \(3,\)\), got "
+                            r"shape \(2,\) at t = 0 s"),
+], ids=["nan", "raises", "shape-later", "shape-at-t0"])
+def test_a_failing_law_stops_the_run_at_its_sample_with_what_it_did(law, error, message, compiled):
+    """A law's failure at a sample, as simulate reports a law's failure: a non-finite output or an
+    exception (the cause) with the law's name, the sample time, and the q and dq it was handed; an
+    output of another shape with that shape. A compiled law fails exactly as its Python form."""
+    raises = law is raises_after_half_a_second
+    if compiled:
+        law = numba.njit(law)
+    start = time.perf_counter()
+    with pytest.raises(error, match=message) as info:
+        simulate_sampled(law, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 2.0, rate=100.0, pose_noise=0.01, seed=1)
+    assert time.perf_counter() - start < 10.0  # a new compiled law costs its adapter's compilation
+    if raises:
+        assert isinstance(info.value.__cause__, ZeroDivisionError)
+
+
+def test_a_python_law_that_writes_into_its_arguments_is_refused():
+    """The arrays a Python law receives at a sample are read-only, as simulate hands them over."""
+    def writes(t, q, dq, ref):
+        if t > 0.1:
+            q[0] = 0.0
+        return np.zeros(3)
+
+    with pytest.raises(ValueError, match="`controller` writes must not modify its arguments q, dq or ref"):
+        simulate_sampled(writes, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 1.0, rate=100.0)
