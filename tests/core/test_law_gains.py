@@ -126,3 +126,16 @@ def test_non_finite_output_under_some_gains_stops_that_run_only():
     assert "returned U = [nan, 0.0, 0.0]" in batch.messages[1] or "non-finite" in batch.messages[1]
     with pytest.raises(SimulationError, match="returned U"):
         run(law.with_gains((-32.0, 32.0, 1.5)), 3.0, n_points=2)
+
+
+def test_a_law_with_gains_runs_sampled_with_them():
+    from omnitrack import simulate_sampled
+
+    gamma = (32.0, 32.0, 1.5)
+    options = dict(rate=200.0, velocity="exact")
+    law = simulate_sampled(ControlLaw(bounded_with_gains, gains=gamma), TABLE1.q_initial, TABLE1.dq_initial, 2.0,
+                           **options)
+    python = simulate_sampled(ControlLaw(bounded_python, gains=gamma), TABLE1.q_initial, TABLE1.dq_initial, 2.0,
+                              **options)
+    builtin = simulate_sampled(BoundedController(gamma), TABLE1.q_initial, TABLE1.dq_initial, 2.0, **options)
+    assert law.isi == pytest.approx(builtin.isi, rel=1e-12) and python.isi == pytest.approx(builtin.isi, rel=1e-12)
