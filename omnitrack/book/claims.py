@@ -21,7 +21,7 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["Claim", "VERDICTS", "paper_claims", "section4_claims", "ClaimTable", "claim_table"]
+__all__ = ["Claim", "VERDICTS", "paper_claims", "section4_claims", "ClaimTable", "claim_table", "baseline_claims"]
 
 HOLDS = "holds"
 CAVEAT = "holds with a caveat"
@@ -290,3 +290,90 @@ class ClaimTable:
 def claim_table() -> ClaimTable:
     """The introduction's claim table, computed now."""
     return ClaimTable(tuple(paper_claims()))
+
+
+#: The baselines of the protocol that the verdicts of :func:`baseline_claims` set the bounded controller against.
+BASELINES = ("computed_torque", "pd_plus", "slotine_li", "sliding_mode")
+#: The model errors of :func:`baseline_claims`' robustness verdict.
+MODEL_ERRORS = ("centred", "payload", "damping")
+
+
+def baseline_claims(comparisons: dict, robustness: dict) -> dict:
+    """The baselines chapter's verdicts on what the paper offers its bounded controller for, decided
+    from the protocol's frames (:mod:`omnitrack.book.studies.protocol`), by key.
+
+    Parameters
+    ----------
+    comparisons, robustness : dict
+        ``{scenario key: frame}``: :func:`~omnitrack.book.studies.protocol.comparison` and
+        :func:`~omnitrack.book.studies.protocol.robustness` for each scenario (``"paper"``,
+        ``"motor"``).
+
+    Returns
+    -------
+    dict
+        ``"baseline-speed"``: under the same bound, does the bounded controller (its gain tuned by
+        the same rule) settle as fast as the baselines? It holds if its mean settling time is within
+        10 % of the fastest baseline's in every scenario, does not hold if it is more than twice
+        that in every scenario, and is inconclusive otherwise.
+        ``"baseline-velocity"``: it needs no velocity measurement; a caveat if, with a torque-mode
+        drive (no back-EMF damping), some of its runs do not settle.
+        ``"baseline-robustness"``: under the model errors ``centred``, ``payload`` and ``damping``,
+        is its late position error no larger than the baselines'? It holds if it is no larger than
+        any baseline's in every scenario and error, does not hold if in every one it is larger than
+        all but at most one baseline's, and is inconclusive otherwise.
+    """
+    names = {"paper": "on the paper's ellipse", "motor": "with chapter 19's motor"}
+
+    def mean_settle(frame, law):
+        rows = frame[(frame.law == law) & (frame.gains == "tuned")]
+        t = rows.t_settle.to_numpy()
+        return float(np.mean(t)) if np.all(np.isfinite(t)) else float("inf")
+
+    speed = {}
+    for key, frame in comparisons.items():
+        baselines = {law: mean_settle(frame, law) for law in BASELINES}
+        best = min(baselines, key=baselines.get)
+        speed[key] = (mean_settle(frame, "bounded"), best, baselines[best])
+    ratios = [b / t for b, _, t in speed.values()]
+    verdict = HOLDS if max(ratios) <= 1.1 else FAILS if min(ratios) > 2.0 else INCONCLUSIVE
+    labels = {"computed_torque": "saturated computed torque", "pd_plus": "Paden-Panja PD+",
+              "slotine_li": "Slotine-Li", "sliding_mode": "sliding mode"}
+    evidence = "; ".join(f"{names[k]}: {b:.3g} s against {t:.3g} s ({labels[law]}), {b / t:.2g} times as long"
+                         for k, (b, law, t) in speed.items())
+    claims = {"baseline-speed": Claim(
+        "Under an input bound the bounded controller (3.16)-(3.17) tracks as fast as the literature's "
+        "baselines held to the same bound.", "{ref}`baseline-protocol`", verdict,
+        "mean settling time into 1 cm over four starts, every gain tuned by one rule: " + evidence + ".",
+        key="baseline-speed")}
+
+    torque = {k: frame.set_index(["law", "variant"]).loc[("bounded", "torque_drive"), ["settled", "starts"]]
+              for k, frame in robustness.items()}
+    failing = any(int(v.settled) < int(v.starts) for v in torque.values())
+    claims["baseline-velocity"] = Claim(
+        "The bounded controller needs no velocity measurement.", "{ref}`baseline-robustness`",
+        CAVEAT if failing else HOLDS,
+        "its law reads the pose only; its damping is then the motors' back-EMF h alone. With a torque-mode "
+        "drive (h = 0) it settles from " + " and ".join(f"{int(v.settled)} of {int(v.starts)} starts {names[k]}"
+                                                          for k, v in torque.items()) + ".",
+        key="baseline-velocity")
+
+    cases = []
+    for key, frame in robustness.items():
+        f = frame.set_index(["law", "variant"])
+        for variant in MODEL_ERRORS:
+            bounded = float(f.loc[("bounded", variant), "late_position"])
+            others = [float(f.loc[(law, variant), "late_position"]) for law in BASELINES]
+            cases.append((key, bounded, sum(bounded > o for o in others), max(others)))
+    beaten = sum(n >= len(BASELINES) - 1 for _, _, n, _ in cases)
+    verdict = HOLDS if all(n == 0 for _, _, n, _ in cases) else FAILS if beaten == len(cases) else INCONCLUSIVE
+    b_max = {k: max(b for kk, b, _, _ in cases if kk == k) for k in robustness}
+    claims["baseline-robustness"] = Claim(
+        "Under model error the bounded controller's remaining error is no larger than the baselines'.",
+        "{ref}`baseline-robustness`", verdict,
+        f"its late position error is larger than at least {len(BASELINES) - 1} of the {len(BASELINES)} baselines' in "
+        f"{beaten} of {len(cases)} cases (three model errors, two scenarios), larger than all four in "
+        f"{sum(n == len(BASELINES) for _, _, n, _ in cases)}; its largest: "
+        + " and ".join(f"{b_max[k]:.2g} m {names[k]}" for k in robustness) + ".",
+        key="baseline-robustness")
+    return claims

@@ -82,4 +82,24 @@ def test_the_laws_refuse_bad_gains_and_robots():
         laws.sliding_mode((1.0, 1.0, 1.0), (1.0, 1.0, 1.0), 0.0)
     with pytest.raises(TypeError, match="params"):
         laws.pd_plus((1.0, 1.0, 1.0), (1.0, 1.0, 1.0), params="paper")
-    assert laws.slotine_li((1, 1, 1), (1, 1, 1)).__name__ == "slotine_li_law"
+    assert laws.slotine_li((1, 1, 1), (1, 1, 1)).name == "slotine_li"
+    with pytest.raises(ValueError, match="omega"):
+        laws.family("pd_plus", -1.0)
+
+
+def test_family_computed_torque_follows_the_critically_damped_closed_form():
+    """On the model, e_j(t) = (e_j(0) + (e_j'(0) + omega e_j(0)) t) exp(-omega t) on every axis."""
+    omega = 1.7
+    run = simulate(laws.family("computed_torque", omega, P), *NEAR, 4.0, n_points=41)
+    e0, de0 = run.e[0], run.de[0]
+    t = run.t[:, None]
+    closed = (e0 + (de0 + omega * e0) * t) * np.exp(-omega * t)
+    np.testing.assert_allclose(run.e, closed, rtol=0, atol=1e-8)
+
+
+def test_one_compiled_function_serves_every_gain_and_robot():
+    light = RobotParameters.paper().with_damping(3.0)
+    for omega, params in ((0.5, P), (2.0, P), (1.0, light)):
+        simulate(laws.family("slotine_li", omega, params), *NEAR, 1.0, n_points=2)
+        simulate(laws.family("sliding_mode", omega, params), *NEAR, 1.0, n_points=2)
+    assert len(laws._passivity.signatures) == 1

@@ -1,8 +1,10 @@
 r"""The baselines of the control literature, written as a user writes a law: compiled with numba from
 :mod:`omnitrack.lawkit`.
 
-Each factory returns a law ``law(t, q, dq, ref) -> U`` for :func:`~omnitrack.simulation.simulate`, for a robot
-the law believes (``params``) and its gains. With :math:`e = q - q^{(0)}` and the model (2.6),
+Each factory returns a :class:`~omnitrack.controllers.ControlLaw` for
+:func:`~omnitrack.simulation.simulate`: one compiled function ``law(t, q, dq, ref, gains) -> U`` with its
+gains and the robot it believes (``params``) as its ``gains`` vector, so that it is compiled once for
+every gain and robot. With :math:`e = q - q^{(0)}` and the model (2.6),
 :math:`A(q_3)\ddot q + B(q_3, \dot q_3)\dot q = v`, :math:`v = P(q_3) U`, each law commands a
 generalized force :math:`v` and returns :math:`U = P^{-1}(q_3)\,v`:
 
@@ -44,6 +46,7 @@ import numpy as np
 
 from ... import lawkit
 from ..._validation import positive_float, vector3
+from ...controllers import ControlLaw
 from ...parameters import RobotParameters
 
 __all__ = ["computed_torque", "pd_plus", "slotine_li", "sliding_mode", "LAWS", "LAYER", "family"]
@@ -67,73 +70,76 @@ def _robot(params) -> np.ndarray:
     return params.kernel_vector()
 
 
-def computed_torque(kp, kd, params: RobotParameters | None = None):
+# Each law is one compiled function with its gains and its model of the robot as the fifth
+# argument (ControlLaw's gains): compiled once, into numba's cache, for every gain and robot.
+@numba.njit(cache=True)
+def _computed_torque(t, q, dq, ref, g):
+    kp, kd, par = g[0:3], g[3:6], g[6:]
+    q0, dq0, ddq0 = ref
+    a = lawkit.mass_times(q[2], ddq0[0] - kd[0] * (dq[0] - dq0[0]) - kp[0] * (q[0] - q0[0]),
+                          ddq0[1] - kd[1] * (dq[1] - dq0[1]) - kp[1] * (q[1] - q0[1]),
+                          ddq0[2] - kd[2] * (dq[2] - dq0[2]) - kp[2] * (q[2] - q0[2]), par)
+    b = lawkit.gyro_damping_times(q[2], dq[2], dq[0], dq[1], dq[2], par)
+    return lawkit.wheel_inputs(q[2], a[0] + b[0], a[1] + b[1], a[2] + b[2], par)
+
+
+@numba.njit(cache=True)
+def _pd_plus(t, q, dq, ref, g):
+    kp, kd, par = g[0:3], g[3:6], g[6:]
+    q0, dq0, ddq0 = ref
+    a = lawkit.mass_times(q[2], ddq0[0], ddq0[1], ddq0[2], par)
+    b = lawkit.gyro_damping_times(q[2], dq[2], dq0[0], dq0[1], dq0[2], par)
+    return lawkit.wheel_inputs(q[2], a[0] + b[0] - kd[0] * (dq[0] - dq0[0]) - kp[0] * (q[0] - q0[0]),
+                               a[1] + b[1] - kd[1] * (dq[1] - dq0[1]) - kp[1] * (q[1] - q0[1]),
+                               a[2] + b[2] - kd[2] * (dq[2] - dq0[2]) - kp[2] * (q[2] - q0[2]), par)
+
+
+@numba.njit(cache=True)
+def _passivity(t, q, dq, ref, g):
+    lam, k, layer, par = g[0:3], g[3:6], g[6], g[7:]  # layer 0: the linear term -K s (Slotine-Li)
+    q0, dq0, ddq0 = ref
+    e0, e1, e2 = q[0] - q0[0], q[1] - q0[1], q[2] - q0[2]
+    de0, de1, de2 = dq[0] - dq0[0], dq[1] - dq0[1], dq[2] - dq0[2]
+    s0, s1, s2 = de0 + lam[0] * e0, de1 + lam[1] * e1, de2 + lam[2] * e2
+    if layer > 0.0:
+        s0 = min(1.0, max(-1.0, s0 / layer))
+        s1 = min(1.0, max(-1.0, s1 / layer))
+        s2 = min(1.0, max(-1.0, s2 / layer))
+    a = lawkit.mass_times(q[2], ddq0[0] - lam[0] * de0, ddq0[1] - lam[1] * de1, ddq0[2] - lam[2] * de2, par)
+    b = lawkit.gyro_damping_times(q[2], dq[2], dq0[0] - lam[0] * e0, dq0[1] - lam[1] * e1,
+                                  dq0[2] - lam[2] * e2, par)
+    return lawkit.wheel_inputs(q[2], a[0] + b[0] - k[0] * s0, a[1] + b[1] - k[1] * s1,
+                               a[2] + b[2] - k[2] * s2, par)
+
+
+def _law(function, name, *parts, params):
+    return ControlLaw(function, name, np.concatenate([np.atleast_1d(np.asarray(v, dtype=float)) for v in parts]
+                                                     + [_robot(params)]))
+
+
+def computed_torque(kp, kd, params: RobotParameters | None = None) -> ControlLaw:
     """Computed torque (feedback linearization) with the gains ``kp``, ``kd`` (1/s², 1/s; per axis)
     for the robot ``params`` (the paper's by default)."""
-    par, kp, kd = _robot(params), _gains(kp, "kp"), _gains(kd, "kd")
-
-    @numba.njit
-    def computed_torque_law(t, q, dq, ref):
-        q0, dq0, ddq0 = ref
-        a = lawkit.mass_times(q[2], ddq0[0] - kd[0] * (dq[0] - dq0[0]) - kp[0] * (q[0] - q0[0]),
-                              ddq0[1] - kd[1] * (dq[1] - dq0[1]) - kp[1] * (q[1] - q0[1]),
-                              ddq0[2] - kd[2] * (dq[2] - dq0[2]) - kp[2] * (q[2] - q0[2]), par)
-        b = lawkit.gyro_damping_times(q[2], dq[2], dq[0], dq[1], dq[2], par)
-        return lawkit.wheel_inputs(q[2], a[0] + b[0], a[1] + b[1], a[2] + b[2], par)
-
-    return computed_torque_law
+    return _law(_computed_torque, "computed_torque", _gains(kp, "kp"), _gains(kd, "kd"), params=params)
 
 
-def pd_plus(kp, kd, params: RobotParameters | None = None):
+def pd_plus(kp, kd, params: RobotParameters | None = None) -> ControlLaw:
     """The PD+ law of Paden and Panja with the gains ``kp`` (N/m, N/m, N·m/rad) and ``kd``
     (N·s/m, N·s/m, N·m·s/rad) for the robot ``params``."""
-    par, kp, kd = _robot(params), _gains(kp, "kp"), _gains(kd, "kd")
-
-    @numba.njit
-    def pd_plus_law(t, q, dq, ref):
-        q0, dq0, ddq0 = ref
-        a = lawkit.mass_times(q[2], ddq0[0], ddq0[1], ddq0[2], par)
-        b = lawkit.gyro_damping_times(q[2], dq[2], dq0[0], dq0[1], dq0[2], par)
-        return lawkit.wheel_inputs(q[2], a[0] + b[0] - kd[0] * (dq[0] - dq0[0]) - kp[0] * (q[0] - q0[0]),
-                                   a[1] + b[1] - kd[1] * (dq[1] - dq0[1]) - kp[1] * (q[1] - q0[1]),
-                                   a[2] + b[2] - kd[2] * (dq[2] - dq0[2]) - kp[2] * (q[2] - q0[2]), par)
-
-    return pd_plus_law
+    return _law(_pd_plus, "pd_plus", _gains(kp, "kp"), _gains(kd, "kd"), params=params)
 
 
-def slotine_li(lam, k, params: RobotParameters | None = None):
+def slotine_li(lam, k, params: RobotParameters | None = None) -> ControlLaw:
     """The passivity-based law of Slotine and Li with the sliding-surface slopes ``lam`` (1/s) and
     the gains ``k`` (N·s/m, N·s/m, N·m·s/rad) for the robot ``params``."""
-    return _passivity_law(lam, k, None, params)
+    return _law(_passivity, "slotine_li", _gains(lam, "lam"), _gains(k, "k"), 0.0, params=params)
 
 
-def sliding_mode(lam, k, phi: float, params: RobotParameters | None = None):
+def sliding_mode(lam, k, phi: float, params: RobotParameters | None = None) -> ControlLaw:
     """A sliding-mode law with the boundary layer ``phi`` (m/s and rad/s: the width in ``s``), the
     slopes ``lam`` (1/s) and the switching gains ``k`` (N, N, N·m) for the robot ``params``."""
-    return _passivity_law(lam, k, positive_float(phi, "phi"), params)
-
-
-def _passivity_law(lam, k, phi, params):
-    par, lam, k = _robot(params), _gains(lam, "lam"), _gains(k, "k")
-    layer = 0.0 if phi is None else phi  # 0: the linear term -K s (Slotine-Li)
-
-    def passivity_law(t, q, dq, ref):
-        q0, dq0, ddq0 = ref
-        e0, e1, e2 = q[0] - q0[0], q[1] - q0[1], q[2] - q0[2]
-        de0, de1, de2 = dq[0] - dq0[0], dq[1] - dq0[1], dq[2] - dq0[2]
-        s0, s1, s2 = de0 + lam[0] * e0, de1 + lam[1] * e1, de2 + lam[2] * e2
-        if layer > 0.0:
-            s0 = min(1.0, max(-1.0, s0 / layer))
-            s1 = min(1.0, max(-1.0, s1 / layer))
-            s2 = min(1.0, max(-1.0, s2 / layer))
-        a = lawkit.mass_times(q[2], ddq0[0] - lam[0] * de0, ddq0[1] - lam[1] * de1, ddq0[2] - lam[2] * de2, par)
-        b = lawkit.gyro_damping_times(q[2], dq[2], dq0[0] - lam[0] * e0, dq0[1] - lam[1] * e1,
-                                      dq0[2] - lam[2] * e2, par)
-        return lawkit.wheel_inputs(q[2], a[0] + b[0] - k[0] * s0, a[1] + b[1] - k[1] * s1,
-                                   a[2] + b[2] - k[2] * s2, par)
-
-    passivity_law.__name__ = passivity_law.__qualname__ = "slotine_li_law" if phi is None else "sliding_mode_law"
-    return numba.njit(passivity_law)
+    return _law(_passivity, "sliding_mode", _gains(lam, "lam"), _gains(k, "k"), positive_float(phi, "phi"),
+                params=params)
 
 
 def family(name: str, omega: float, params: RobotParameters | None = None):

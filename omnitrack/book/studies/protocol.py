@@ -17,10 +17,11 @@ the 12 V gear motor (a 30 N bound and its back-EMF damping) on the small ellipse
 from rest 1 m and 1 rad off in four directions.
 
 **The rule** (:func:`tune`). Each law's one gain is the one that minimizes the mean settling time
-into :math:`\|e\| \le` :data:`SETTLE_TOL` over the scenario's starts, under its bound; a start that
-has not settled by the scenario's settling horizon counts as twice that horizon. The search scans
-:data:`SCAN` gains evenly in the logarithm across the law's range and refines the best with
-``scipy.optimize.minimize_scalar`` between its neighbours.
+into :math:`\|e\| \le` :data:`SETTLE_TOL` over the scenario's starts, under its bound, on runs of
+:attr:`Scenario.tune_horizon` (150 s on the paper's scenario); a start that has not settled by then
+counts as twice that. The search scans
+:data:`SCAN` gains evenly in the logarithm across the law's range, then as many between the best
+one's neighbours, twice.
 
 **The measures** (:func:`measure`): settling time, peak applied wheel input, the time spent at the
 bound, the ISI of the applied input beyond the feedforward,
@@ -29,7 +30,7 @@ same function of the state for every law), and the RMS position and heading erro
 scenario's horizon, separately. :func:`robustness` reruns each tuned law with the plant or the
 model changed (:data:`VARIANTS`) and reports the error that remains at the end.
 
-The module imports pandas and scipy; it is imported explicitly
+The module imports pandas; it is imported explicitly
 (``from omnitrack.book.studies import protocol``).
 """
 from __future__ import annotations
@@ -51,9 +52,9 @@ from ..._validation import integer, positive_float
 from .. import paper
 from . import laws, units
 
-__all__ = ["SETTLE_TOL", "SETTLE_HORIZON", "GRID_STEP", "SCAN", "Law", "LAWS", "Scenario", "scenario",
+__all__ = ["SETTLE_TOL", "SETTLE_HORIZON", "GRID_STEP", "SCAN", "TOLERANCE", "Law", "LAWS", "Scenario", "scenario",
            "bounded_peak", "run", "measure", "tune", "Tuned", "tuned_laws", "comparison", "VARIANTS",
-           "robustness"]
+           "robustness", "sampled"]
 
 #: The band of "settled": ``||e|| <= SETTLE_TOL``, m and rad together (the book's one definition).
 SETTLE_TOL = 0.01
@@ -64,6 +65,9 @@ SETTLE_HORIZON = 300.0
 GRID_STEP = 0.005
 #: Number of gains the search of :func:`tune` scans before it refines.
 SCAN = 9
+#: The integrator's tolerances in every run of the protocol (the settling times agree with those at
+#: the default 1e-10 to about 1e-4 s).
+TOLERANCE = 1e-8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -151,6 +155,10 @@ class Scenario:
         The horizon of the indices, s.
     settle_horizon : float
         The length of the runs that measure the settling time, s.
+    tune_horizon : float
+        The length of the runs of :func:`tune`, s (the gains it compares settle well within it).
+    sample_rate : float
+        The rate of the sampled runs of :func:`robustness` (variant ``"differenced"``), Hz.
     """
 
     key: str
@@ -163,6 +171,8 @@ class Scenario:
     start_labels: tuple
     horizon: float
     settle_horizon: float
+    tune_horizon: float
+    sample_rate: float
 
     def start(self, i: int) -> tuple:
         """The ``i``-th start, ``(q_initial, dq_initial)``."""
@@ -201,7 +211,7 @@ def scenario(key: str = "paper") -> Scenario:
         dq = np.array([paper.DQ_INITIAL_FIG5, paper.table2_initial_state()[1], np.zeros(3), dq0], dtype=float)
         labels = ("Table 1 (4.6)", "Table 2", "at rest on the reference", "heading 3 rad off")
         return Scenario("paper", "the robot (4.1) on the ellipse (4.2)", RobotParameters.paper(), ref,
-                        bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON)
+                        bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON, 150.0, 1000.0)
     if key == "motor":
         motor = units.ASSUMED_MOTOR
         params = motor.parameters(RobotParameters.paper())
@@ -209,7 +219,7 @@ def scenario(key: str = "paper") -> Scenario:
         q, dq = units.rest_starts(ref, 1.0, 1.0, (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi))
         labels = tuple(f"1 m {d}, at rest" for d in ("east", "north", "west", "south"))
         return Scenario("motor", "chapter 19's platform with a 12 V gear motor", params, ref,
-                        motor.input_limit(params.r), q, dq, labels, 60.0, 120.0)
+                        motor.input_limit(params.r), q, dq, labels, 60.0, 120.0, 120.0, 100.0)
     raise ValueError(f"`key` must be 'paper' or 'motor', got {key!r}.")
 
 
@@ -237,6 +247,8 @@ def run(law, gain: float, where="paper", *, start=None, plant: RobotParameters |
     if isinstance(controller, BuiltinController):
         options["controller_params"] = believed
     q, dq = (s.q_initial, s.dq_initial) if start is None else s.start(integer(start, "start", 0))
+    options.setdefault("rtol", TOLERANCE)
+    options.setdefault("atol", TOLERANCE)
     return simulate(controller, q, dq, s.settle_horizon if t_final is None else t_final, params=plant,
                     reference=s.reference, input_limit=s.input_limit if law.saturated else None,
                     settle_tol=SETTLE_TOL, **options)
@@ -247,8 +259,8 @@ def _objective(law: Law, s: Scenario) -> Callable:
 
     def mean_settling(log_gain: float) -> float:
         if log_gain not in memo:
-            batch = run(law, math.exp(log_gain), s, on_failure="record")
-            t = np.where(batch.settled, batch.t_settle, 2.0 * s.settle_horizon)
+            batch = run(law, math.exp(log_gain), s, t_final=s.tune_horizon, on_failure="record")
+            t = np.where(batch.settled, batch.t_settle, 2.0 * s.tune_horizon)
             memo[log_gain] = float(np.mean(t))
         return memo[log_gain]
 
@@ -264,7 +276,7 @@ class Tuned:
     law : str
     gain : float
     mean_settle : float
-        The objective there, s (unsettled starts counted as twice the settling horizon).
+        The objective there, s (unsettled starts counted as twice the tuning horizon).
     interior : bool
         Whether the best scanned gain lies inside the range (not at one of its ends).
     """
@@ -275,27 +287,34 @@ class Tuned:
     interior: bool
 
 
-def tune(law, where="paper", *, n: int = SCAN) -> Tuned:
+def tune(law, where="paper", *, n: int = SCAN, levels: int = 3) -> Tuned:
     """The gain of ``law`` that settles fastest on average over the scenario's starts, under its bound.
+
+    ``n`` gains evenly spaced in the logarithm across the law's range, then ``levels - 1`` times
+    ``n`` gains between the best one's neighbours: the gain is the best of a fixed grid, so that the
+    choice does not depend on the last digits of the settling times.
 
     Examples
     --------
-    >>> best = tune("slotine_li", "motor", n=5)
+    >>> best = tune("slotine_li", "motor", n=5, levels=2)
     >>> best.interior, 0.1 < best.gain < 10
     (True, True)
     """
-    from scipy.optimize import minimize_scalar
-
     law, s = _law(law), _scenario(where)
     n = integer(n, "n", 3)
+    levels = integer(levels, "levels", 1)
     f = _objective(law, s)
-    grid = np.linspace(math.log(law.bounds[0]), math.log(law.bounds[1]), n)
-    values = [f(float(x)) for x in grid]
-    i = int(np.argmin(values))
-    a, b = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
-    found = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 1e-2})
-    x, value = (float(found.x), float(found.fun)) if found.fun < values[i] else (float(grid[i]), values[i])
-    return Tuned(law.key, math.exp(x), value, 0 < i < n - 1)
+    lo, hi = math.log(law.bounds[0]), math.log(law.bounds[1])
+    interior = True
+    for level in range(levels):
+        grid = np.linspace(lo, hi, n)
+        values = [f(float(x)) for x in grid]
+        i = int(np.argmin(values))
+        if level == 0:
+            interior = 0 < i < n - 1
+        best = float(grid[i])
+        lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
+    return Tuned(law.key, math.exp(best), f(best), interior)
 
 
 def tuned_laws(where="paper", keys: Sequence[str] | None = None) -> dict:
@@ -390,18 +409,32 @@ VARIANTS = {
     "damping": ("half the damping the law assumes (h / 2)", lambda p: _changed(p, cv=0.5 * p.cv), lambda p: p),
     "torque_drive": ("a torque-mode drive, no back-EMF (h = 0, known)", lambda p: _changed(p, cv=0.0),
                      lambda p: _changed(p, cv=0.0)),
+    "differenced": ("sampled, the velocity differenced from the poses", lambda p: p, lambda p: p),
 }
+
+
+def sampled(law, gain: float, where="paper", start: int = 0, *, t_final: float | None = None):
+    """One law sampled at the scenario's :attr:`~Scenario.sample_rate` with a zero-order hold, its
+    velocity the backward difference of the sampled poses (:func:`omnitrack.digital.simulate_sampled`),
+    under the scenario's bound, from one start."""
+    from ...digital import simulate_sampled
+
+    law, s = _law(law), _scenario(where)
+    q, dq = s.start(integer(start, "start", 0))
+    return simulate_sampled(law.controller(gain, s.params), q, dq, s.horizon if t_final is None else t_final,
+                            rate=s.sample_rate, velocity="difference", params=s.params, reference=s.reference,
+                            input_limit=s.input_limit if law.saturated else None, settle_tol=SETTLE_TOL)
 
 
 def robustness(where="paper", tuned: dict | None = None, *, variants: Sequence[str] = tuple(VARIANTS),
                window: float = 10.0) -> pd.DataFrame:
-    """Each tuned law with the plant or its model changed (:data:`VARIANTS`), from every start.
+    """Each tuned law with the plant or its model changed, or sampled (:data:`VARIANTS`), from every start.
 
     Returns
     -------
     pandas.DataFrame
-        One row per law and variant: ``law``, ``label``, ``variant``, ``variant_label``, ``settled``
-        (starts settled by the horizon), ``late_position`` (m) and ``late_heading`` (rad): the
+        One row per law and variant: ``law``, ``label``, ``variant``, ``variant_label``, ``starts``,
+        ``settled`` (how many of them are in the band over the whole late window), ``late_position`` (m) and ``late_heading`` (rad): the
         largest errors over the horizon's last ``window`` seconds, worst over the starts (``inf``
         for a run that failed).
     """
@@ -413,13 +446,37 @@ def robustness(where="paper", tuned: dict | None = None, *, variants: Sequence[s
     for key, t in tuned.items():
         for variant in variants:
             label, plant, believed = VARIANTS[variant]
-            batch = run(key, t.gain, s, plant=plant(s.params), believed=believed(s.params), t_final=s.horizon,
-                        t_eval=t_eval, on_failure="record")
-            q0 = s.reference.evaluate(t_eval)[0]
-            e = batch.y[:, :, :3] - q0 if batch.y is not None else None
-            position = np.where(batch.ok, np.max(np.linalg.norm(e[:, :, :2], axis=2), axis=1), np.inf)
-            heading = np.where(batch.ok, np.max(np.abs(e[:, :, 2]), axis=1), np.inf)
+            if variant == "differenced":
+                position, heading, settled = _sampled_late(key, t.gain, s, window)
+            else:
+                batch = run(key, t.gain, s, plant=plant(s.params), believed=believed(s.params), t_final=s.horizon,
+                            t_eval=t_eval, on_failure="record")
+                e = batch.y[:, :, :3] - s.reference.evaluate(t_eval)[0]
+                position = np.where(batch.ok, np.max(np.linalg.norm(e[:, :, :2], axis=2), axis=1), np.inf)
+                heading = np.where(batch.ok, np.max(np.abs(e[:, :, 2]), axis=1), np.inf)
+                settled = int(np.sum(batch.ok & (batch.t_settle <= s.horizon - window)))
             rows.append({"law": key, "label": LAWS[key].label, "variant": variant, "variant_label": label,
-                         "settled": int(batch.settled.sum()), "late_position": float(position.max()),
-                         "late_heading": float(heading.max())})
+                         "starts": s.q_initial.shape[0], "settled": settled,
+                         "late_position": float(np.max(position)),
+                         "late_heading": float(np.max(heading))})
     return pd.DataFrame(rows)
+
+
+def _sampled_late(key, gain, s, window):
+    """The late errors of :func:`sampled` runs from every start: position and heading arrays (inf for a
+    run that failed) and how many settled."""
+    from ...simulation import SimulationError
+
+    position, heading, settled = [], [], 0
+    for i in range(s.q_initial.shape[0]):
+        try:
+            one = sampled(key, gain, s, i)
+        except SimulationError:
+            position.append(math.inf)
+            heading.append(math.inf)
+            continue
+        late = one.t >= s.horizon - window
+        position.append(float(np.max(np.linalg.norm(one.e[late, :2], axis=1))))
+        heading.append(float(np.max(np.abs(one.e[late, 2]))))
+        settled += bool(one.t_settle <= s.horizon - window)
+    return np.array(position), np.array(heading), settled

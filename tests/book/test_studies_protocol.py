@@ -1,0 +1,100 @@
+"""The protocol of ``omnitrack.book.studies.protocol`` and the verdicts ``claims.baseline_claims`` draws from
+it: the scenarios as chapter 18 states them, the measures against the simulator's own integrals, the gain
+rule against its neighbours, and the verdict rules on frames made to decide each way."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from omnitrack import simulate
+from omnitrack.book.claims import BASELINES, CAVEAT, FAILS, HOLDS, INCONCLUSIVE, baseline_claims
+from omnitrack.book.studies import protocol
+
+
+def test_the_scenarios_are_what_the_chapter_says():
+    paper, motor = protocol.scenario("paper"), protocol.scenario("motor")
+    assert round(paper.input_limit, 1) == 514.3 and paper.q_initial.shape == (4, 3)
+    np.testing.assert_array_equal(paper.q_initial[0], (101.0, -98.0, -2.21))
+    q0, dq0, _ = paper.reference.evaluate(0.0)
+    np.testing.assert_allclose(paper.q_initial[3] - q0, (0.0, 0.0, 3.0))
+    np.testing.assert_array_equal(paper.dq_initial[2], 0.0)
+    assert motor.input_limit == pytest.approx(30.0) and motor.params.h == pytest.approx(9.0)
+    distances = np.linalg.norm(motor.q_initial[:, :2] - motor.reference.evaluate(0.0)[0][:2], axis=1)
+    np.testing.assert_allclose(distances, 1.0)
+    with pytest.raises(ValueError, match="'paper' or 'motor'"):
+        protocol.scenario("lab")
+
+
+def test_measures_agree_with_the_simulators_integrals():
+    """RMS position and heading errors, on the grid, make up the simulator's RMSE(e) (its integral)."""
+    m = protocol.measure("slotine_li", 3.0, "motor", 1)
+    run = protocol.run("slotine_li", 3.0, "motor", start=1, t_final=protocol.scenario("motor").horizon, n_points=2)
+    assert math.hypot(m["rms_position"], m["rms_heading"]) == pytest.approx(run.rmse_e, rel=1e-4)
+    assert m["peak"] <= 30.0 * (1 + 1e-12) and m["at_bound"] > 0
+
+
+def test_a_law_started_on_the_reference_adds_nothing_to_the_feedforward():
+    motor = protocol.scenario("motor")
+    q0, dq0, _ = motor.reference.evaluate(0.0)
+    on = dataclasses.replace(motor, q_initial=np.array([q0]), dq_initial=np.array([dq0]), start_labels=("on",))
+    m = protocol.measure("computed_torque", 2.0, on, 0)
+    assert m["isi_beyond"] < 1e-12 and m["rms_position"] < 1e-8 and m["t_settle"] == 0.0
+
+
+def test_the_tuned_gain_beats_its_neighbours():
+    best = protocol.tune("computed_torque", "motor", n=5, levels=2)
+    s = protocol.scenario("motor")
+
+    def mean_settle(gain):
+        batch = protocol.run("computed_torque", gain, s, t_final=s.tune_horizon)
+        return float(np.mean(batch.t_settle))
+
+    here = mean_settle(best.gain)
+    assert here == pytest.approx(best.mean_settle, rel=1e-12)
+    assert here <= mean_settle(best.gain * 2.0) and here <= mean_settle(best.gain / 2.0)
+
+
+def test_the_law_with_the_paper_gains_is_the_papers_controller():
+    s = protocol.scenario("paper")
+    via = protocol.run("bounded", 1.0, s, start=0, t_final=20.0, n_points=2)
+    direct = simulate(protocol.LAWS["bounded"].controller(1.0, s.params), *s.start(0), 20.0, n_points=2,
+                      input_limit=s.input_limit, rtol=protocol.TOLERANCE, atol=protocol.TOLERANCE)
+    assert via.isi == direct.isi
+    assert protocol.LAWS["unbounded"].controller(4.0, s.params).mu == tuple(2.0 * m for m in (35.0, 35.0, 20.0))
+
+
+def test_bad_arguments_are_refused():
+    with pytest.raises(ValueError, match="`law` must be"):
+        protocol.run("lqr", 1.0)
+    with pytest.raises(ValueError, match="`gain` must be positive"):
+        protocol.run("bounded", 0.0)
+
+
+# --------------------------------------------------------------------------- the verdict rules
+def frames(bounded_settle, baseline_settle, bounded_late, baseline_late, torque_settled=0):
+    laws = ("bounded", *BASELINES)
+    comparison = pd.DataFrame([{"law": law, "gains": "tuned", "start": i,
+                                "t_settle": bounded_settle if law == "bounded" else baseline_settle}
+                               for law in laws for i in range(4)])
+    robust = pd.DataFrame([{"law": law, "variant": v, "starts": 4,
+                            "settled": torque_settled if (law, v) == ("bounded", "torque_drive") else 4,
+                            "late_position": bounded_late if law == "bounded" else baseline_late}
+                           for law in laws for v in ("centred", "payload", "damping", "torque_drive")])
+    return {"paper": comparison, "motor": comparison}, {"paper": robust, "motor": robust}
+
+
+@pytest.mark.parametrize("settle, late, speed, robustness", [
+    ((10.0, 10.0), (0.01, 0.01), HOLDS, HOLDS),
+    ((30.0, 10.0), (0.1, 0.01), FAILS, FAILS),
+    ((15.0, 10.0), (0.01, 0.02), INCONCLUSIVE, HOLDS),
+])
+def test_the_verdicts_follow_their_rules(settle, late, speed, robustness):
+    claims = baseline_claims(*frames(*settle, *late))
+    assert claims["baseline-speed"].verdict == speed
+    assert claims["baseline-robustness"].verdict == robustness
+    assert claims["baseline-velocity"].verdict == CAVEAT
+    assert baseline_claims(*frames(*settle, *late, torque_settled=4))["baseline-velocity"].verdict == HOLDS
