@@ -298,15 +298,16 @@ BASELINES = ("computed_torque", "pd_plus", "slotine_li", "sliding_mode")
 MODEL_ERRORS = ("centred", "payload", "damping")
 
 
-def baseline_claims(comparisons: dict, robustness: dict) -> dict:
+def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = None) -> dict:
     """The baselines chapter's verdicts on what the paper offers its bounded controller for, decided
     from the protocol's frames (:mod:`omnitrack.book.studies.protocol`), by key.
 
     Parameters
     ----------
-    comparisons, robustness : dict
-        ``{scenario key: frame}``: :func:`~omnitrack.book.studies.protocol.comparison` and
-        :func:`~omnitrack.book.studies.protocol.robustness` for each scenario (``"paper"``,
+    comparisons, robustness, efforts : dict
+        ``{scenario key: frame}``: :func:`~omnitrack.book.studies.protocol.comparison`,
+        :func:`~omnitrack.book.studies.protocol.robustness` and (optional)
+        :func:`~omnitrack.book.studies.protocol.equal_settling` for each scenario (``"paper"``,
         ``"motor"``).
 
     Returns
@@ -322,6 +323,10 @@ def baseline_claims(comparisons: dict, robustness: dict) -> dict:
         is its late position error no larger than the baselines'? It holds if it is no larger than
         any baseline's in every scenario and error, does not hold if in every one it is larger than
         all but at most one baseline's, and is inconclusive otherwise.
+        ``"baseline-effort"`` (with ``efforts``): at the settling time of the bounded controller with
+        the paper's gains, does it add less input to the feedforward (ISI beyond the feedforward)
+        than every baseline tuned to that time? It holds if so in every scenario, does not hold if
+        in none, and holds with a caveat (naming where) otherwise.
     """
     names = {"paper": "on the paper's ellipse", "motor": "with chapter 19's motor"}
 
@@ -376,4 +381,32 @@ def baseline_claims(comparisons: dict, robustness: dict) -> dict:
         f"{sum(n == len(BASELINES) for _, _, n, _ in cases)}; its largest: "
         + " and ".join(f"{b_max[k]:.2g} m {names[k]}" for k in robustness) + ".",
         key="baseline-robustness")
+    if efforts is not None:
+        claims["baseline-effort"] = _effort_claim(efforts, names, labels)
     return claims
+
+
+def _plain(value: float) -> str:
+    """Three significant digits without an exponent (thousands separated)."""
+    return f"{float(f'{value:.3g}'):,.0f}" if abs(value) >= 100 else f"{value:.3g}"
+
+
+def _effort_claim(efforts: dict, names: dict, labels: dict) -> Claim:
+    wins, parts = [], []
+    for key, frame in efforts.items():
+        f = frame.set_index("law")
+        bounded = float(f.loc["bounded", "isi_beyond"])
+        others = f.drop("bounded").isi_beyond
+        least = others.idxmin()
+        if bounded < others.min():
+            wins.append(key)
+        parts.append(f"{names[key]}, at {f.loc['bounded', 'mean_settle']:.3g} s: {_plain(bounded)} N²·s against "
+                     f"{_plain(others.min())}-{_plain(others.max())} (least: {labels[least]})")
+    verdict = HOLDS if len(wins) == len(efforts) else FAILS if not wins else CAVEAT
+    where = ("; it does " + " and ".join(names[k] for k in wins) + ", not "
+             + " and ".join(names[k] for k in efforts if k not in wins)) if verdict == CAVEAT else ""
+    return Claim("At equal settling time the bounded controller adds less input to the feedforward than the "
+                 "baselines.", "{ref}`baseline-effort`", verdict,
+                 "the ISI beyond the feedforward, mean over four starts, every law tuned to the bounded "
+                 "controller's mean settling time with the paper's gains: " + "; ".join(parts) + where + ".",
+                 key="baseline-effort")

@@ -18,7 +18,7 @@ from rest 1 m and 1 rad off in four directions.
 
 **The rule** (:func:`tune`). Each law's one gain is the one that minimizes the mean settling time
 into :math:`\|e\| \le` :data:`SETTLE_TOL` over the scenario's starts, under its bound, on runs of
-:attr:`Scenario.tune_horizon` (150 s on the paper's scenario); a start that has not settled by then
+:attr:`Scenario.tune_horizon` (100 s on the paper's scenario); a start that has not settled by then
 counts as twice that. The search scans
 :data:`SCAN` gains evenly in the logarithm across the law's range, then as many between the best
 one's neighbours, twice.
@@ -54,7 +54,7 @@ from . import laws, units
 
 __all__ = ["SETTLE_TOL", "SETTLE_HORIZON", "GRID_STEP", "SCAN", "TOLERANCE", "Law", "LAWS", "Scenario", "scenario",
            "bounded_peak", "run", "measure", "tune", "Tuned", "tuned_laws", "comparison", "VARIANTS",
-           "robustness", "sampled"]
+           "robustness", "sampled", "BASELINE_KEYS", "match_settling", "equal_settling"]
 
 #: The band of "settled": ``||e|| <= SETTLE_TOL``, m and rad together (the book's one definition).
 SETTLE_TOL = 0.01
@@ -110,6 +110,9 @@ def _paper_law(cls, gamma, mu=None):
 def _baseline(name):
     return lambda omega, params: laws.family(name, omega, params)
 
+
+#: The baselines of the literature among :data:`LAWS` (computed torque saturated).
+BASELINE_KEYS = ("computed_torque", "pd_plus", "slotine_li", "sliding_mode")
 
 #: Every law of the protocol, by key.
 LAWS = {law.key: law for law in (
@@ -211,7 +214,7 @@ def scenario(key: str = "paper") -> Scenario:
         dq = np.array([paper.DQ_INITIAL_FIG5, paper.table2_initial_state()[1], np.zeros(3), dq0], dtype=float)
         labels = ("Table 1 (4.6)", "Table 2", "at rest on the reference", "heading 3 rad off")
         return Scenario("paper", "the robot (4.1) on the ellipse (4.2)", RobotParameters.paper(), ref,
-                        bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON, 150.0, 1000.0)
+                        bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON, 100.0, 1000.0)
     if key == "motor":
         motor = units.ASSUMED_MOTOR
         params = motor.parameters(RobotParameters.paper())
@@ -254,13 +257,14 @@ def run(law, gain: float, where="paper", *, start=None, plant: RobotParameters |
                     settle_tol=SETTLE_TOL, **options)
 
 
-def _objective(law: Law, s: Scenario) -> Callable:
+def _objective(law: Law, s: Scenario, horizon: float | None = None) -> Callable:
     memo = {}
+    horizon = s.tune_horizon if horizon is None else horizon
 
     def mean_settling(log_gain: float) -> float:
         if log_gain not in memo:
-            batch = run(law, math.exp(log_gain), s, t_final=s.tune_horizon, on_failure="record")
-            t = np.where(batch.settled, batch.t_settle, 2.0 * s.tune_horizon)
+            batch = run(law, math.exp(log_gain), s, t_final=horizon, on_failure="record")
+            t = np.where(batch.settled, batch.t_settle, 2.0 * horizon)
             memo[log_gain] = float(np.mean(t))
         return memo[log_gain]
 
@@ -331,6 +335,60 @@ def tuned_laws(where="paper", keys: Sequence[str] | None = None) -> dict:
         ct = out.get("computed_torque") or tune("computed_torque", s)
         out["computed_torque_free"] = Tuned("computed_torque_free", ct.gain, math.nan, ct.interior)
     return {k: out[k] for k in keys}
+
+
+def match_settling(law, target: float, where="paper", *, upper: float | None = None, xtol: float = 1e-4) -> float:
+    """The gain of ``law`` below ``upper`` (default: its :func:`tune` gain) whose mean settling time over
+    the scenario's starts, under its bound, is ``target`` (s): ``scipy.optimize.brentq`` on the
+    logarithm of the gain, between the law's lower limit and ``upper``, to ``xtol``.
+
+    Examples
+    --------
+    >>> g = match_settling("slotine_li", 10.0, "motor", upper=3.0)
+    >>> round(g, 3), round(float(run("slotine_li", g, "motor").t_settle.mean()), 3)
+    (0.759, 10.0)
+    """
+    from scipy.optimize import brentq
+
+    law, s = _law(law), _scenario(where)
+    target = positive_float(target, "target")
+    upper = tune(law, s).gain if upper is None else positive_float(upper, "upper")
+    f = _objective(law, s, s.settle_horizon)
+
+    def excess(log_gain):
+        return f(log_gain) - target
+
+    lo, hi = math.log(law.bounds[0]), math.log(upper)
+    if not excess(lo) > 0 > excess(hi):
+        raise ValueError(f"the mean settling time of {law.key} does not cross `target` = {target:g} s between "
+                         f"the gains {law.bounds[0]:g} and {upper:g} ({f(lo):.4g} s and {f(hi):.4g} s).")
+    return math.exp(brentq(excess, lo, hi, xtol=positive_float(xtol, "xtol")))
+
+
+def equal_settling(where="paper", target: float | None = None, tuned: dict | None = None) -> pd.DataFrame:
+    """Every baseline with the gain whose mean settling time is the bounded controller's with the paper's
+    gains (or ``target``, s), and that controller itself: what each law spends to be as fast.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per law: ``law``, ``label``, ``gain``, ``mean_settle`` (s), and over the starts the
+        mean ``isi_beyond`` (N²·s), the largest ``peak`` (N) and the mean ``at_bound`` (s) of
+        :func:`measure`.
+    """
+    s = _scenario(where)
+    if target is None:
+        target = float(np.mean(run("bounded", 1.0, s).t_settle))
+    tuned = tuned_laws(s, BASELINE_KEYS) if tuned is None else tuned
+    gains = {"bounded": 1.0}
+    gains.update({key: match_settling(key, target, s, upper=tuned[key].gain) for key in BASELINE_KEYS})
+    rows = []
+    for key, gain in gains.items():
+        m = pd.DataFrame([measure(key, gain, s, i) for i in range(s.q_initial.shape[0])])
+        rows.append({"law": key, "label": LAWS[key].label, "gain": gain, "mean_settle": float(m.t_settle.mean()),
+                     "isi_beyond": float(m.isi_beyond.mean()), "peak": float(m.peak.max()),
+                     "at_bound": float(m.at_bound.mean())})
+    return pd.DataFrame(rows)
 
 
 def _grid(t_final: float) -> int:
