@@ -65,7 +65,7 @@ __all__ = ["OMEGA", "LABELS", "VELOCITIES", "common_period", "study_laws", "Loop
            "qr_exponents", "Floquet", "floquet", "floquet_modes", "measured_decay", "zoh_maps",
            "sampled_matrix", "sampled_exponent", "SampledStability", "SampledPieces", "sampled_pieces",
            "sampled_stability",
-           "critical_rate", "simulated_breakdown", "delay_margin", "lti_margins"]
+           "lowest_stable_rate", "critical_rate", "simulated_breakdown", "delay_margin", "lti_margins"]
 
 #: The one rate (rad/s) of the baselines of :func:`omnitrack.book.studies.laws.family` studied here.
 OMEGA = 2.0
@@ -984,12 +984,35 @@ def sampled_stability(loop: Loop, rate: float, *, velocity: str = "exact", delay
     return sampled_pieces(loop, rate, **options).stability(velocity, delay)
 
 
+def lowest_stable_rate(stable, low: float, high: float, rel_tol: float = 0.005) -> float:
+    r"""The rate (Hz) at which the predicate ``stable(rate)`` switches from False below to True above:
+    bisection in :math:`\log f` between ``low`` and ``high`` to ``rel_tol`` (the geometric mean of
+    the final bracket), assuming one switch. ``low`` if ``stable(low)``; ``inf`` if not ``stable(high)``.
+
+    Examples
+    --------
+    >>> round(lowest_stable_rate(lambda f: f > 3.0, 1.0, 10.0, rel_tol=1e-6), 5)
+    3.0
+    """
+    low, high = positive_float(low, "low"), positive_float(high, "high")
+    if not low < high:
+        raise ValueError(f"need 0 < `low` < `high`, got {low!r} and {high!r}.")
+    if not callable(stable):
+        raise TypeError(f"`stable` must be callable, got {stable!r}.")
+    if not stable(high):
+        return math.inf
+    if stable(low):
+        return low
+    found = bisect_brackets(lambda rates, index: np.array([bool(stable(float(r))) for r in rates]), low, high,
+                            midpoint="geometric", rel_tol=positive_float(rel_tol, "rel_tol"))
+    return float(math.sqrt(found.lo[0] * found.hi[0]))
+
+
 def critical_rate(loop: Loop, *, velocity: str = "exact", low: float = 0.1, high: float = 1000.0,
                   rel_tol: float = 0.005, **options) -> float:
-    r"""The sampling rate (Hz) below which the linear sampled loop is unstable: bisection in
-    :math:`\log f` between ``low`` and ``high`` on the sign of :func:`sampled_stability`'s exponent,
-    to ``rel_tol``, assuming one switch. ``low`` if the loop is stable there already; ``inf`` if
-    it is unstable at ``high``. ``options`` go to :func:`sampled_pieces`.
+    r"""The sampling rate (Hz) below which the linear sampled loop is unstable: :func:`lowest_stable_rate`
+    on the sign of :func:`sampled_stability`'s exponent. ``low`` if the loop is stable there
+    already; ``inf`` if it is unstable at ``high``. ``options`` go to :func:`sampled_pieces`.
 
     Examples
     --------
@@ -998,20 +1021,9 @@ def critical_rate(loop: Loop, *, velocity: str = "exact", low: float = 0.1, high
     ...
     ValueError: need 0 < `low` < `high`, got 10.0 and 5.0.
     """
-    low, high = positive_float(low, "low"), positive_float(high, "high")
-    if not low < high:
-        raise ValueError(f"need 0 < `low` < `high`, got {low!r} and {high!r}.")
-
-    def stable(rate):
-        return sampled_stability(loop, rate, velocity=velocity, **options).stable
-
-    if not stable(high):
-        return math.inf
-    if stable(low):
-        return low
-    found = bisect_brackets(lambda rates, index: np.array([stable(float(r)) for r in rates]), low, high,
-                            midpoint="geometric", rel_tol=positive_float(rel_tol, "rel_tol"))
-    return float(math.sqrt(found.lo[0] * found.hi[0]))
+    velocity = _check_velocity(velocity)
+    return lowest_stable_rate(lambda rate: sampled_stability(loop, rate, velocity=velocity, **options).stable,
+                              low, high, rel_tol)
 
 
 def simulated_breakdown(controller: BuiltinController, *, reference=None, velocity: str = "exact",
