@@ -545,8 +545,8 @@ def floquet_modes(result: Floquet) -> pd.DataFrame:
     when x and y are within a factor 2 of each other and the heading is not, ``mixed`` otherwise
     (coinciding exponents, as the double poles of computed torque, leave the eigenvectors
     arbitrary within their eigenspace, and the axis is then only one choice). A pair whose
-    imaginary part is below 1e-4 of its real part is a ``double real`` exponent. A real exponent left without a partner has no
-    :math:`\omega_n`, :math:`\zeta` (written ``None``).
+    imaginary part is below 1e-4 of its real part is a ``double real`` exponent. A real exponent
+    left without a partner has no :math:`\omega_n`, :math:`\zeta` (written ``None``).
 
     Returns
     -------
