@@ -30,6 +30,7 @@ parts:
       - file: book/18_baseline
       - file: book/19_units
       - file: book/20_digital
+      - file: book/21_linear
   - caption: Reference
     chapters:
       - file: book/notation
