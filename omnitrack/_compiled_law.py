@@ -28,8 +28,8 @@ from numba.extending import register_jitable
 
 from . import _kernels
 from ._compiled import integrate, jit, sampled_loop
-from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, N_AUG, OK, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_Q, W_REF,
-                      W_REF_DDQ, W_REF_DQ, W_T, W_U, Y_DQ, Y_Q)
+from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, N_AUG, OK, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_GAINS, W_Q,
+                      W_REF, W_REF_DDQ, W_REF_DQ, W_T, W_U, Y_DQ, Y_Q)
 
 _VECTOR = types.Array(types.float64, 1, "A")
 #: ``adapter(t, q, dq, q0, dq0, ddq0, gains, out)``: the law at ``t``, writing its inputs into ``out``.
@@ -66,10 +66,13 @@ def _hand_over(work, q1, q2, q3, dq1, dq2, dq3, r1, r2, r3):
 def _law_output(law, t, q1, q2, q3, dq1, dq2, dq3, r1, r2, r3, gains, work):
     """The law at ``t`` on the state ``q, dq`` with the run's ``gains`` (its output into the work row's
     ``W_U``); whether it is three finite numbers. The first output that is not is recorded in the row
-    (``W_FAILED`` on)."""
+    (``W_FAILED`` on). The law gets a fresh copy of its gains (from ``W_GAINS``), so that a write into
+    them cannot reach its next evaluation."""
     _hand_over(work, q1, q2, q3, dq1, dq2, dq3, r1, r2, r3)
+    for i in range(gains.size):
+        work[W_GAINS + i] = gains[i]
     law(t, work[W_Q:W_Q + 3], work[W_DQ:W_DQ + 3], work[W_REF:W_REF + 3], work[W_REF_DQ:W_REF_DQ + 3],
-        work[W_REF_DDQ:W_REF_DDQ + 3], gains, work[W_U:W_U + 3])
+        work[W_REF_DDQ:W_REF_DDQ + 3], work[W_GAINS:W_GAINS + gains.size], work[W_U:W_U + 3])
     if np.isfinite(work[W_U]) and np.isfinite(work[W_U + 1]) and np.isfinite(work[W_U + 2]):
         return True
     work[W_FAILED] = 1.0

@@ -111,7 +111,8 @@ W_T = 19
 W_AT_Q = 20
 W_AT_DQ = 23
 W_AT_U = 26
-N_WORK = 29
+N_WORK = 29  # the fixed part; a law with gains gets a fresh copy of them after it, from W_GAINS
+W_GAINS = N_WORK
 
 # A sampled-data run (``_compiled.sampled_loop``): how the controller sees the velocity, and the
 # run's statistics: its status, end time, the samples done, and where the current sample stands
@@ -130,3 +131,6 @@ PHASE_MEASURE = 0  # the sample's pose is still to be measured
 PHASE_INPUTS = 1  # measured (its row of the records filled), its inputs still to be computed
 PHASE_GIVEN = 2  # its inputs given by the caller in its row of the held inputs
 AWAITING_INPUTS = -1
+# The status of a run of a compiled batch until the integrator writes its own: one still unfinished
+# when the parallel loop returns was stopped by an exception of its law.
+UNFINISHED = -2

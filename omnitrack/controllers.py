@@ -359,8 +359,10 @@ def _law_gains(gains) -> np.ndarray | None:
         values = None if isinstance(gains, str) else np.array(gains, dtype=float)
     except (TypeError, ValueError):
         values = None
-    if values is None or values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
-        raise ValueError(f"`gains` must be a 1-D sequence of finite numbers (at least one), got {gains!r}.")
+    kind = None if values is None else np.asarray(gains).dtype.kind
+    if (values is None or kind not in "iuf" or values.ndim != 1 or values.size == 0
+            or not np.all(np.isfinite(values))):
+        raise ValueError(f"`gains` must be a 1-D sequence of finite real numbers (at least one), got {gains!r}.")
     values.flags.writeable = False
     return values
 
@@ -477,13 +479,20 @@ class ControlLaw:
                                if isinstance(law, BuiltinController) else "."))
         if name is not None and not isinstance(name, str):
             raise TypeError(f"`name` must be a string, got {name!r}.")
-        self.law = law
-        self.name = name if name is not None else getattr(law, "__name__", type(law).__name__)
-        self.compiled = _is_compiled(law)
-        self.gains = _law_gains(gains)
+        fields = dict(law=law, name=name if name is not None else getattr(law, "__name__", type(law).__name__),
+                      compiled=_is_compiled(law), gains=_law_gains(gains))
+        for key, value in fields.items():
+            object.__setattr__(self, key, value)
+
+    def __setattr__(self, key, value):
+        # fixed once made: a run's result holds its law, and must keep saying what it ran
+        raise AttributeError(f"a ControlLaw is fixed once made (`{key}` cannot be set); make a new one, "
+                             "e.g. law.with_gains(...) for other gains.")
 
     def with_gains(self, gains) -> "ControlLaw":
         """The same law and name with other ``gains`` (of the same length, if it had some)."""
+        if gains is None:
+            raise ValueError("`gains` must be a 1-D sequence of finite real numbers (at least one), got None.")
         new = ControlLaw(self.law, self.name, gains)
         if self.gains is not None and new.gains.size != self.gains.size:
             raise ValueError(f"`gains` must have {self.gains.size} entries, as the law's, got {new.gains.size}.")
@@ -499,7 +508,8 @@ class ControlLaw:
             same = self.gains.shape == other.gains.shape and bool(np.all(self.gains == other.gains))
         return isinstance(other, ControlLaw) and other.law is self.law and other.name == self.name and same
 
-    __hash__ = object.__hash__
+    def __hash__(self) -> int:
+        return hash((id(self.law), self.name, None if self.gains is None else tuple(self.gains.tolist())))
 
     def __reduce__(self):
         import pickle
@@ -515,8 +525,9 @@ class ControlLaw:
         """``U`` at one time ``t`` and state ``q, dq`` (shape (3,)), checked: three finite numbers.
 
         Raises :class:`TypeError` for a wrong signature or output shape, :class:`ValueError` for a
-        write into an argument, and :class:`LawFailure` (which the simulator reports as a failed
-        run) for a non-finite output or any other exception of the law's.
+        write into an argument, and :class:`LawFailure` for a non-finite output (which the simulator
+        reports as a failed run, in a batch with ``on_failure="record"`` as that run's status) or any
+        other exception of the law's (which stops the whole call: it is a fault of the law, not of a run).
         """
         if self.compiled:
             # writable strided copies: numba types them as the integrator's adapter hands them over

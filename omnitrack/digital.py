@@ -49,7 +49,8 @@ from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, LOOP_BOUND, LOOP_MODEL, LOOP_
                       N_WORK, OK, PHASE_GIVEN, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, VELOCITY, W_AT_DQ, W_AT_Q,
                       W_AT_U, W_DQ, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
 from ._results import STATUS_TEXT, Value, pandas_for, summary
-from ._validation import nonnegative_float, positive_float, states
+from ._validation import DEFAULT_MEMORY_SHARE, check_memory, nonnegative_float, positive_float, states
+from ._validation import memory_share as memory_share_checked
 from .controllers import BuiltinController, ControlLaw, LawFailure, _strided, read_only
 from .parameters import RobotParameters
 from .reference import HarmonicReference, SampledReference
@@ -189,7 +190,8 @@ def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
 def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate: float,
                      pose_noise=0.0, velocity: str = "difference", filter_time: float = 0.0, seed=None,
                      params: RobotParameters | None = None, reference=None, input_limit: float | None = None,
-                     max_step: float = 1e-3, settle_tol: float = 0.01, blowup: float = DEFAULT_BLOWUP) -> SampledRun:
+                     max_step: float = 1e-3, settle_tol: float = 0.01, blowup: float = DEFAULT_BLOWUP,
+                     memory_share: float = DEFAULT_MEMORY_SHARE) -> SampledRun:
     r"""Simulate a controller run digitally: sampled at ``rate`` Hz with a zero-order hold.
 
     Parameters
@@ -222,6 +224,10 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
         As in :func:`omnitrack.simulation.simulate` (the reference harmonic or sampled).
     max_step : float
         Longest Runge-Kutta step inside a hold interval, s.
+    memory_share : float
+        The largest share, in ``(0, 1]``, of the machine's physical memory that the records of the
+        samples (about 320 bytes a sample) may take; a run estimated above it is refused before any
+        work, with the estimate.
 
     Returns
     -------
@@ -273,6 +279,8 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     """
     controller, law = _controller(controller)
     t_final, n_samples, period, substeps = _timing(t_final, rate, max_step)
+    check_memory(n_samples * _BYTES_PER_SAMPLE, memory_share_checked(memory_share),
+                 f"`t_final` * `rate` = {n_samples:,} samples", "sample at a lower `rate` or over a shorter `t_final`")
     rate = positive_float(rate, "rate")
     smoothing = _smoothing(velocity, filter_time, period)
     settle_tol = positive_float(settle_tol, "settle_tol")
@@ -299,7 +307,7 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     Y[0] = y
     q_meas, dq_est, held = (np.full((n_samples, 3), np.nan) for _ in range(3))
     stats = np.zeros(N_SAMPLED_STATS)
-    work = np.zeros(N_WORK)
+    work = np.zeros(N_WORK + (0 if law is None or law.gains is None else law.gains.size))
     system = (loop, np.array(reference.kernel_vector()), _kernels.LAW if law is not None else controller.kind,
               (np.zeros(0) if law.gains is None else np.array(law.gains)) if law is not None
               else controller.gains_vector(), work)
@@ -392,6 +400,11 @@ def _run_compiled_law(law, arguments, period):
             raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
         raise SimulationError(f"simulation failed: the control law `{law.name}` raised {type(exc).__name__}: "
                               f"{exc} at the sample t = {t:.6g} s.") from exc
+
+
+#: What the records of one sample take (the augmented state, the measured pose, the estimate, the held
+#: input, the noise, and the result's arrays derived from them), bytes.
+_BYTES_PER_SAMPLE = 320
 
 
 def _timing(t_final, rate, max_step):

@@ -40,8 +40,8 @@ from . import _kernels
 from ._layout import (BLOWUP, G_VARIANT, LAW_OUTPUT, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_LOOP,
                       N_SETTINGS, N_STATS, N_WORK, OK, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL,
                       S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0, S_T_FINAL, ST_NFEV, ST_NREJECTED, ST_NSTEPS, ST_STATUS,
-                      ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STATE, W_AT_DQ, W_AT_Q, W_AT_U, W_FAILED, W_T,
-                      Y_DE2, Y_DQ, Y_E2, Y_FEEDFORWARD, Y_ISI, Y_Q, Y_STABILIZING)
+                      ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STATE, UNFINISHED, W_AT_DQ, W_AT_Q, W_AT_U,
+                      W_FAILED, W_T, Y_DE2, Y_DQ, Y_E2, Y_FEEDFORWARD, Y_ISI, Y_Q, Y_STABILIZING)
 from ._results import STATUS_TEXT, Value, pandas_for, same, summary
 from ._validation import DEFAULT_MEMORY_SHARE, check_memory, integer, memory_share as _memory_share, positive_float, states
 from .controllers import ControlLaw, ControlParts, LawFailure
@@ -689,9 +689,11 @@ def _run_compiled(problem: _Problem, out: _Outcome) -> None:
     t_eval = np.ascontiguousarray(problem.t_eval)
     ref = np.array(problem.reference.kernel_vector())  # a writable copy: the entry points take writable arrays
     loop, gains, settings = problem.loop, problem.gains, problem.settings()
-    work = np.zeros((n, N_WORK if problem.law is not None else 0))
+    work = np.zeros((n, N_WORK + gains.shape[1] if problem.law is not None else 0))
     go = np.flatnonzero(np.max(np.abs(out.y[:, STATE]), axis=1) <= problem.blowup)
     out.stats[:, ST_STATUS] = BLOWUP
+    out.stats[go, ST_STATUS] = UNFINISHED
+    y0 = out.y.copy()
     if n == 1:  # one run: the serial integrator (the parallel one need not even be loaded)
         if go.size:
             one((loop[0], ref, problem.kind, gains[0], work[0]), out.y[0], t_eval, out.y_eval[0], settings,
@@ -711,11 +713,18 @@ def _run_compiled(problem: _Problem, out: _Outcome) -> None:
                 # an exception of the law in numba's parallel loop arrives as a SystemError without
                 # the law's own: the runs of this part again, one by one, raise the law's own
                 for k in np.arange(n)[rows]:
-                    one((loop[k], ref, problem.kind, gains[k], work[k].copy()), out.y[k].copy(), t_eval,
+                    one((loop[k], ref, problem.kind, gains[k], np.zeros_like(work[k])), y0[k].copy(), t_eval,
                         out.y_eval[k].copy(), settings, out.stats[k].copy())
             raise
         if not isinstance(rows, slice):
             work[rows], out.y[rows], out.y_eval[rows], out.stats[rows] = work_p, y_p, y_eval_p, stats_p
+        # numba's parallel loop can also return normally after a law's exception, leaving the runs
+        # it stopped unfinished: each of them again, alone, from its start (the law's own exception
+        # then propagates; a run that now finishes keeps its result)
+        for k in np.arange(n)[rows][out.stats[np.arange(n)[rows], ST_STATUS] == UNFINISHED]:
+            work[k], out.y[k], out.stats[k] = 0.0, y0[k], 0.0
+            one((loop[k], ref, problem.kind, gains[k], work[k]), out.y[k], t_eval, out.y_eval[k], settings,
+                out.stats[k])
         if problem.progress:
             done = min(start + chunk, go.size)
             print(f"\rsimulate: {done}/{go.size} runs ({100 * done // go.size}%)",

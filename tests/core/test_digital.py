@@ -294,3 +294,11 @@ def test_a_python_law_that_writes_into_its_arguments_is_refused():
 
     with pytest.raises(ValueError, match="`controller` writes must not modify its arguments q, dq or ref"):
         simulate_sampled(writes, (1.0, 1.0, 0.0), (0.0, 0.0, 0.0), 1.0, rate=100.0)
+
+
+def test_a_run_too_large_for_the_memory_is_refused_before_any_work():
+    from omnitrack import BoundedController, simulate_sampled
+
+    with pytest.raises(ValueError, match=r"samples would need about .* `memory_share`"):
+        simulate_sampled(BoundedController((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 100.0, rate=1e5,
+                         memory_share=1e-6)

@@ -139,3 +139,60 @@ def test_a_law_with_gains_runs_sampled_with_them():
                               **options)
     builtin = simulate_sampled(BoundedController(gamma), TABLE1.q_initial, TABLE1.dq_initial, 2.0, **options)
     assert law.isi == pytest.approx(builtin.isi, rel=1e-12) and python.isi == pytest.approx(builtin.isi, rel=1e-12)
+
+
+def test_a_law_is_fixed_once_made_and_hashes_as_it_compares():
+    law = ControlLaw(bounded_with_gains, gains=(1.0, 2.0, 3.0))
+    with pytest.raises(AttributeError, match="fixed once made"):
+        law.gains = (4.0, 5.0, 6.0)
+    with pytest.raises(AttributeError, match="fixed once made"):
+        law.name = "other"
+    twins = {ControlLaw(bounded_with_gains, gains=(1.0, 2.0, 3.0)), law, law.with_gains((1.0, 2.0, 4.0))}
+    assert len(twins) == 2
+    with pytest.raises(ValueError, match="`gains`"):
+        law.with_gains(None)
+
+
+@pytest.mark.parametrize("gains", [["32", "32", "1.5"], [True, False, True], [32 + 0j, 32, 1.5]])
+def test_gains_that_are_not_real_numbers_are_refused(gains):
+    with pytest.raises(ValueError, match="finite real numbers"):
+        ControlLaw(bounded_with_gains, gains=gains)
+
+
+def test_a_write_into_the_gains_does_not_reach_the_next_evaluation():
+    @numba.njit
+    def writes_late(t, q, dq, ref, g):
+        u = bounded_with_gains(t, q, dq, ref, g)
+        if 0.5 < t < 0.6:
+            g[0] = 0.0  # a write in a short window only
+        return u
+
+    @numba.njit
+    def switched_off(t, q, dq, ref, g):
+        # what a write that persisted would do: the first gain off from t = 0.5 s on
+        k = g.copy()
+        if t > 0.5:
+            k[0] = 0.0
+        return bounded_with_gains(t, q, dq, ref, k)
+
+    gamma = (32.0, 32.0, 1.5)
+    late = run(ControlLaw(writes_late, gains=gamma), 3.0, n_points=2)
+    clean = run(ControlLaw(bounded_with_gains, gains=gamma), 3.0, n_points=2)
+    persisted = run(ControlLaw(switched_off, gains=gamma), 3.0, n_points=2)
+    assert late.isi == pytest.approx(clean.isi, rel=1e-6)
+    assert abs(persisted.isi / clean.isi - 1) > 1e-3  # the test would see a persisting write
+
+
+def test_a_compiled_law_that_raises_in_one_run_of_a_batch_raises_its_own_error():
+    @numba.njit
+    def raises_for_large(t, q, dq, ref, g):
+        if t >= 1.0 and g[0] > 40.0:
+            raise ValueError("gain too large")
+        return bounded_with_gains(t, q, dq, ref, g)
+
+    law = ControlLaw(raises_for_large, gains=(32.0, 32.0, 1.5))
+    gains = [(32.0, 32.0, 1.5), (32.0, 32.0, 1.5), (64.0, 32.0, 1.5), (32.0, 32.0, 1.5)]
+    for order in (gains, gains[::-1]):
+        with pytest.raises(SimulationError, match="gain too large"):
+            simulate([law.with_gains(g) for g in order], np.tile(TABLE1.q_initial, (4, 1)), TABLE1.dq_initial, 2.0,
+                     on_failure="record")

@@ -212,9 +212,10 @@ def test_the_slots_of_each_vector_are_distinct_and_inside_it():
     assert L.LOOP_BOUND == L.N_LOOP - 1 == 2 * L.N_PARAMETERS
     # the work row: q0, q0', q0'', q, q', U, the flag, t, and q, q', U at the failure, three each
     work = [(L.W_REF, 3), (L.W_REF_DQ, 3), (L.W_REF_DDQ, 3), (L.W_Q, 3), (L.W_DQ, 3), (L.W_U, 3), (L.W_FAILED, 1),
-            (L.W_T, 1), (L.W_AT_Q, 3), (L.W_AT_DQ, 3), (L.W_AT_U, 3)]
+            (L.W_T, 1), (L.W_AT_Q, 3), (L.W_AT_DQ, 3), (L.W_AT_U, 3), (L.W_GAINS, 0)]
     assert [w for w, _ in work] == slots("W_")
-    assert all(a + n == b for (a, n), (b, _) in zip(work, work[1:])) and L.W_AT_U + 3 == L.N_WORK
+    assert all(a + n == b for (a, n), (b, _) in zip(work[:-1], work[1:-1])) and L.W_AT_U + 3 == L.N_WORK
+    assert work[-1] == (L.W_GAINS, 0) and L.W_GAINS == L.N_WORK  # then the law's gains, as many as it has
     assert slots("RH_") == [L.R_KIND + 1, L.RH_OFFSET, L.RH_RATE, L.RH_FIRST_GROUP] == [1, 2, 5, 8]
     assert slots("RS_") == [1, 2, 3, 4] and L.INTERVAL_SIZE == 3 * L.QUINTIC_SIZE == 18
     assert sorted(L.VELOCITY.values()) == [0, 1, 2]

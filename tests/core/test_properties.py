@@ -1596,7 +1596,7 @@ def sampled_cases(draw) -> Call:
     if not draw(st.booleans()):
         return call(simulate_sampled, *args.values(), **kwargs)
     positive = [0.0, -1.0, math.nan, math.inf, *NOT_REAL]
-    table = [("controller", v, ("controller",)) for v in (tanh_law, None, "bounded", probe_law_compiled)]
+    table = [("controller", v, ("controller",)) for v in (None, "bounded", 3.0, [tanh_law])]  # a law is valid
     table += [("t_final", v, ("t_final",)) for v in positive] + [("t_final", t_final + 0.5 / rate, ("t_final", "rate"))]
     table += [("rate", v, ("rate",)) for v in positive]
     table += [("rate", 1e9, ("rate", "t_final"))]  # more than 5e7 samples
@@ -1618,6 +1618,7 @@ def sampled_cases(draw) -> Call:
     table += [(name, v, (name,)) for name in ("q_initial", "dq_initial")
               for v in ((1.0, 2.0), np.zeros((2, 3)), (math.nan, 0.0, 0.0), "abc", None)]
     table += [("q_initial", (1e13, 0.0, 0.0), ("q_initial", "blowup"))]
+    table += [("memory_share", v, ("memory_share",)) for v in (0.0, -1.0, math.nan, 2.0, "x")]
     name, value, names = draw(st.sampled_from(table))
     if name in args:
         args[name] = value
