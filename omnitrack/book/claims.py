@@ -299,7 +299,7 @@ MODEL_ERRORS = ("centred", "payload", "damping")
 
 
 def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = None) -> dict:
-    """The baselines chapter's verdicts on what the paper offers its bounded controller for, decided
+    r"""The baselines chapter's verdicts on what the paper offers its bounded controller for, decided
     from the protocol's frames (:mod:`omnitrack.book.studies.protocol`), by key.
 
     Parameters
@@ -320,9 +320,12 @@ def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = 
         ``"baseline-velocity"``: it needs no velocity measurement; a caveat if, with a torque-mode
         drive (no back-EMF damping), some of its runs do not settle.
         ``"baseline-robustness"``: under the model errors ``centred``, ``payload`` and ``damping``,
-        is its late position error no larger than the baselines'? It holds if it is no larger than
+        is its late error :math:`\|e\|` no larger than the baselines'? It holds if it is no larger than
         any baseline's in every scenario and error, does not hold if in every one it is larger than
         all but at most one baseline's, and is inconclusive otherwise.
+        ``"baseline-noise"`` (when the robustness frames have the variant ``noisy``): sampled from noisy
+        poses, is its late position error smaller than every baseline's? It holds if so in every
+        scenario, does not hold if in none, and holds with a caveat otherwise.
         ``"baseline-effort"`` (with ``efforts``): at the settling time of the bounded controller with
         the paper's gains, does it add less input to the feedforward (ISI beyond the feedforward)
         than every baseline tuned to that time? It holds if so in every scenario, does not hold if
@@ -367,8 +370,8 @@ def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = 
     for key, frame in robustness.items():
         f = frame.set_index(["law", "variant"])
         for variant in MODEL_ERRORS:
-            bounded = float(f.loc[("bounded", variant), "late_position"])
-            others = [float(f.loc[(law, variant), "late_position"]) for law in BASELINES]
+            bounded = float(f.loc[("bounded", variant), "late_norm"])
+            others = [float(f.loc[(law, variant), "late_norm"]) for law in BASELINES]
             cases.append((key, bounded, sum(bounded > o for o in others), max(others)))
     beaten = sum(n >= len(BASELINES) - 1 for _, _, n, _ in cases)
     verdict = HOLDS if all(n == 0 for _, _, n, _ in cases) else FAILS if beaten == len(cases) else INCONCLUSIVE
@@ -376,22 +379,37 @@ def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = 
     claims["baseline-robustness"] = Claim(
         "Under model error the bounded controller's remaining error is no larger than the baselines'.",
         "{ref}`baseline-robustness`", verdict,
-        f"its late position error is larger than at least {len(BASELINES) - 1} of the {len(BASELINES)} baselines' in "
+        f"its late error ‖e‖ is larger than at least {len(BASELINES) - 1} of the {len(BASELINES)} baselines' in "
         f"{beaten} of {len(cases)} cases (three model errors, two scenarios), larger than all four in "
         f"{sum(n == len(BASELINES) for _, _, n, _ in cases)}; its largest: "
-        + " and ".join(f"{b_max[k]:.2g} m {names[k]}" for k in robustness) + ".",
+        + " and ".join(f"{b_max[k]:.2g} (m and rad) {names[k]}" for k in robustness) + ".",
         key="baseline-robustness")
+    if all("noisy" in set(frame.variant) for frame in robustness.values()):
+        claims["baseline-noise"] = _noise_claim(robustness, names)
     if efforts is not None:
         claims["baseline-effort"] = _effort_claim(efforts, names, labels)
     return claims
 
 
-def _plain(value: float) -> str:
-    """Three significant digits without an exponent (thousands separated)."""
-    return f"{float(f'{value:.3g}'):,.0f}" if abs(value) >= 100 else f"{value:.3g}"
+def _noise_claim(robustness: dict, names: dict) -> Claim:
+    """Whether, sampled from noisy poses, the bounded controller (no velocity needed) ends with a smaller late
+    position error than every baseline (which differences the velocity), in every scenario."""
+    ratios = {}
+    for key, frame in robustness.items():
+        f = frame[frame.variant == "noisy"].set_index("law").late_position
+        ratios[key] = (float(f[list(BASELINES)].min() / f["bounded"]), float(f[list(BASELINES)].max() / f["bounded"]))
+    wins = [k for k, (low, _) in ratios.items() if low > 1.0]
+    verdict = HOLDS if len(wins) == len(ratios) else FAILS if not wins else CAVEAT
+    return Claim("Needing no velocity measurement pays where the poses are noisy.", "{ref}`baseline-robustness`",
+                 verdict, "sampled from poses with 1 mm of noise (one seed), the velocity differenced, the baselines' "
+                 "late position errors are " + "; ".join(f"{low:.2g}-{high:.2g} times the bounded controller's "
+                                                         f"{names[k]}" for k, (low, high) in ratios.items()) + ".",
+                 key="baseline-noise")
 
 
 def _effort_claim(efforts: dict, names: dict, labels: dict) -> Claim:
+    from .display import plain
+
     wins, parts = [], []
     for key, frame in efforts.items():
         f = frame.set_index("law")
@@ -400,8 +418,8 @@ def _effort_claim(efforts: dict, names: dict, labels: dict) -> Claim:
         least = others.idxmin()
         if bounded < others.min():
             wins.append(key)
-        parts.append(f"{names[key]}, at {f.loc['bounded', 'mean_settle']:.3g} s: {_plain(bounded)} N²·s against "
-                     f"{_plain(others.min())}-{_plain(others.max())} (least: {labels[least]})")
+        parts.append(f"{names[key]}, at {f.loc['bounded', 'mean_settle']:.3g} s: {plain(bounded)} N²·s against "
+                     f"{plain(others.min())}-{plain(others.max())} (least: {labels[least]})")
     verdict = HOLDS if len(wins) == len(efforts) else FAILS if not wins else CAVEAT
     where = ("; it does " + " and ".join(names[k] for k in wins) + ", not "
              + " and ".join(names[k] for k in efforts if k not in wins)) if verdict == CAVEAT else ""

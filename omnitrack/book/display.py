@@ -165,6 +165,21 @@ def verified(checks: Iterable, header: str = "Verified") -> object:
     return table(pd.DataFrame({header: names}))
 
 
+def plain(value: float, digits: int = 3) -> str:
+    """``value`` to ``digits`` significant digits in plain notation, thousands separated: what prose
+    shows where a format like ``.3g`` would print an exponent.
+
+    Examples
+    --------
+    >>> plain(78414.47), plain(93.25), plain(0.0123)
+    ('78,400', '93.2', '0.0123')
+    """
+    rounded = float(f"{value:.{digits}g}")
+    if abs(rounded) >= 10 ** (digits - 1):
+        return f"{rounded:,.0f}"
+    return f"{rounded:.{digits}g}"
+
+
 def glue_text(name: str, value, fmt: str = "") -> str:
     """Format ``value`` and hand the text to the prose as ``{glue:text}`name```; return the text.
 

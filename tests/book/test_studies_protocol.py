@@ -82,8 +82,9 @@ def frames(bounded_settle, baseline_settle, bounded_late, baseline_late, torque_
                                for law in laws for i in range(4)])
     robust = pd.DataFrame([{"law": law, "variant": v, "starts": 4,
                             "settled": torque_settled if (law, v) == ("bounded", "torque_drive") else 4,
-                            "late_position": bounded_late if law == "bounded" else baseline_late}
-                           for law in laws for v in ("centred", "payload", "damping", "torque_drive")])
+                            "late_position": bounded_late if law == "bounded" else baseline_late,
+                            "late_norm": bounded_late if law == "bounded" else baseline_late}
+                           for law in laws for v in ("centred", "payload", "damping", "torque_drive", "noisy")])
     return {"paper": comparison, "motor": comparison}, {"paper": robust, "motor": robust}
 
 
@@ -97,6 +98,8 @@ def test_the_verdicts_follow_their_rules(settle, late, speed, robustness):
     assert claims["baseline-speed"].verdict == speed
     assert claims["baseline-robustness"].verdict == robustness
     assert claims["baseline-velocity"].verdict == CAVEAT
+    # the noisy runs share the frame's late errors here: the bounded controller wins where it is smaller
+    assert claims["baseline-noise"].verdict == (HOLDS if late[0] < late[1] else FAILS)
     assert baseline_claims(*frames(*settle, *late, torque_settled=4))["baseline-velocity"].verdict == HOLDS
 
 
@@ -110,3 +113,21 @@ def test_the_effort_verdict_follows_its_rule(paper, motor, verdict):
     claims = baseline_claims(*frames(10.0, 10.0, 0.01, 0.01), {"paper": frame(*paper), "motor": frame(*motor)})
     assert claims["baseline-effort"].verdict == verdict
     assert ("not with" in claims["baseline-effort"].evidence) == (verdict == CAVEAT)
+
+
+def test_the_variants_the_chapter_runs_can_be_tracked_within_the_bound():
+    """A model error the bound cannot follow at all would measure failure, not robustness."""
+    for key in ("paper", "motor"):
+        s = protocol.scenario(key)
+        for variant, (_, plant, _) in protocol.VARIANTS.items():
+            assert protocol.feedforward_peak(plant(s.params), s.reference) < s.input_limit, (key, variant)
+
+
+def test_robustness_reports_each_kind_of_run():
+    s = protocol.scenario("motor")
+    tuned = {"bounded": protocol.Tuned("bounded", 1.0, math.nan, True)}
+    frame = protocol.robustness(s, tuned, variants=("nominal", "noisy")).set_index("variant")
+    assert frame.loc["nominal", "horizon"] == s.robust_horizon and frame.loc["noisy", "horizon"] == s.horizon
+    assert frame.loc["nominal", "late_norm"] < 1e-3 < frame.loc["noisy", "late_norm"]
+    with pytest.raises(ValueError, match="`variants` must be among"):
+        protocol.robustness(s, tuned, variants=("windy",))

@@ -54,7 +54,7 @@ __all__ = ["computed_torque", "pd_plus", "slotine_li", "sliding_mode", "LAWS", "
 #: The baselines of :func:`family`, by name, with how the book labels them.
 LAWS = {"computed_torque": "computed torque", "pd_plus": "PD+ of Paden and Panja",
         "slotine_li": "Slotine-Li", "sliding_mode": "sliding mode with a boundary layer"}
-#: The boundary layer of :func:`family`'s sliding-mode law, in s (m/s on x and y, rad/s on the heading).
+#: The boundary layer of :func:`family`'s sliding-mode law, the width in s: m/s on x and y, rad/s on the heading.
 LAYER = 1.0
 
 
@@ -142,9 +142,10 @@ def sliding_mode(lam, k, phi: float, params: RobotParameters | None = None) -> C
                 params=params)
 
 
-def family(name: str, omega: float, params: RobotParameters | None = None):
+def family(name: str, omega: float, params: RobotParameters | None = None, *, layer: float = LAYER):
     r"""The baseline ``name`` (a key of :data:`LAWS`) with the one gain ``omega`` (rad/s), for the
-    robot ``params`` (the paper's by default): the gain rule of the module's description.
+    robot ``params`` (the paper's by default): the gain rule of the module's description. ``layer``
+    is the sliding-mode law's boundary layer (:data:`LAYER` by default; the other laws have none).
 
     Examples
     --------
@@ -172,4 +173,5 @@ def family(name: str, omega: float, params: RobotParameters | None = None):
         return pd_plus(m * omega ** 2, 2.0 * m * omega, par)
     if name == "slotine_li":
         return slotine_li((omega,) * 3, m * omega, par)
-    return sliding_mode((omega,) * 3, m * omega * LAYER, LAYER, par)
+    layer = positive_float(layer, "layer")
+    return sliding_mode((omega,) * 3, m * omega * layer, layer, par)

@@ -17,7 +17,7 @@ through the heading's sines and cosines, so a constant drift of x or y keeps the
   driven by the law. :func:`floquet` integrates the variational equation over one period (classical
   Runge-Kutta on a uniform grid) to the monodromy matrix :math:`\Phi(T)`; its eigenvalues are the
   Floquet multipliers :math:`\mu`. Multipliers far below the largest are lost to rounding in
-  :math:`\Phi(T)` (the unbounded controller's fast heading mode has :math:`|\mu| \approx e^{-146}`), so
+  :math:`\Phi(T)` (the unbounded controller's fast heading mode has :math:`|\mu| \approx e^{-147}`), so
   the real parts of the exponents come from the QR method over the period's pieces
   (:func:`qr_exponents`), which resolves every one of them.
 * :func:`floquet_modes` turns the characteristic exponents :math:`\lambda = \log(\mu)/T` into an
@@ -1041,9 +1041,9 @@ def critical_rate(loop: Loop, *, velocity: str = "exact", low: float = 0.1, high
 
 
 def simulated_breakdown(controller, *, reference=None, velocity: str = "exact",
-                        low: float = 2.0, high: float = 100.0, t_final: float = 80.0, window: float = 10.0,
+                        low: float = 2.0, high: float = 100.0, t_final: float = 400.0, window: float = 40.0,
                         error=(1e-3, 1e-3, 1e-3), threshold: float = 1.0, growth: float = 1.1,
-                        rel_tol: float = 0.01) -> tuple:
+                        rel_tol: float = 0.01, max_step: float = 0.01) -> tuple:
     r"""The bracket ``(lo, hi)`` (Hz) of the rate below which the simulated sampled loop stops tracking.
 
     ``controller`` is a built-in controller or a law (as :func:`omnitrack.digital.simulate_sampled`
@@ -1053,7 +1053,10 @@ def simulated_breakdown(controller, *, reference=None, velocity: str = "exact",
     that over its second ``window`` (after the start's transient): the error settles to the
     hold's periodic offset instead of growing. The rates are whole numbers of samples over the
     horizon. Bisection in :math:`\log f` between ``low`` (taken not to track) and ``high``
-    (checked to track), to ``rel_tol``.
+    (checked to track), to ``rel_tol``. Near a threshold a loop diverges at a few hundredths per
+    second, so the horizon must be hundreds of seconds for a slow divergence to show (over 80 s some
+    runs that diverge look as if they track). ``max_step`` is the longest Runge-Kutta step within a
+    hold, s.
 
     Examples
     --------
@@ -1080,7 +1083,7 @@ def simulated_breakdown(controller, *, reference=None, velocity: str = "exact",
     def tracks(rate):
         try:
             run = simulate_sampled(controller, q0 + e0, dq0, t_final, rate=whole(rate), velocity=velocity,
-                                   reference=reference)
+                                   reference=reference, max_step=max_step)
         except SimulationError:
             return False
         norm = np.linalg.norm(run.e, axis=1)

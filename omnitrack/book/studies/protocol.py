@@ -11,7 +11,7 @@ with a boundary layer.
 
 **The scenarios** (:func:`scenario`). ``"paper"``: the robot (4.1) on the ellipse (4.2), every wheel
 input bounded by the bounded controller's own peak from Table 1's start (:func:`bounded_peak`), from
-four starts: Table 1's (4.6), 140 m off; Table 2's as the book reads it; at rest on the reference's
+four starts: Table 1's (4.6), 128 m off; Table 2's as the book reads it; at rest on the reference's
 initial pose; and on the reference with the heading 3 rad off. ``"motor"``: chapter 19's platform,
 the 12 V gear motor (a 30 N bound and its back-EMF damping) on the small ellipse of that chapter,
 from rest 1 m and 1 rad off in four directions.
@@ -27,8 +27,10 @@ one's neighbours, twice.
 bound, the ISI of the applied input beyond the feedforward,
 :math:`\int_0^T \|U - P^{-1}(q_3)U^{(0)}\|^2 dt` (with :math:`U^{(0)}` of (3.2) for the plant, the
 same function of the state for every law), and the RMS position and heading errors over the
-scenario's horizon, separately. :func:`robustness` reruns each tuned law with the plant or the
-model changed (:data:`VARIANTS`) and reports the error that remains at the end.
+scenario's horizon, separately. :func:`robustness` reruns each tuned law with the plant or its model
+changed (:data:`VARIANTS`), or sampled from exact or noisy poses (:data:`SAMPLED`), and reports the
+largest error over a late window; :func:`margins` reruns it with its gain a quarter lower and higher;
+:func:`feedforward_peak` says whether a robot can follow the reference within the bound at all.
 
 The module imports pandas; it is imported explicitly
 (``from omnitrack.book.studies import protocol``).
@@ -54,7 +56,7 @@ from . import laws, units
 
 __all__ = ["SETTLE_TOL", "SETTLE_HORIZON", "GRID_STEP", "SCAN", "TOLERANCE", "Law", "LAWS", "Scenario", "scenario",
            "bounded_peak", "run", "measure", "tune", "Tuned", "tuned_laws", "comparison", "VARIANTS",
-           "robustness", "sampled", "BASELINE_KEYS", "match_settling", "equal_settling"]
+           "robustness", "sampled", "SAMPLED", "SEED", "ROBUST_BLOWUP", "ROBUST_WINDOW", "SAMPLE_WINDOW", "BASELINE_KEYS", "margins", "feedforward_peak", "match_settling", "equal_settling"]
 
 #: The band of "settled": ``||e|| <= SETTLE_TOL``, m and rad together (the book's one definition).
 SETTLE_TOL = 0.01
@@ -123,13 +125,13 @@ LAWS = {law.key: law for law in (
     Law("pdplus", "PD+ (4.7)", "paper", "c", (0.01, 100.0), _paper_law(PDPlusController, paper.GAMMA_PDPLUS)),
     Law("cylindrical", "cylindrical (4.9)-(4.10)", "paper", "c", (0.01, 100.0),
         _paper_law(CylindricalController, paper.GAMMA_BOUNDED)),
-    Law("computed_torque", "computed torque, saturated", "baseline", "ω", (0.01, 10.0),
+    Law("computed_torque", "computed torque, saturated", "baseline", "ω", (0.01, 30.0),
         _baseline("computed_torque")),
-    Law("computed_torque_free", "computed torque, not saturated", "baseline", "ω", (0.01, 10.0),
+    Law("computed_torque_free", "computed torque, not saturated", "baseline", "ω", (0.01, 30.0),
         _baseline("computed_torque"), saturated=False),
-    Law("pd_plus", "PD+ of Paden and Panja", "baseline", "ω", (0.01, 10.0), _baseline("pd_plus")),
-    Law("slotine_li", "Slotine-Li", "baseline", "ω", (0.01, 10.0), _baseline("slotine_li")),
-    Law("sliding_mode", "sliding mode, boundary layer", "baseline", "ω", (0.01, 10.0), _baseline("sliding_mode")),
+    Law("pd_plus", "PD+ of Paden and Panja", "baseline", "ω", (0.01, 30.0), _baseline("pd_plus")),
+    Law("slotine_li", "Slotine-Li", "baseline", "ω", (0.01, 30.0), _baseline("slotine_li")),
+    Law("sliding_mode", "sliding mode, boundary layer", "baseline", "ω", (0.01, 30.0), _baseline("sliding_mode")),
 )}
 
 
@@ -161,7 +163,9 @@ class Scenario:
     tune_horizon : float
         The length of the runs of :func:`tune`, s (the gains it compares settle well within it).
     sample_rate : float
-        The rate of the sampled runs of :func:`robustness` (variant ``"differenced"``), Hz.
+        The rate of the sampled runs of :func:`robustness` (:data:`SAMPLED`), Hz.
+    robust_horizon : float
+        The length of the continuous runs of :func:`robustness` (:data:`VARIANTS`), s.
     """
 
     key: str
@@ -176,6 +180,7 @@ class Scenario:
     settle_horizon: float
     tune_horizon: float
     sample_rate: float
+    robust_horizon: float
 
     def start(self, i: int) -> tuple:
         """The ``i``-th start, ``(q_initial, dq_initial)``."""
@@ -214,7 +219,7 @@ def scenario(key: str = "paper") -> Scenario:
         dq = np.array([paper.DQ_INITIAL_FIG5, paper.table2_initial_state()[1], np.zeros(3), dq0], dtype=float)
         labels = ("Table 1 (4.6)", "Table 2", "at rest on the reference", "heading 3 rad off")
         return Scenario("paper", "the robot (4.1) on the ellipse (4.2)", RobotParameters.paper(), ref,
-                        bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON, 100.0, 1000.0)
+                        bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON, 100.0, 1000.0, 300.0)
     if key == "motor":
         motor = units.ASSUMED_MOTOR
         params = motor.parameters(RobotParameters.paper())
@@ -222,7 +227,7 @@ def scenario(key: str = "paper") -> Scenario:
         q, dq = units.rest_starts(ref, 1.0, 1.0, (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi))
         labels = tuple(f"1 m {d}, at rest" for d in ("east", "north", "west", "south"))
         return Scenario("motor", "chapter 19's platform with a 12 V gear motor", params, ref,
-                        motor.input_limit(params.r), q, dq, labels, 60.0, 120.0, 120.0, 100.0)
+                        motor.input_limit(params.r), q, dq, labels, 60.0, 120.0, 120.0, 100.0, 120.0)
     raise ValueError(f"`key` must be 'paper' or 'motor', got {key!r}.")
 
 
@@ -235,7 +240,8 @@ def run(law, gain: float, where="paper", *, start=None, plant: RobotParameters |
     """One law with one gain in a scenario: every start in one batch (``start=None``) or one start.
 
     ``plant`` replaces the scenario's robot, ``believed`` the robot the law is designed for (both
-    the scenario's by default); ``options`` go to :func:`~omnitrack.simulation.simulate`.
+    the scenario's by default); ``options`` go to :func:`~omnitrack.simulation.simulate` (among them
+    ``input_limit``, the scenario's bound by default).
 
     Examples
     --------
@@ -252,9 +258,9 @@ def run(law, gain: float, where="paper", *, start=None, plant: RobotParameters |
     q, dq = (s.q_initial, s.dq_initial) if start is None else s.start(integer(start, "start", 0))
     options.setdefault("rtol", TOLERANCE)
     options.setdefault("atol", TOLERANCE)
+    options.setdefault("input_limit", s.input_limit if law.saturated else None)  # the scenario's, unless given
     return simulate(controller, q, dq, s.settle_horizon if t_final is None else t_final, params=plant,
-                    reference=s.reference, input_limit=s.input_limit if law.saturated else None,
-                    settle_tol=SETTLE_TOL, **options)
+                    reference=s.reference, settle_tol=SETTLE_TOL, **options)
 
 
 def _objective(law: Law, s: Scenario, horizon: float | None = None) -> Callable:
@@ -346,7 +352,7 @@ def match_settling(law, target: float, where="paper", *, upper: float | None = N
     --------
     >>> g = match_settling("slotine_li", 10.0, "motor", upper=3.0)
     >>> round(g, 3), round(float(run("slotine_li", g, "motor").t_settle.mean()), 3)
-    (0.759, 10.0)
+    (0.607, 10.0)
     """
     from scipy.optimize import brentq
 
@@ -454,87 +460,160 @@ def comparison(where="paper", tuned: dict | None = None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def margins(where="paper", tuned: dict | None = None, factor: float = 1.25) -> pd.DataFrame:
+    """How many starts each tuned law still settles from (by the tuning horizon) with its gain divided
+    and multiplied by ``factor``: ``law``, ``gain``, ``settled_low``, ``settled_high``, ``starts``."""
+    s = _scenario(where)
+    factor = positive_float(factor, "factor")
+    tuned = tuned_laws(s) if tuned is None else tuned
+    rows = []
+    for key, t in tuned.items():
+        counts = [int(run(key, t.gain * f, s, t_final=s.tune_horizon, on_failure="record").settled.sum())
+                  for f in (1 / factor, factor)]
+        rows.append({"law": key, "gain": t.gain, "settled_low": counts[0], "settled_high": counts[1],
+                     "starts": s.q_initial.shape[0]})
+    return pd.DataFrame(rows)
+
+
+def feedforward_peak(params: RobotParameters, reference, *, n: int = 20001) -> float:
+    r"""The largest wheel input exact tracking of ``reference`` needs, :math:`\max_t\max_j|P^{-1}U^{(0)}|` on
+    the reference (over its first :math:`2\pi` s, on ``n`` points), N: a robot whose peak is above the
+    bound cannot follow the reference exactly under it.
+
+    Examples
+    --------
+    >>> s = scenario("paper")
+    >>> round(feedforward_peak(s.params, s.reference))
+    488
+    """
+    t = np.linspace(0.0, 2.0 * math.pi, integer(n, "n", 2))
+    q0 = reference.evaluate(t)[0]
+    ff = np.einsum("kij,kj->ki", input_matrix_inverse(q0[:, 2], params),
+                   feedforward_at(t, q0[:, 2], params, reference))
+    return float(np.abs(ff).max())
+
+
 def _changed(params: RobotParameters, **changes) -> RobotParameters:
     return dataclasses.replace(params, **changes)
 
 
-#: The robustness runs: ``key -> (label, plant(params), believed(params))``.
+#: The robustness runs, ``key -> (label, plant(params), believed(params))``, integrated continuously over the
+#: scenario's :attr:`~Scenario.robust_horizon`.
 VARIANTS = {
     "nominal": ("the model exact", lambda p: p, lambda p: p),
-    "centred": ("designed for a centred mass (d = 0)", lambda p: p, lambda p: _changed(p, d=0.0)),
-    "payload": ("a 4 kg payload the law does not know (m0 + 20 %)", lambda p: _changed(p, m0=1.2 * p.m0),
-                lambda p: p),
-    "damping": ("half the damping the law assumes (h / 2)", lambda p: _changed(p, cv=0.5 * p.cv), lambda p: p),
     "torque_drive": ("a torque-mode drive, no back-EMF (h = 0, known)", lambda p: _changed(p, cv=0.0),
                      lambda p: _changed(p, cv=0.0)),
-    "differenced": ("sampled, the velocity differenced from the poses", lambda p: p, lambda p: p),
+    "centred": ("designed for a centred mass (d = 0)", lambda p: p, lambda p: _changed(p, d=0.0)),
+    "payload": ("a 1 kg payload the law does not know (m0 + 5 %)", lambda p: _changed(p, m0=1.05 * p.m0),
+                lambda p: p),
+    "damping": ("half the damping the law assumes (h / 2)", lambda p: _changed(p, cv=0.5 * p.cv), lambda p: p),
 }
+#: The sampled runs, ``key -> (label, pose noise (m, m, rad))``: at the scenario's
+#: :attr:`~Scenario.sample_rate`, over its :attr:`~Scenario.horizon`, the velocity the backward difference
+#: of the sampled poses; the noise is white and Gaussian, with the seed :data:`SEED`.
+SAMPLED = {
+    "differenced": ("sampled, the velocity differenced from exact poses", (0.0, 0.0, 0.0)),
+    "noisy": ("sampled, the velocity differenced from poses with 1 mm of noise", (1e-3, 1e-3, 0.0)),
+}
+#: The seed of the pose noise of :data:`SAMPLED`.
+SEED = 2020
 
 
-def sampled(law, gain: float, where="paper", start: int = 0, *, t_final: float | None = None):
+def sampled(law, gain: float, where="paper", start: int = 0, *, noise=(0.0, 0.0, 0.0), t_final: float | None = None):
     """One law sampled at the scenario's :attr:`~Scenario.sample_rate` with a zero-order hold, its
-    velocity the backward difference of the sampled poses (:func:`omnitrack.digital.simulate_sampled`),
-    under the scenario's bound, from one start."""
+    velocity the backward difference of the sampled poses, with white Gaussian ``noise`` on them (standard
+    deviations, m, m, rad; seed :data:`SEED`) (:func:`omnitrack.digital.simulate_sampled`), under the
+    scenario's bound, from one start."""
     from ...digital import simulate_sampled
 
     law, s = _law(law), _scenario(where)
     q, dq = s.start(integer(start, "start", 0))
     return simulate_sampled(law.controller(gain, s.params), q, dq, s.horizon if t_final is None else t_final,
-                            rate=s.sample_rate, velocity="difference", params=s.params, reference=s.reference,
+                            rate=s.sample_rate, velocity="difference", pose_noise=noise, seed=SEED,
+                            params=s.params, reference=s.reference,
                             input_limit=s.input_limit if law.saturated else None, settle_tol=SETTLE_TOL)
 
 
-def robustness(where="paper", tuned: dict | None = None, *, variants: Sequence[str] = tuple(VARIANTS),
-               window: float = 10.0) -> pd.DataFrame:
-    """Each tuned law with the plant or its model changed, or sampled (:data:`VARIANTS`), from every start.
+def robustness(where="paper", tuned: dict | None = None, *,
+               variants: Sequence[str] = tuple(VARIANTS) + tuple(SAMPLED)) -> pd.DataFrame:
+    r"""Each tuned law with the plant or its model changed (:data:`VARIANTS`), or sampled (:data:`SAMPLED`),
+    from every start.
 
     Returns
     -------
     pandas.DataFrame
-        One row per law and variant: ``law``, ``label``, ``variant``, ``variant_label``, ``starts``,
-        ``settled`` (how many of them are in the band over the whole late window), ``late_position`` (m) and ``late_heading`` (rad): the
-        largest errors over the horizon's last ``window`` seconds, worst over the starts (``inf``
-        for a run that failed).
+        One row per law and variant: ``law``, ``label``, ``variant``, ``variant_label``, ``horizon`` and
+        ``window`` (s), ``starts``, ``settled`` (how many of them stay in the band over the whole late
+        window), and the largest errors over the horizon's last ``window`` seconds, worst over the
+        starts (``inf`` for a run that failed, e.g. past :data:`ROBUST_BLOWUP`): ``late_position`` (m),
+        ``late_heading`` (rad) and
+        ``late_norm`` (:math:`\|e\|`, m and rad together).
     """
     s = _scenario(where)
-    window = positive_float(window, "window")
     tuned = tuned_laws(s) if tuned is None else tuned
-    t_eval = np.linspace(s.horizon - window, s.horizon, 401)
     rows = []
     for key, t in tuned.items():
         for variant in variants:
-            label, plant, believed = VARIANTS[variant]
-            if variant == "differenced":
-                position, heading, settled = _sampled_late(key, t.gain, s, window)
+            if variant in SAMPLED:
+                label, noise = SAMPLED[variant]
+                horizon, window = s.horizon, SAMPLE_WINDOW
+                late = _sampled_late(key, t.gain, s, noise, window)
+            elif variant in VARIANTS:
+                label, plant, believed = VARIANTS[variant]
+                horizon, window = s.robust_horizon, ROBUST_WINDOW
+                late = _continuous_late(key, t.gain, s, plant(s.params), believed(s.params), window)
             else:
-                batch = run(key, t.gain, s, plant=plant(s.params), believed=believed(s.params), t_final=s.horizon,
-                            t_eval=t_eval, on_failure="record")
-                e = batch.y[:, :, :3] - s.reference.evaluate(t_eval)[0]
-                position = np.where(batch.ok, np.max(np.linalg.norm(e[:, :, :2], axis=2), axis=1), np.inf)
-                heading = np.where(batch.ok, np.max(np.abs(e[:, :, 2]), axis=1), np.inf)
-                settled = int(np.sum(batch.ok & (batch.t_settle <= s.horizon - window)))
+                raise ValueError(f"`variants` must be among {list(VARIANTS) + list(SAMPLED)}, got {variant!r}.")
+            position, heading, norm, settled = late
             rows.append({"law": key, "label": LAWS[key].label, "variant": variant, "variant_label": label,
-                         "starts": s.q_initial.shape[0], "settled": settled,
-                         "late_position": float(np.max(position)),
-                         "late_heading": float(np.max(heading))})
+                         "horizon": horizon, "window": window, "starts": s.q_initial.shape[0], "settled": settled,
+                         "late_position": float(np.max(position)), "late_heading": float(np.max(heading)),
+                         "late_norm": float(np.max(norm))})
     return pd.DataFrame(rows)
 
 
-def _sampled_late(key, gain, s, window):
-    """The late errors of :func:`sampled` runs from every start: position and heading arrays (inf for a
-    run that failed) and how many settled."""
+#: The blow-up bound of the robustness runs: a run with a state component beyond it (m, rad, m/s or rad/s)
+#: has left the reference for good, and stops there as failed (a law that spins the robot up would
+#: otherwise take ever smaller steps to the horizon).
+ROBUST_BLOWUP = 1e4
+#: The late window of the continuous robustness runs, s (the last part of :attr:`Scenario.robust_horizon`).
+ROBUST_WINDOW = 20.0
+#: The late window of the sampled runs, s (the last part of :attr:`Scenario.horizon`).
+SAMPLE_WINDOW = 10.0
+
+
+def _late(e, ok, settled):
+    position = np.where(ok, np.max(np.linalg.norm(e[..., :2], axis=-1), axis=-1), np.inf)
+    heading = np.where(ok, np.max(np.abs(e[..., 2]), axis=-1), np.inf)
+    norm = np.where(ok, np.max(np.linalg.norm(e, axis=-1), axis=-1), np.inf)
+    return position, heading, norm, settled
+
+
+def _continuous_late(key, gain, s, plant, believed, window):
+    t_eval = np.linspace(s.robust_horizon - window, s.robust_horizon, 401)
+    batch = run(key, gain, s, plant=plant, believed=believed, t_final=s.robust_horizon, t_eval=t_eval,
+                on_failure="record", blowup=ROBUST_BLOWUP)
+    e = batch.y[:, :, :3] - s.reference.evaluate(t_eval)[0]
+    settled = int(np.sum(batch.ok & (batch.t_settle <= s.robust_horizon - window)))
+    return _late(e, batch.ok, settled)
+
+
+def _sampled_late(key, gain, s, noise, window):
+    """The late errors of :func:`sampled` runs from every start (inf for a run that failed)."""
     from ...simulation import SimulationError
 
-    position, heading, settled = [], [], 0
+    errors, ok, settled = [], [], 0
     for i in range(s.q_initial.shape[0]):
         try:
-            one = sampled(key, gain, s, i)
+            one = sampled(key, gain, s, i, noise=noise)
         except SimulationError:
-            position.append(math.inf)
-            heading.append(math.inf)
+            errors.append(np.full((1, 3), np.inf))
+            ok.append(False)
             continue
         late = one.t >= s.horizon - window
-        position.append(float(np.max(np.linalg.norm(one.e[late, :2], axis=1))))
-        heading.append(float(np.max(np.abs(one.e[late, 2]))))
-        settled += bool(one.t_settle <= s.horizon - window)
-    return np.array(position), np.array(heading), settled
+        errors.append(one.e[late])
+        ok.append(True)
+        settled += bool(np.linalg.norm(one.e[late], axis=1).max() <= SETTLE_TOL)
+    size = max(e.shape[0] for e in errors)
+    e = np.stack([np.resize(x, (size, 3)) if x.shape[0] != size else x for x in errors])
+    return _late(e, np.array(ok), settled)
