@@ -325,11 +325,11 @@ def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = 
         all but at most one baseline's, and is inconclusive otherwise.
         ``"baseline-noise"`` (when the robustness frames have the variant ``noisy``): sampled from noisy
         poses, is its late position error smaller than every baseline's? It holds if so in every
-        scenario, does not hold if in none, and holds with a caveat otherwise.
+        scenario, does not hold if in none, and is inconclusive otherwise (one scenario each way).
         ``"baseline-effort"`` (with ``efforts``): at the settling time of the bounded controller with
         the paper's gains, does it add less input to the feedforward (ISI beyond the feedforward)
         than every baseline tuned to that time? It holds if so in every scenario, does not hold if
-        in none, and holds with a caveat (naming where) otherwise.
+        in none, and is inconclusive (naming where it does) otherwise.
     """
     names = {"paper": "on the paper's ellipse", "motor": "with chapter 19's motor"}
 
@@ -374,14 +374,15 @@ def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = 
             others = [float(f.loc[(law, variant), "late_norm"]) for law in BASELINES]
             cases.append((key, bounded, sum(bounded > o for o in others), max(others)))
     beaten = sum(n >= len(BASELINES) - 1 for _, _, n, _ in cases)
+    above_best = sum(n >= 1 for _, _, n, _ in cases)
     verdict = HOLDS if all(n == 0 for _, _, n, _ in cases) else FAILS if beaten == len(cases) else INCONCLUSIVE
     b_max = {k: max(b for kk, b, _, _ in cases if kk == k) for k in robustness}
     claims["baseline-robustness"] = Claim(
         "Under model error the bounded controller's remaining error is no larger than the baselines'.",
         "{ref}`baseline-robustness`", verdict,
-        f"its late error ‖e‖ is larger than at least {len(BASELINES) - 1} of the {len(BASELINES)} baselines' in "
-        f"{beaten} of {len(cases)} cases (three model errors, two scenarios), larger than all four in "
-        f"{sum(n == len(BASELINES) for _, _, n, _ in cases)}; its largest: "
+        f"in {len(cases)} cases (three model errors, two scenarios) its late error ‖e‖ is larger than the best "
+        f"baseline's in {above_best}, than at least {len(BASELINES) - 1} of the {len(BASELINES)} baselines' in "
+        f"{beaten}, and than all four in {sum(n == len(BASELINES) for _, _, n, _ in cases)}; its largest: "
         + " and ".join(f"{b_max[k]:.2g} (m and rad) {names[k]}" for k in robustness) + ".",
         key="baseline-robustness")
     if all("noisy" in set(frame.variant) for frame in robustness.values()):
@@ -399,7 +400,7 @@ def _noise_claim(robustness: dict, names: dict) -> Claim:
         f = frame[frame.variant == "noisy"].set_index("law").late_position
         ratios[key] = (float(f[list(BASELINES)].min() / f["bounded"]), float(f[list(BASELINES)].max() / f["bounded"]))
     wins = [k for k, (low, _) in ratios.items() if low > 1.0]
-    verdict = HOLDS if len(wins) == len(ratios) else FAILS if not wins else CAVEAT
+    verdict = HOLDS if len(wins) == len(ratios) else FAILS if not wins else INCONCLUSIVE
     return Claim("Needing no velocity measurement pays where the poses are noisy.", "{ref}`baseline-robustness`",
                  verdict, "sampled from poses with 1 mm of noise (one seed), the velocity differenced, the baselines' "
                  "late position errors are " + "; ".join(f"{low:.2g}-{high:.2g} times the bounded controller's "
@@ -420,9 +421,9 @@ def _effort_claim(efforts: dict, names: dict, labels: dict) -> Claim:
             wins.append(key)
         parts.append(f"{names[key]}, at {f.loc['bounded', 'mean_settle']:.3g} s: {plain(bounded)} N²·s against "
                      f"{plain(others.min())}-{plain(others.max())} (least: {labels[least]})")
-    verdict = HOLDS if len(wins) == len(efforts) else FAILS if not wins else CAVEAT
+    verdict = HOLDS if len(wins) == len(efforts) else FAILS if not wins else INCONCLUSIVE
     where = ("; it does " + " and ".join(names[k] for k in wins) + ", not "
-             + " and ".join(names[k] for k in efforts if k not in wins)) if verdict == CAVEAT else ""
+             + " and ".join(names[k] for k in efforts if k not in wins)) if verdict == INCONCLUSIVE else ""
     return Claim("At equal settling time the bounded controller adds less input to the feedforward than the "
                  "baselines.", "{ref}`baseline-effort`", verdict,
                  "the ISI beyond the feedforward, mean over four starts, every law tuned to the bounded "

@@ -99,7 +99,9 @@ def test_family_computed_torque_follows_the_critically_damped_closed_form():
 
 def test_one_compiled_function_serves_every_gain_and_robot():
     light = RobotParameters.paper().with_damping(3.0)
+    simulate(laws.family("slotine_li", 1.5, P), *NEAR, 1.0, n_points=2)
+    compiled = len(laws._passivity.signatures)
     for omega, params in ((0.5, P), (2.0, P), (1.0, light)):
         simulate(laws.family("slotine_li", omega, params), *NEAR, 1.0, n_points=2)
         simulate(laws.family("sliding_mode", omega, params), *NEAR, 1.0, n_points=2)
-    assert len(laws._passivity.signatures) == 1
+    assert len(laws._passivity.signatures) == compiled  # new gains and robots compiled nothing

@@ -104,7 +104,7 @@ def test_the_verdicts_follow_their_rules(settle, late, speed, robustness):
 
 
 @pytest.mark.parametrize("paper, motor, verdict", [((1.0, 2.0), (1.0, 2.0), HOLDS), ((3.0, 2.0), (3.0, 2.0), FAILS),
-                                                   ((1.0, 2.0), (3.0, 2.0), CAVEAT)])
+                                                   ((1.0, 2.0), (3.0, 2.0), INCONCLUSIVE)])
 def test_the_effort_verdict_follows_its_rule(paper, motor, verdict):
     def frame(bounded, baseline):
         return pd.DataFrame([{"law": law, "mean_settle": 20.0, "isi_beyond": bounded if law == "bounded" else baseline}
@@ -112,7 +112,7 @@ def test_the_effort_verdict_follows_its_rule(paper, motor, verdict):
 
     claims = baseline_claims(*frames(10.0, 10.0, 0.01, 0.01), {"paper": frame(*paper), "motor": frame(*motor)})
     assert claims["baseline-effort"].verdict == verdict
-    assert ("not with" in claims["baseline-effort"].evidence) == (verdict == CAVEAT)
+    assert ("not with" in claims["baseline-effort"].evidence) == (verdict == INCONCLUSIVE)
 
 
 def test_the_variants_the_chapter_runs_can_be_tracked_within_the_bound():

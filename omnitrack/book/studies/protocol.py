@@ -125,13 +125,14 @@ LAWS = {law.key: law for law in (
     Law("pdplus", "PD+ (4.7)", "paper", "c", (0.01, 100.0), _paper_law(PDPlusController, paper.GAMMA_PDPLUS)),
     Law("cylindrical", "cylindrical (4.9)-(4.10)", "paper", "c", (0.01, 100.0),
         _paper_law(CylindricalController, paper.GAMMA_BOUNDED)),
-    Law("computed_torque", "computed torque, saturated", "baseline", "ω", (0.01, 30.0),
+    Law("computed_torque", "saturated computed torque", "baseline", "ω", (0.01, 30.0),
         _baseline("computed_torque")),
-    Law("computed_torque_free", "computed torque, not saturated", "baseline", "ω", (0.01, 30.0),
+    Law("computed_torque_free", "computed torque without the bound", "baseline", "ω", (0.01, 30.0),
         _baseline("computed_torque"), saturated=False),
     Law("pd_plus", "PD+ of Paden and Panja", "baseline", "ω", (0.01, 30.0), _baseline("pd_plus")),
     Law("slotine_li", "Slotine-Li", "baseline", "ω", (0.01, 30.0), _baseline("slotine_li")),
-    Law("sliding_mode", "sliding mode, boundary layer", "baseline", "ω", (0.01, 30.0), _baseline("sliding_mode")),
+    Law("sliding_mode", "sliding mode with a boundary layer", "baseline", "ω", (0.01, 30.0),
+        _baseline("sliding_mode")),
 )}
 
 
@@ -217,7 +218,7 @@ def scenario(key: str = "paper") -> Scenario:
         q0, dq0, _ = ref.evaluate(0.0)
         q = np.array([paper.Q_INITIAL_FIG5, paper.table2_initial_state()[0], q0, q0 + [0.0, 0.0, 3.0]], dtype=float)
         dq = np.array([paper.DQ_INITIAL_FIG5, paper.table2_initial_state()[1], np.zeros(3), dq0], dtype=float)
-        labels = ("Table 1 (4.6)", "Table 2", "at rest on the reference", "heading 3 rad off")
+        labels = ("Table 1's start", "Table 2's start", "at rest on the reference", "heading 3 rad off")
         return Scenario("paper", "the robot (4.1) on the ellipse (4.2)", RobotParameters.paper(), ref,
                         bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON, 100.0, 1000.0, 300.0)
     if key == "motor":
