@@ -395,7 +395,8 @@ def _run_compiled_law(law, arguments, period):
         stats, work = arguments[-1], arguments[0][4]
         t = int(stats[SD_SAMPLES]) * period
         try:
-            law.evaluate(t, *_law_arguments(work, True))
+            # the law's gains as the loop handed them over (a strided copy: the compiled law's own type)
+            law.evaluate(t, *_law_arguments(work, True), None if law.gains is None else _strided(law.gains))
         except LawFailure as failure:
             raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
         raise SimulationError(f"simulation failed: the control law `{law.name}` raised {type(exc).__name__}: "

@@ -352,7 +352,8 @@ def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = 
     claims = {"baseline-speed": Claim(
         "Under an input bound the bounded controller (3.16)-(3.17) tracks as fast as the literature's "
         "baselines held to the same bound.", "{ref}`baseline-protocol`", verdict,
-        "mean settling time into 1 cm over four starts, every gain tuned by one rule: " + evidence + ".",
+        f"mean settling time into 1 cm over the {max(f.start.nunique() for f in comparisons.values())} starts, "
+        "every gain tuned by one rule: " + evidence + ".",
         key="baseline-speed")}
 
     torque = {k: frame.set_index(["law", "variant"]).loc[("bounded", "torque_drive"), ["settled", "starts"]]
@@ -372,17 +373,18 @@ def baseline_claims(comparisons: dict, robustness: dict, efforts: dict | None = 
         for variant in MODEL_ERRORS:
             bounded = float(f.loc[("bounded", variant), "late_norm"])
             others = [float(f.loc[(law, variant), "late_norm"]) for law in BASELINES]
-            cases.append((key, bounded, sum(bounded > o for o in others), max(others)))
-    beaten = sum(n >= len(BASELINES) - 1 for _, _, n, _ in cases)
-    above_best = sum(n >= 1 for _, _, n, _ in cases)
-    verdict = HOLDS if all(n == 0 for _, _, n, _ in cases) else FAILS if beaten == len(cases) else INCONCLUSIVE
-    b_max = {k: max(b for kk, b, _, _ in cases if kk == k) for k in robustness}
+            cases.append((key, bounded, sum(bounded > o for o in others)))
+    beaten = sum(n >= len(BASELINES) - 1 for _, _, n in cases)
+    above_best = sum(n >= 1 for _, _, n in cases)
+    verdict = HOLDS if all(n == 0 for _, _, n in cases) else FAILS if beaten == len(cases) else INCONCLUSIVE
+    b_max = {k: max(b for kk, b, _ in cases if kk == k) for k in robustness}
     claims["baseline-robustness"] = Claim(
         "Under model error the bounded controller's remaining error is no larger than the baselines'.",
         "{ref}`baseline-robustness`", verdict,
-        f"in {len(cases)} cases (three model errors, two scenarios) its late error ‖e‖ is larger than the best "
+        f"in {len(cases)} cases ({len(MODEL_ERRORS)} model errors, {len(robustness)} scenarios) its late error ‖e‖ "
+        "is larger than the best "
         f"baseline's in {above_best}, than at least {len(BASELINES) - 1} of the {len(BASELINES)} baselines' in "
-        f"{beaten}, and than all four in {sum(n == len(BASELINES) for _, _, n, _ in cases)}; its largest: "
+        f"{beaten}, and than all {len(BASELINES)} in {sum(n == len(BASELINES) for _, _, n in cases)}; its largest: "
         + " and ".join(f"{b_max[k]:.2g} (m and rad) {names[k]}" for k in robustness) + ".",
         key="baseline-robustness")
     if all("noisy" in set(frame.variant) for frame in robustness.values()):
@@ -426,6 +428,6 @@ def _effort_claim(efforts: dict, names: dict, labels: dict) -> Claim:
              + " and ".join(names[k] for k in efforts if k not in wins)) if verdict == INCONCLUSIVE else ""
     return Claim("At equal settling time the bounded controller adds less input to the feedforward than the "
                  "baselines.", "{ref}`baseline-effort`", verdict,
-                 "the ISI beyond the feedforward, mean over four starts, every law tuned to the bounded "
+                 "the ISI beyond the feedforward, mean over the starts, every law tuned to the bounded "
                  "controller's mean settling time with the paper's gains: " + "; ".join(parts) + where + ".",
                  key="baseline-effort")

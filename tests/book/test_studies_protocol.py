@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from omnitrack import simulate
+from omnitrack import BoundedController, PDPlusController, UnboundedController
 from omnitrack.book.claims import BASELINES, CAVEAT, FAILS, HOLDS, INCONCLUSIVE, baseline_claims
-from omnitrack.book.studies import protocol
+from omnitrack.book.studies import protocol, saturation
 
 
 def test_the_scenarios_are_what_the_chapter_says():
@@ -58,13 +58,14 @@ def test_the_tuned_gain_beats_its_neighbours():
     assert here <= mean_settle(best.gain * 2.0) and here <= mean_settle(best.gain / 2.0)
 
 
-def test_the_law_with_the_paper_gains_is_the_papers_controller():
-    s = protocol.scenario("paper")
-    via = protocol.run("bounded", 1.0, s, start=0, t_final=20.0, n_points=2)
-    direct = simulate(protocol.LAWS["bounded"].controller(1.0, s.params), *s.start(0), 20.0, n_points=2,
-                      input_limit=s.input_limit, rtol=protocol.TOLERANCE, atol=protocol.TOLERANCE)
-    assert via.isi == direct.isi
-    assert protocol.LAWS["unbounded"].controller(4.0, s.params).mu == tuple(2.0 * m for m in (35.0, 35.0, 20.0))
+def test_the_factor_one_is_the_papers_gains_and_scales_as_stated():
+    """c = 1 gives the gains of section 4 ((4.5), (4.8) and those before (4.4)); c scales gamma, and the
+    unbounded law's mu by sqrt(c)."""
+    p = protocol.scenario("paper").params
+    assert protocol.LAWS["bounded"].controller(1.0, p) == BoundedController((32.0, 32.0, 1.5))
+    assert protocol.LAWS["pdplus"].controller(1.0, p) == PDPlusController((1.0, 1.0, 0.4))
+    assert protocol.LAWS["unbounded"].controller(4.0, p) == UnboundedController((100.0, 100.0, 80.0),
+                                                                                (70.0, 70.0, 40.0))
 
 
 def test_bad_arguments_are_refused():
@@ -120,7 +121,7 @@ def test_the_variants_the_chapter_runs_can_be_tracked_within_the_bound():
     for key in ("paper", "motor"):
         s = protocol.scenario(key)
         for variant, (_, plant, _) in protocol.VARIANTS.items():
-            assert protocol.feedforward_peak(plant(s.params), s.reference) < s.input_limit, (key, variant)
+            assert saturation.feedforward_peak(plant(s.params), s.reference).limit < s.input_limit, (key, variant)
 
 
 def test_robustness_reports_each_kind_of_run():

@@ -633,8 +633,6 @@ def floquet_modes(result: Floquet) -> pd.DataFrame:
                      zeta=None if wn is None else -(a["sigma"] + b["sigma"]) / (2 * wn),
                      multiplier=max(a["multiplier"], b["multiplier"]))
             rows.remove(b)
-    for r in rows:
-        r.pop("partner", None)
     frame = pd.DataFrame(rows).astype({"omega_n": object, "zeta": object})
     frame["omega_n"] = [None if v is None or v != v else v for v in frame["omega_n"]]
     frame["zeta"] = [None if v is None or v != v else v for v in frame["zeta"]]
@@ -1054,9 +1052,8 @@ def simulated_breakdown(controller, *, reference=None, velocity: str = "exact",
     hold's periodic offset instead of growing. The rates are whole numbers of samples over the
     horizon. Bisection in :math:`\log f` between ``low`` (taken not to track) and ``high``
     (checked to track), to ``rel_tol``. Near a threshold a loop diverges at a few hundredths per
-    second, so the horizon must be hundreds of seconds for a slow divergence to show (over 80 s some
-    runs that diverge look as if they track). ``max_step`` is the longest Runge-Kutta step within a
-    hold, s.
+    second, so the horizon must be hundreds of seconds for a slow divergence to show. ``max_step`` is
+    the longest Runge-Kutta step within a hold, s.
 
     Examples
     --------

@@ -30,7 +30,8 @@ same function of the state for every law), and the RMS position and heading erro
 scenario's horizon, separately. :func:`robustness` reruns each tuned law with the plant or its model
 changed (:data:`VARIANTS`), or sampled from exact or noisy poses (:data:`SAMPLED`), and reports the
 largest error over a late window; :func:`margins` reruns it with its gain a quarter lower and higher;
-:func:`feedforward_peak` says whether a robot can follow the reference within the bound at all.
+:func:`omnitrack.book.studies.saturation.feedforward_peak` says whether a robot can follow the reference
+within the bound at all.
 
 The module imports pandas; it is imported explicitly
 (``from omnitrack.book.studies import protocol``).
@@ -56,7 +57,7 @@ from . import laws, units
 
 __all__ = ["SETTLE_TOL", "SETTLE_HORIZON", "GRID_STEP", "SCAN", "TOLERANCE", "Law", "LAWS", "Scenario", "scenario",
            "bounded_peak", "run", "measure", "tune", "Tuned", "tuned_laws", "comparison", "VARIANTS",
-           "robustness", "sampled", "SAMPLED", "SEED", "ROBUST_BLOWUP", "ROBUST_WINDOW", "SAMPLE_WINDOW", "BASELINE_KEYS", "margins", "feedforward_peak", "match_settling", "equal_settling"]
+           "robustness", "sampled", "SAMPLED", "SEED", "ROBUST_BLOWUP", "ROBUST_WINDOW", "SAMPLE_WINDOW", "BASELINE_KEYS", "margins", "match_settling", "equal_settling"]
 
 #: The band of "settled": ``||e|| <= SETTLE_TOL``, m and rad together (the book's one definition).
 SETTLE_TOL = 0.01
@@ -219,16 +220,20 @@ def scenario(key: str = "paper") -> Scenario:
         q = np.array([paper.Q_INITIAL_FIG5, paper.table2_initial_state()[0], q0, q0 + [0.0, 0.0, 3.0]], dtype=float)
         dq = np.array([paper.DQ_INITIAL_FIG5, paper.table2_initial_state()[1], np.zeros(3), dq0], dtype=float)
         labels = ("Table 1's start", "Table 2's start", "at rest on the reference", "heading 3 rad off")
-        return Scenario("paper", "the robot (4.1) on the ellipse (4.2)", RobotParameters.paper(), ref,
-                        bounded_peak(), q, dq, labels, 120.0, SETTLE_HORIZON, 100.0, 1000.0, 300.0)
+        return Scenario(key="paper", title="the robot (4.1) on the ellipse (4.2)", params=RobotParameters.paper(),
+                        reference=ref, input_limit=bounded_peak(), q_initial=q, dq_initial=dq, start_labels=labels,
+                        horizon=120.0, settle_horizon=SETTLE_HORIZON, tune_horizon=100.0, sample_rate=1000.0,
+                        robust_horizon=300.0)
     if key == "motor":
         motor = units.ASSUMED_MOTOR
         params = motor.parameters(RobotParameters.paper())
         ref = units.realistic_reference()
         q, dq = units.rest_starts(ref, 1.0, 1.0, (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi))
         labels = tuple(f"1 m {d}, at rest" for d in ("east", "north", "west", "south"))
-        return Scenario("motor", "chapter 19's platform with a 12 V gear motor", params, ref,
-                        motor.input_limit(params.r), q, dq, labels, 60.0, 120.0, 120.0, 100.0, 120.0)
+        return Scenario(key="motor", title="chapter 19's platform with a 12 V gear motor", params=params,
+                        reference=ref, input_limit=motor.input_limit(params.r), q_initial=q, dq_initial=dq,
+                        start_labels=labels, horizon=60.0, settle_horizon=120.0, tune_horizon=120.0,
+                        sample_rate=100.0, robust_horizon=120.0)
     raise ValueError(f"`key` must be 'paper' or 'motor', got {key!r}.")
 
 
@@ -476,24 +481,6 @@ def margins(where="paper", tuned: dict | None = None, factor: float = 1.25) -> p
     return pd.DataFrame(rows)
 
 
-def feedforward_peak(params: RobotParameters, reference, *, n: int = 20001) -> float:
-    r"""The largest wheel input exact tracking of ``reference`` needs, :math:`\max_t\max_j|P^{-1}U^{(0)}|` on
-    the reference (over its first :math:`2\pi` s, on ``n`` points), N: a robot whose peak is above the
-    bound cannot follow the reference exactly under it.
-
-    Examples
-    --------
-    >>> s = scenario("paper")
-    >>> round(feedforward_peak(s.params, s.reference))
-    488
-    """
-    t = np.linspace(0.0, 2.0 * math.pi, integer(n, "n", 2))
-    q0 = reference.evaluate(t)[0]
-    ff = np.einsum("kij,kj->ki", input_matrix_inverse(q0[:, 2], params),
-                   feedforward_at(t, q0[:, 2], params, reference))
-    return float(np.abs(ff).max())
-
-
 def _changed(params: RobotParameters, **changes) -> RobotParameters:
     return dataclasses.replace(params, **changes)
 
@@ -583,11 +570,13 @@ ROBUST_WINDOW = 20.0
 SAMPLE_WINDOW = 10.0
 
 
-def _late(e, ok, settled):
+def _late(e, ok):
+    """The largest position, heading and whole errors of each run over its late window (inf where a run
+    failed), and how many runs stay in the band over all of it."""
     position = np.where(ok, np.max(np.linalg.norm(e[..., :2], axis=-1), axis=-1), np.inf)
     heading = np.where(ok, np.max(np.abs(e[..., 2]), axis=-1), np.inf)
     norm = np.where(ok, np.max(np.linalg.norm(e, axis=-1), axis=-1), np.inf)
-    return position, heading, norm, settled
+    return position, heading, norm, int(np.sum(norm <= SETTLE_TOL))
 
 
 def _continuous_late(key, gain, s, plant, believed, window):
@@ -595,15 +584,14 @@ def _continuous_late(key, gain, s, plant, believed, window):
     batch = run(key, gain, s, plant=plant, believed=believed, t_final=s.robust_horizon, t_eval=t_eval,
                 on_failure="record", blowup=ROBUST_BLOWUP)
     e = batch.y[:, :, :3] - s.reference.evaluate(t_eval)[0]
-    settled = int(np.sum(batch.ok & (batch.t_settle <= s.robust_horizon - window)))
-    return _late(e, batch.ok, settled)
+    return _late(e, batch.ok)
 
 
 def _sampled_late(key, gain, s, noise, window):
     """The late errors of :func:`sampled` runs from every start (inf for a run that failed)."""
     from ...simulation import SimulationError
 
-    errors, ok, settled = [], [], 0
+    errors, ok = [], []
     for i in range(s.q_initial.shape[0]):
         try:
             one = sampled(key, gain, s, i, noise=noise)
@@ -614,7 +602,6 @@ def _sampled_late(key, gain, s, noise, window):
         late = one.t >= s.horizon - window
         errors.append(one.e[late])
         ok.append(True)
-        settled += bool(np.linalg.norm(one.e[late], axis=1).max() <= SETTLE_TOL)
     size = max(e.shape[0] for e in errors)
-    e = np.stack([np.resize(x, (size, 3)) if x.shape[0] != size else x for x in errors])
-    return _late(e, np.array(ok), settled)
+    e = np.stack([np.resize(x, (size, 3)) if x.shape[0] != size else x for x in errors])  # a failed run's inf row
+    return _late(e, np.array(ok))
