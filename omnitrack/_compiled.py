@@ -32,10 +32,13 @@ from numba.extending import register_jitable
 
 from . import _kernels
 from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_STATE, NONFINITE, OK, P_ALPHA,
-                      P_M0D, PHASE_INPUTS, PHASE_MEASURE, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL,
-                      S_SETTLE_PERIOD, S_SETTLE_TOL, S_T0, S_T_FINAL, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END,
-                      ST_NFEV, ST_NREJECTED, ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO,
-                      STEP_TOO_SMALL, VELOCITY_EXACT, VELOCITY_FILTERED, Y_DQ, Y_E2, Y_Q)
+                      LEAD_REFERENCE, P_M0D, PHASE_INPUTS, PHASE_MEASURE, REC_ESTIMATE, REC_INPUTS, REC_MEASURED,
+                      REC_PREDICTED, REC_STATE, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL, S_SETTLE_PERIOD,
+                      S_SETTLE_TOL, S_T0, S_T_FINAL, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
+                      SA_LEAD_RATE, SA_PERIOD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
+                      SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, ST_NFEV, ST_NREJECTED,
+                      ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL,
+                      VELOCITY_EXACT, VELOCITY_FILTERED, Y_DQ, Y_E2, Y_Q)
 from ._stages import dense_coefficients, error_norm, extra_stage_state, solution, stage_state
 from ._tableau import C, C_EXTRA, N_STAGES
 
@@ -438,34 +441,82 @@ def builtin_sample_inputs(t, q, v, loop, ref, kind, gains, work, law, u):
 
 
 @register_jitable(error_model="numpy")
-def sampled_loop(inputs, law, system, y, timing, noise, estimate, records, stats):
-    """A controller sampled every ``period`` s with a zero-order hold on its inputs, ``inputs`` giving
-    them: ``inputs(t, q, v, loop, ref, kind, gains, work, law, u)`` writes the wheel inputs at the
-    sample time ``t`` from the measured pose ``q`` and the velocity estimate ``v`` into ``u`` and
-    returns OK, LAW_OUTPUT (a law's output was not finite: the run stops) or AWAITING_INPUTS (the
-    caller gives them: the run pauses). Here :func:`builtin_sample_inputs` is a built-in
-    controller; ``_compiled_law.py`` passes a compiled law's, and the pause for a Python law's.
+def _predict(q, v, t, ref, lead, lead_rate, p):
+    """The pose handed to the law: the measured pose ``q`` carried ``lead`` seconds ahead along the
+    velocity estimate ``v`` or (LEAD_REFERENCE) the reference's rate at ``t``, into ``p``."""
+    if lead == 0.0:
+        for i in range(3):
+            p[i] = q[i]
+        return
+    r = _kernels.reference_at(t, ref)
+    for i in range(3):
+        rate = r[i][1] if lead_rate == LEAD_REFERENCE else v[i]
+        p[i] = q[i] + lead * rate
 
-    ``system = (loop, ref, kind, gains, work)``, ``timing = (period, n_samples, substeps, blowup)``,
-    ``estimate = (velocity, smoothing)``, ``records = (Y, Q_MEAS, DQ_EST, U_HELD)``. At each sample
-    time ``t_k = k period`` the controller sees the pose plus ``noise[k]`` and a velocity: the true
-    one (``VELOCITY_EXACT``), the backward difference of the last two measured poses
-    (``VELOCITY_DIFFERENCE``), or that difference through the first-order filter
-    ``v <- v + smoothing (difference - v)`` (``VELOCITY_FILTERED``); at ``t_0`` the estimate is the
-    true initial rate. Its wheel inputs are held until ``t_{k+1}``, over which the robot (2.6) and
-    the running integrals are integrated by ``substeps`` classical Runge-Kutta steps. Fills the
-    records (the true augmented state at each sample time, n_samples + 1 rows, the first the
-    caller's; the measurements, estimates and held inputs) and ``stats``. The run starts at sample
-    ``stats[SD_SAMPLES]`` in the phase ``stats[SD_PHASE]``, so a paused run resumes: a caller that
-    writes the inputs into the sample's row of ``U_HELD`` and sets the phase to PHASE_GIVEN calls
-    again with the same arguments.
+
+@register_jitable(error_model="numpy")
+def _applied(inputs, k, zero):
+    """The inputs computed at sample ``k`` (``zero`` before the first: none computed yet)."""
+    return inputs[k] if k >= 0 else zero
+
+
+@register_jitable(error_model="numpy")
+def _hold_interval(t, y, sampling, k, loop, ref, U, blowup):
+    """The robot over ``[t_k, t_k+1)`` under what applies there: with a delay of ``n + f`` periods, the
+    inputs of sample ``k - n - 1`` until ``t_k + f T`` and those of sample ``k - n`` after it (none
+    before the first sample's apply). Returns the status and the time reached."""
+    period = sampling[SA_PERIOD]
+    fraction = sampling[SA_DELAY_FRACTION]
+    j = k - int(sampling[SA_DELAY_PERIODS])
+    zero = np.zeros(3)
+    if fraction == 0.0:
+        steps = int(sampling[SA_SUBSTEPS])
+        return _rk4_hold(t, y, period / steps, steps, loop, ref, _applied(U, j, zero), blowup)
+    before = int(sampling[SA_STEPS_BEFORE])
+    status, t = _rk4_hold(t, y, fraction * period / before, before, loop, ref, _applied(U, j - 1, zero), blowup)
+    if status != OK:
+        return status, t
+    after = int(sampling[SA_STEPS_AFTER])
+    return _rk4_hold(t, y, (1.0 - fraction) * period / after, after, loop, ref, _applied(U, j, zero), blowup)
+
+
+@register_jitable(error_model="numpy")
+def sampled_loop(inputs, law, system, y, sampling, noise, records, stats):
+    """A controller sampled every period with a zero-order hold on its inputs, ``inputs`` giving
+    them: ``inputs(t, q, v, loop, ref, kind, gains, work, law, u)`` writes the wheel inputs for the
+    time ``t`` from the pose ``q`` and the velocity estimate ``v`` into ``u`` and returns OK,
+    LAW_OUTPUT (a law's output was not finite: the run stops) or AWAITING_INPUTS (the caller gives
+    them: the run pauses). Here :func:`builtin_sample_inputs` is a built-in controller;
+    ``_compiled_law.py`` passes a compiled law's, and the pause for a Python law's.
+
+    ``system = (loop, ref, kind, gains, work)``; ``sampling`` is the row of settings ``SA_*``;
+    ``records`` the arrays ``REC_*``. At each sample time ``t_k = k T`` the controller measures the
+    pose plus ``noise[k]`` and a velocity: the true one (``VELOCITY_EXACT``), the backward difference
+    of the last two measured poses (``VELOCITY_DIFFERENCE``), or that difference through the
+    first-order filter ``v <- v + smoothing (difference - v)`` (``VELOCITY_FILTERED``); at ``t_0``
+    the estimate is the true initial rate. The law is evaluated at ``t_k + lead`` on the measured
+    pose carried ``lead`` ahead (:func:`_predict`; ``lead = 0``: the measured pose at ``t_k``), and
+    its inputs apply from ``t_k`` plus the delay to the next sample's apply (:func:`_hold_interval`);
+    the robot (2.6) and the running integrals are integrated under them by classical Runge-Kutta
+    steps. Fills the records (the true augmented state at each sample time, n + 1 rows, the first
+    the caller's; per sample the measurement, the pose handed to the law, the estimate and the
+    inputs) and ``stats``. The run starts at sample ``stats[SD_SAMPLES]`` in the phase
+    ``stats[SD_PHASE]``, so a paused run resumes: a caller that writes the inputs into the sample's
+    row of ``records[REC_INPUTS]`` and sets the phase to PHASE_GIVEN calls again with the same arguments.
     """
     loop, ref, kind, gains, work = system
-    period, n_samples, substeps, blowup = timing
-    velocity, smoothing = estimate
-    Y, Q_MEAS, DQ_EST, U_HELD = records
+    period = sampling[SA_PERIOD]
+    n_samples = int(sampling[SA_SAMPLES])
+    blowup = sampling[SA_BLOWUP]
+    velocity = int(sampling[SA_VELOCITY])
+    smoothing = sampling[SA_SMOOTHING]
+    lead = sampling[SA_LEAD]
+    lead_rate = int(sampling[SA_LEAD_RATE])
+    Y, measured, predicted = records[REC_STATE], records[REC_MEASURED], records[REC_PREDICTED]
+    estimate, computed = records[REC_ESTIMATE], records[REC_INPUTS]
     u = np.empty(3)
-    q = np.empty(3)  # the measured pose and the velocity estimate: the last sample's until measured
+    q = np.empty(3)  # the measured pose, the pose handed to the law and the velocity estimate:
+    p = np.empty(3)  # the last sample's until measured
     v = np.empty(3)
     status = OK
     k = int(stats[SD_SAMPLES])
@@ -473,28 +524,28 @@ def sampled_loop(inputs, law, system, y, timing, noise, estimate, records, stats
     last = k if phase != PHASE_MEASURE else k - 1  # the row of the last measurement
     if last >= 0:
         for i in range(3):
-            q[i] = Q_MEAS[last, i]
-            v[i] = DQ_EST[last, i]
+            q[i] = measured[last, i]
+            p[i] = predicted[last, i]
+            v[i] = estimate[last, i]
     t = k * period
     while k < n_samples:
         t = k * period
         if phase == PHASE_MEASURE:
             _measure(y, noise[k], period, velocity, smoothing, k == 0, q, v)
+            _predict(q, v, t, ref, lead, lead_rate, p)
             for i in range(3):
-                Q_MEAS[k, i] = q[i]
-                DQ_EST[k, i] = v[i]
+                measured[k, i] = q[i]
+                predicted[k, i] = p[i]
+                estimate[k, i] = v[i]
             phase = PHASE_INPUTS
         if phase == PHASE_INPUTS:
-            status = inputs(t, q, v, loop, ref, kind, gains, work, law, u)
+            status = inputs(t + lead, p, v, loop, ref, kind, gains, work, law, u)
             for i in range(3):
-                U_HELD[k, i] = u[i]
+                computed[k, i] = u[i]
             if status != OK:
                 break
-        else:  # PHASE_GIVEN
-            for i in range(3):
-                u[i] = U_HELD[k, i]
-        phase = PHASE_MEASURE
-        status, t = _rk4_hold(t, y, period / substeps, substeps, loop, ref, u, blowup)
+        phase = PHASE_MEASURE  # PHASE_GIVEN: the caller's inputs are in their row already
+        status, t = _hold_interval(t, y, sampling, k, loop, ref, computed, blowup)
         k += 1
         stats[SD_SAMPLES] = k  # also where a law that raised was
         Y[k, :] = y
@@ -506,6 +557,6 @@ def sampled_loop(inputs, law, system, y, timing, noise, estimate, records, stats
 
 
 @jit
-def integrate_sampled(system, y, timing, noise, estimate, records, stats):
+def integrate_sampled(system, y, sampling, noise, records, stats):
     """A built-in controller sampled (:func:`sampled_loop` with :func:`builtin_sample_inputs`)."""
-    sampled_loop(builtin_sample_inputs, 0, system, y, timing, noise, estimate, records, stats)
+    sampled_loop(builtin_sample_inputs, 0, system, y, sampling, noise, records, stats)

@@ -28,7 +28,7 @@ from numba.extending import register_jitable
 
 from . import _kernels
 from ._compiled import integrate, jit, sampled_loop
-from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, N_AUG, OK, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_GAINS, W_Q,
+from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, N_AUG, N_RECORDS, OK, W_AT_DQ, W_AT_Q, W_AT_U, W_DQ, W_FAILED, W_GAINS, W_Q,
                       W_REF, W_REF_DDQ, W_REF_DQ, W_T, W_U, Y_DQ, Y_Q)
 
 _VECTOR = types.Array(types.float64, 1, "A")
@@ -41,10 +41,7 @@ _C2 = types.Array(types.float64, 2, "C")
 _C3 = types.Array(types.float64, 3, "C")
 _SYSTEM = types.Tuple((_C1, _C1, types.int64, _C1, _C1))
 _SYSTEMS = types.Tuple((_C2, _C1, types.int64, _C2, _C2))
-# a sampled run's (period, n_samples, substeps, blowup), (velocity, smoothing) and records
-_TIMING = types.Tuple((types.float64, types.int64, types.int64, types.float64))
-_ESTIMATE = types.Tuple((types.int64, types.float64))
-_RECORDS = types.UniTuple(_C2, 4)
+_RECORDS = types.UniTuple(_C2, N_RECORDS)  # a sampled run's records (``_layout.REC_*``)
 
 
 @register_jitable(error_model="numpy")
@@ -142,16 +139,16 @@ def integrate_batch(law, systems, Y, t_eval, Y_eval, settings, STATS):
 
 
 @jit
-def integrate_sampled(law, system, y, timing, noise, estimate, records, stats):
+def integrate_sampled(law, system, y, sampling, noise, records, stats):
     """A compiled law sampled (``_compiled.sampled_loop`` with :func:`law_sample_inputs`)."""
-    sampled_loop(law_sample_inputs, law, system, y, timing, noise, estimate, records, stats)
+    sampled_loop(law_sample_inputs, law, system, y, sampling, noise, records, stats)
 
 
 @jit
-def integrate_sampled_awaiting(system, y, timing, noise, estimate, records, stats):
+def integrate_sampled_awaiting(system, y, sampling, noise, records, stats):
     """A Python law sampled: ``_compiled.sampled_loop`` up to the next sample whose inputs the caller
     gives (:func:`awaited_sample_inputs`); called again once it has, it goes on from there."""
-    sampled_loop(awaited_sample_inputs, 0, system, y, timing, noise, estimate, records, stats)
+    sampled_loop(awaited_sample_inputs, 0, system, y, sampling, noise, records, stats)
 
 
 @jit
@@ -168,7 +165,7 @@ _SIGNATURES = {
     integrate_one: types.void(LAW_TYPE, _SYSTEM, _C1, _C1, _C2, _C1, _C1),
     integrate_batch: types.void(LAW_TYPE, _SYSTEMS, _C2, _C1, _C3, _C1, _C2),
     on_grid: types.void(LAW_TYPE, _C1, _C2, _C2, _C2, _C2, _C2, _C1, _C2),
-    integrate_sampled: types.void(LAW_TYPE, _SYSTEM, _C1, _TIMING, _C2, _ESTIMATE, _RECORDS, _C1),
+    integrate_sampled: types.void(LAW_TYPE, _SYSTEM, _C1, _C1, _C2, _RECORDS, _C1),
 }
 
 

@@ -114,14 +114,45 @@ W_AT_U = 26
 N_WORK = 29  # the fixed part; a law with gains gets a fresh copy of them after it, from W_GAINS
 W_GAINS = N_WORK
 
-# A sampled-data run (``_compiled.sampled_loop``): how the controller sees the velocity, and the
-# run's statistics: its status, end time, the samples done, and where the current sample stands
-# (PHASE_*), so that a run paused for a Python law's inputs (AWAITING_INPUTS, not a run's final
-# status) resumes where it stopped.
+# A sampled-data run (``_compiled.sampled_loop``). Its settings, one float row (counts and choices
+# as whole numbers): the sample period, the number of samples, the Runge-Kutta steps of a hold
+# interval, the blow-up bound; how the controller sees the velocity (VELOCITY_*) and the filter's
+# gain per sample; the computation delay as whole sample periods and the fraction of one that
+# remains, with the steps before and after that fraction inside an interval (the interval splits
+# where the delayed input takes over); and the prediction: how far ahead of its sample time the pose
+# is predicted (0: not at all) and from which rate (LEAD_*).
+SA_PERIOD = 0
+SA_SAMPLES = 1
+SA_SUBSTEPS = 2
+SA_BLOWUP = 3
+SA_VELOCITY = 4
+SA_SMOOTHING = 5
+SA_DELAY_PERIODS = 6
+SA_DELAY_FRACTION = 7
+SA_STEPS_BEFORE = 8
+SA_STEPS_AFTER = 9
+SA_LEAD = 10
+SA_LEAD_RATE = 11
+N_SAMPLING = 12
 VELOCITY_EXACT = 0
 VELOCITY_DIFFERENCE = 1
 VELOCITY_FILTERED = 2
 VELOCITY = {"exact": VELOCITY_EXACT, "difference": VELOCITY_DIFFERENCE, "filtered": VELOCITY_FILTERED}
+LEAD_MEASURED = 0  # the velocity estimate
+LEAD_REFERENCE = 1  # the reference's rate at the sample time
+LEAD_RATE = {"measured": LEAD_MEASURED, "reference": LEAD_REFERENCE}
+# Its records, the rows of one array each: the true augmented state at the sample times (one row
+# more than samples), and at each sample the measured pose, the pose handed to the law (predicted,
+# or the measured one), the velocity estimate and the inputs computed.
+REC_STATE = 0
+REC_MEASURED = 1
+REC_PREDICTED = 2
+REC_ESTIMATE = 3
+REC_INPUTS = 4
+N_RECORDS = 5
+# Its statistics: its status, end time, the samples done, and where the current sample stands
+# (PHASE_*), so that a run paused for a Python law's inputs (AWAITING_INPUTS, not a run's final
+# status) resumes where it stopped.
 SD_STATUS = 0
 SD_T_END = 1
 SD_SAMPLES = 2

@@ -29,6 +29,23 @@ At :math:`t_0 = 0` every estimate starts from the true initial rate. Only the un
 (3.1) and computed torque use the velocity; the bounded, PD+ and cylindrical controllers use the
 measured pose and the reference alone.
 
+A real controller also needs time to compute: with a computation ``delay`` :math:`D` the inputs of
+the sample :math:`t_k` apply from :math:`t_k + D` to :math:`t_{k+1} + D` (a delay need not be a
+whole number of periods; before the first inputs apply the wheels get none, :math:`U = 0`). The
+hold and the delay make the inputs act on a pose older than the one they are applied to; a
+controller can compensate by predicting the pose, ``predict="apply"`` to the moment its inputs
+apply (:math:`\tau = D`) or ``predict="mid-hold"`` to the middle of their hold
+(:math:`\tau = D + T_s/2`), along the velocity estimate or the reference's rate:
+
+.. math::
+
+    \hat q_k = \tilde q_k + \tau\, \hat{\dot q}_k \quad\text{or}\quad
+    \hat q_k = \tilde q_k + \tau\, \dot q^{(0)}(t_k),
+    \qquad U_k = \kappa\big(t_k + \tau,\; \hat q_k,\; \hat{\dot q}_k\big),
+
+the law then evaluated at :math:`t_k + \tau`, with the reference there. The second needs no
+velocity at all.
+
 A law of your own, :math:`\kappa(t, q, \dot q, \text{ref})` as
 :func:`~omnitrack.simulation.simulate` takes it, is sampled the same way: at :math:`t_k` it receives
 the measured pose, the velocity estimate and the reference :math:`(q_0, \dot q_0, \ddot q_0)(t_k)`.
@@ -45,9 +62,12 @@ import math
 import numpy as np
 
 from . import _kernels
-from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP, N_SAMPLED_STATS,
-                      N_WORK, OK, PHASE_GIVEN, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, VELOCITY, W_AT_DQ, W_AT_Q,
-                      W_AT_U, W_DQ, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
+from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, LEAD_RATE, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP,
+                      N_RECORDS, N_SAMPLED_STATS, N_SAMPLING, N_WORK, OK, PHASE_GIVEN, REC_ESTIMATE, REC_INPUTS,
+                      REC_MEASURED, REC_PREDICTED, REC_STATE, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
+                      SA_LEAD_RATE, SA_PERIOD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
+                      SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, VELOCITY, W_AT_DQ,
+                      W_AT_Q, W_AT_U, W_DQ, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
 from ._results import STATUS_TEXT, Value, pandas_for, summary
 from ._validation import DEFAULT_MEMORY_SHARE, check_memory, nonnegative_float, positive_float, states
 from ._validation import memory_share as memory_share_checked
@@ -56,10 +76,14 @@ from .parameters import RobotParameters
 from .reference import HarmonicReference, SampledReference
 from .simulation import DEFAULT_BLOWUP, SimulationError, _check_controllers, _check_law
 
-__all__ = ["SampledRun", "simulate_sampled", "VELOCITY_ESTIMATES"]
+__all__ = ["SampledRun", "simulate_sampled", "VELOCITY_ESTIMATES", "PREDICTIONS", "PREDICTION_RATES"]
 
 #: The velocity estimates :func:`simulate_sampled` offers.
 VELOCITY_ESTIMATES = tuple(VELOCITY)  # "exact", "difference", "filtered"
+#: How far ahead it can predict the pose: to the moment the inputs apply, or to the middle of their hold.
+PREDICTIONS = ("apply", "mid-hold")
+#: The rates it can predict along: the velocity estimate, or the reference's rate.
+PREDICTION_RATES = tuple(LEAD_RATE)  # "measured", "reference"
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -74,7 +98,16 @@ class SampledRun(Value):
         The true state, its rate and the tracking errors at the sample times.
     q_measured, dq_estimated, U : ndarray, shape (n, 3)
         What the controller read at ``t[k]``, the velocity it estimated, and the wheel inputs
-        (N) it held over ``[t[k], t[k+1])`` (before any ``input_limit``).
+        (N) it computed there (before any ``input_limit``), held over ``[t[k], t[k+1])`` shifted
+        by the ``delay``.
+    q_predicted : ndarray, shape (n, 3)
+        The pose the law was given: ``q_measured`` carried ``lead`` seconds ahead, or
+        ``q_measured`` itself without a prediction.
+    delay, lead : float
+        The computation delay and how far ahead the pose was predicted (0 without), s.
+    predict, predict_rate : str or None
+        The prediction asked for (``"apply"`` or ``"mid-hold"``) and its rate (``"measured"`` or
+        ``"reference"``); None without one.
     isi, rmse_e, rmse_de : float
         The indices of section 4 over ``[0, t_final]``, integrated in continuous time.
     t_settle : float
@@ -96,6 +129,7 @@ class SampledRun(Value):
     q_measured: np.ndarray
     dq_estimated: np.ndarray
     U: np.ndarray
+    q_predicted: np.ndarray
     isi: float
     rmse_e: float
     rmse_de: float
@@ -104,6 +138,10 @@ class SampledRun(Value):
     rate: float
     noise: tuple
     velocity: str
+    delay: float
+    lead: float
+    predict: str | None
+    predict_rate: str | None
     controller: BuiltinController | ControlLaw
     params: RobotParameters
     input_limit: float
@@ -133,9 +171,10 @@ class SampledRun(Value):
         """The run at its sample times as a pandas DataFrame, one row per sample time.
 
         Columns: ``t`` (s); ``q1, q2, q3`` (m, m, rad), ``dq1, ...``, ``e1, ...``, ``de1, ...`` of the
-        true state; ``q1_measured, ...`` and ``dq1_estimated, ...``, what the controller read at that
-        sample; ``U1, U2, U3`` (N), the inputs it held from that sample to the next. No sample is
-        taken at ``t_final``, so the last row has NaN in those columns.
+        true state; ``q1_measured, ...``, ``q1_predicted, ...`` and ``dq1_estimated, ...``, what the
+        controller read at that sample, the pose its law was given and its velocity estimate;
+        ``U1, U2, U3`` (N), the inputs it computed there. No sample is taken at ``t_final``, so the
+        last row has NaN in those columns.
 
         Examples
         --------
@@ -144,13 +183,14 @@ class SampledRun(Value):
         ...                        rate=100.0)
         >>> frame = run.to_frame()
         >>> frame.shape, list(frame.columns[-3:])
-        ((11, 22), ['U1', 'U2', 'U3'])
+        ((11, 25), ['U1', 'U2', 'U3'])
         """
         pd = pandas_for("to_frame")
         last = np.full((1, 3), np.nan)
         columns = {"t": self.t}
         for name, values in (("q", self.q), ("dq", self.dq), ("e", self.e), ("de", self.de),
-                             ("q_measured", self.q_measured), ("dq_estimated", self.dq_estimated), ("U", self.U)):
+                             ("q_measured", self.q_measured), ("q_predicted", self.q_predicted),
+                             ("dq_estimated", self.dq_estimated), ("U", self.U)):
             if values.shape[0] < self.t.size:
                 values = np.concatenate([values, last])
             if "_" in name:
@@ -163,7 +203,8 @@ class SampledRun(Value):
     def summary(self) -> dict:
         """The final values and indices as plain Python numbers, as
         :meth:`~omnitrack.simulation.SimulationResult.summary` gives them, with the sampling."""
-        return summary(self, rate=self.rate, velocity=self.velocity, pose_noise=list(self.noise))
+        return summary(self, rate=self.rate, velocity=self.velocity, pose_noise=list(self.noise), delay=self.delay,
+                       predict=self.predict, predict_rate=self.predict_rate, lead=self.lead)
 
 
 def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
@@ -189,9 +230,10 @@ def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
 
 def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate: float,
                      pose_noise=0.0, velocity: str = "difference", filter_time: float = 0.0, seed=None,
-                     params: RobotParameters | None = None, reference=None, input_limit: float | None = None,
-                     max_step: float = 1e-3, settle_tol: float = 0.01, blowup: float = DEFAULT_BLOWUP,
-                     memory_share: float = DEFAULT_MEMORY_SHARE) -> SampledRun:
+                     delay: float = 0.0, delay_samples: float | None = None, predict: str | None = None,
+                     predict_rate: str | None = None, params: RobotParameters | None = None, reference=None,
+                     input_limit: float | None = None, max_step: float = 1e-3, settle_tol: float = 0.01,
+                     blowup: float = DEFAULT_BLOWUP, memory_share: float = DEFAULT_MEMORY_SHARE) -> SampledRun:
     r"""Simulate a controller run digitally: sampled at ``rate`` Hz with a zero-order hold.
 
     Parameters
@@ -220,6 +262,19 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
         Time constant of the ``"filtered"`` estimate, s (``> 0`` for it, ``0`` otherwise).
     seed : int or numpy.random.Generator seed, optional
         Seed of the measurement noise.
+    delay : float
+        The computation delay, s: the inputs of the sample ``t_k`` apply from ``t_k + delay`` to
+        ``t_{k+1} + delay`` (no input before the first applies). Less than ``t_final``.
+    delay_samples : float, optional
+        The delay in sample periods instead (``delay = delay_samples / rate``; give one of the two).
+        A delay within 1e-9 of a period of a whole number of periods is that number.
+    predict : {"apply", "mid-hold"}, optional
+        Compensate the hold and the delay: the law gets the measured pose predicted to the moment
+        its inputs apply (``t_k + delay``) or to the middle of their hold (``t_k + delay + T_s/2``)
+        and is evaluated at that time, with the reference there (see the module's description).
+    predict_rate : {"measured", "reference"}, optional
+        The rate the pose is predicted along: the velocity estimate (the default with ``predict``)
+        or the reference's rate at ``t_k`` (no velocity needed). Only with ``predict``.
     params, reference, input_limit, settle_tol, blowup
         As in :func:`omnitrack.simulation.simulate` (the reference harmonic or sampled).
     max_step : float
@@ -285,17 +340,25 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     smoothing = _smoothing(velocity, filter_time, period)
     settle_tol = positive_float(settle_tol, "settle_tol")
     blowup = positive_float(blowup, "blowup")
+    sampling = np.zeros(N_SAMPLING)
+    sampling[SA_PERIOD], sampling[SA_SAMPLES], sampling[SA_SUBSTEPS] = period, n_samples, substeps
+    sampling[SA_BLOWUP], sampling[SA_VELOCITY], sampling[SA_SMOOTHING] = blowup, VELOCITY[velocity], smoothing
+    delay = _delay(delay, delay_samples, period, max_step, t_final, sampling)
+    predict, predict_rate = _prediction(predict, predict_rate, delay, period, sampling)
+    lead = float(sampling[SA_LEAD])
     q_initial = states(q_initial, "q_initial")
     dq_initial = states(dq_initial, "dq_initial")
     if q_initial.shape != (3,) or dq_initial.shape != (3,):
         raise ValueError("`q_initial` and `dq_initial` must have shape (3,): one run at a time.")
-    params, reference = _plant(params, reference, t_final)
+    params, reference = _plant(params, reference, t_final + lead)
     limit = math.inf if input_limit is None else positive_float(input_limit, "input_limit")
     if max(np.max(np.abs(q_initial)), np.max(np.abs(dq_initial))) > blowup:
         raise ValueError(f"the initial state lies beyond the blow-up bound `blowup` = {blowup:g}.")
     noise = _noise(pose_noise, n_samples, seed)
     if law is not None:  # what simulate refuses before any work, on what the law sees at t_0
-        _check_law(law, None, (q_initial + noise[0], dq_initial), reference, False, "raise")
+        first = q_initial + noise[0]
+        rate0 = dq_initial if sampling[SA_LEAD_RATE] == LEAD_RATE["measured"] else reference.evaluate(0.0)[1]
+        _check_law(law, None, (first + lead * np.asarray(rate0), dq_initial), reference, False, "raise", t=lead)
     from . import _compiled
 
     loop = np.empty(N_LOOP)
@@ -303,22 +366,21 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     loop[LOOP_BOUND] = limit
     y = np.zeros(N_AUG)
     y[Y_Q:Y_Q + 3], y[Y_DQ:Y_DQ + 3] = q_initial, dq_initial
-    Y = np.full((n_samples + 1, N_AUG), np.nan)
-    Y[0] = y
-    q_meas, dq_est, held = (np.full((n_samples, 3), np.nan) for _ in range(3))
+    records = [np.full((n_samples + 1 if r == REC_STATE else n_samples, N_AUG if r == REC_STATE else 3), np.nan)
+               for r in range(N_RECORDS)]
+    records[REC_STATE][0] = y
     stats = np.zeros(N_SAMPLED_STATS)
     work = np.zeros(N_WORK + (0 if law is None or law.gains is None else law.gains.size))
     system = (loop, np.array(reference.kernel_vector()), _kernels.LAW if law is not None else controller.kind,
               (np.zeros(0) if law.gains is None else np.array(law.gains)) if law is not None
               else controller.gains_vector(), work)
-    arguments = (system, y, (period, n_samples, substeps, blowup), noise, (VELOCITY[velocity], smoothing),
-                 (Y, q_meas, dq_est, held), stats)
+    arguments = (system, y, sampling, noise, tuple(records), stats)
     if law is None:
         _compiled.integrate_sampled(*arguments)
     elif law.compiled:
-        _run_compiled_law(law, arguments, period)
+        _run_compiled_law(law, arguments, period, lead)
     else:
-        _run_python_law(law, arguments, period)
+        _run_python_law(law, arguments, period, lead)
     status = int(stats[SD_STATUS])
     if status == LAW_OUTPUT:
         failure = LawFailure(law, work[W_T], work[W_AT_Q:W_AT_Q + 3], work[W_AT_DQ:W_AT_DQ + 3],
@@ -326,6 +388,7 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
         raise SimulationError(f"simulation failed: {failure.text}.")
     if status != OK:
         raise SimulationError(f"simulation failed: {STATUS_TEXT[status]} at t = {stats[SD_T_END]:.6g} s.")
+    Y = records[REC_STATE]
     t = np.arange(n_samples + 1) * period
     q0, dq0, _ = reference.evaluate(t)
     e = Y[:, Y_Q:Y_Q + 3] - q0
@@ -334,9 +397,11 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     final = Y[-1]
     sigma = tuple(float(v) for v in (np.full(3, pose_noise) * [1, 1, 0] if np.isscalar(pose_noise) else pose_noise))
     return SampledRun(t=t, q=Y[:, Y_Q:Y_Q + 3], dq=Y[:, Y_DQ:Y_DQ + 3], e=e, de=Y[:, Y_DQ:Y_DQ + 3] - dq0,
-                      q_measured=q_meas, dq_estimated=dq_est, U=held, isi=float(final[Y_ISI]),
+                      q_measured=records[REC_MEASURED], dq_estimated=records[REC_ESTIMATE], U=records[REC_INPUTS],
+                      q_predicted=records[REC_PREDICTED], isi=float(final[Y_ISI]),
                       rmse_e=float(np.sqrt(final[Y_E2] / t_final)), rmse_de=float(np.sqrt(final[Y_DE2] / t_final)),
                       t_settle=t_settle, settle_tol=settle_tol, rate=rate, noise=sigma, velocity=velocity,
+                      delay=delay, lead=lead, predict=predict, predict_rate=predict_rate,
                       controller=controller if law is None else law, params=params, input_limit=limit)
 
 
@@ -363,26 +428,26 @@ def _law_arguments(work, compiled: bool):
     return q, dq, tuple(cut(row[s:s + 3]) for s in (W_REF, W_REF_DQ, W_REF_DDQ))
 
 
-def _run_python_law(law, arguments, period):
+def _run_python_law(law, arguments, period, lead):
     """The sampled loop of a Python law: at each sample the compiled loop pauses with the law's
-    arguments in the work row, the law gives the inputs (checked by ControlLaw.evaluate), and the
-    loop goes on from there."""
+    arguments in the work row, the law gives the inputs (checked by ControlLaw.evaluate) for the
+    time ``lead`` after the sample, and the loop goes on from there."""
     from . import _compiled_law
 
-    system, _, _, _, _, (_, _, _, held), stats = arguments
-    work = system[4]
+    system, _, _, _, records, stats = arguments
+    work, held = system[4], records[REC_INPUTS]
     _compiled_law.integrate_sampled_awaiting(*arguments)
     while stats[SD_STATUS] == AWAITING_INPUTS:
         k = int(stats[SD_SAMPLES])
         try:
-            held[k] = law.evaluate(k * period, *_law_arguments(work, False))
+            held[k] = law.evaluate(k * period + lead, *_law_arguments(work, False))
         except LawFailure as failure:
             raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
         stats[SD_PHASE] = PHASE_GIVEN
         _compiled_law.integrate_sampled_awaiting(*arguments)
 
 
-def _run_compiled_law(law, arguments, period):
+def _run_compiled_law(law, arguments, period, lead):
     """The compiled sampled integrator under a compiled law. An exception the law raises leaves the
     sample it was at in the statistics: the law is run once more there from Python, which reports
     it as for a Python law (or, if the law does not raise again, the exception with the time)."""
@@ -393,19 +458,20 @@ def _run_compiled_law(law, arguments, period):
         _compiled_law.entry(_compiled_law.integrate_sampled)(function, *arguments)
     except Exception as exc:
         stats, work = arguments[-1], arguments[0][4]
-        t = int(stats[SD_SAMPLES]) * period
+        t = int(stats[SD_SAMPLES]) * period + lead
         try:
             # the law's gains as the loop handed them over (a strided copy: the compiled law's own type)
             law.evaluate(t, *_law_arguments(work, True), None if law.gains is None else _strided(law.gains))
         except LawFailure as failure:
             raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+        when = f"at t = {t:.6g} s" + (f" (its sample's time plus the prediction's lead, {lead:g} s)" if lead else "")
         raise SimulationError(f"simulation failed: the control law `{law.name}` raised {type(exc).__name__}: "
-                              f"{exc} at the sample t = {t:.6g} s.") from exc
+                              f"{exc} {when}.") from exc
 
 
-#: What the records of one sample take (the augmented state, the measured pose, the estimate, the held
-#: input, the noise, and the result's arrays derived from them), bytes.
-_BYTES_PER_SAMPLE = 320
+#: What the records of one sample take (the augmented state, the measured and the predicted pose, the
+#: estimate, the inputs, the noise, and the result's arrays derived from them), bytes.
+_BYTES_PER_SAMPLE = 344
 
 
 def _timing(t_final, rate, max_step):
@@ -425,6 +491,53 @@ def _timing(t_final, rate, max_step):
         raise ValueError(f"a sample period of {period:g} s in steps of at most `max_step` = {max_step:g} s takes "
                          f"{period / max_step:.3g} steps; at most 5e7 are allowed (raise `rate` or `max_step`).")
     return t_final, n_samples, period, max(1, math.ceil(period / max_step - 1e-9))
+
+
+def _delay(delay, delay_samples, period, max_step, t_final, sampling) -> float:
+    """The computation delay in s, checked, and as whole periods, the fraction of one that remains
+    and the Runge-Kutta steps on either side of it in an interval, into ``sampling``."""
+    delay = nonnegative_float(delay, "delay")
+    if delay_samples is not None:
+        if delay != 0.0:
+            raise ValueError(f"give the delay once: `delay` = {delay!r} s or `delay_samples` = {delay_samples!r}, "
+                             "not both.")
+        periods = nonnegative_float(delay_samples, "delay_samples")
+    else:
+        periods = delay / period
+    whole = math.floor(periods)
+    fraction = periods - whole
+    if fraction < 1e-9 or fraction > 1.0 - 1e-9:
+        whole, fraction = round(periods), 0.0
+        delay = whole * period
+    elif delay_samples is not None:
+        delay = periods * period
+    if delay >= t_final:
+        raise ValueError(f"the delay ({delay:g} s) must be shorter than `t_final` ({t_final:g} s): no input "
+                         "would apply within the run.")
+    sampling[SA_DELAY_PERIODS], sampling[SA_DELAY_FRACTION] = whole, fraction
+    if fraction > 0.0:
+        sampling[SA_STEPS_BEFORE] = max(1, math.ceil(fraction * period / max_step - 1e-9))
+        sampling[SA_STEPS_AFTER] = max(1, math.ceil((1.0 - fraction) * period / max_step - 1e-9))
+    return delay
+
+
+def _prediction(predict, predict_rate, delay, period, sampling):
+    """``(predict, predict_rate)`` checked (the rate ``"measured"`` by default with a prediction), and
+    how far ahead the pose is predicted and along which rate, into ``sampling``."""
+    if predict is None:
+        if predict_rate is not None:
+            raise ValueError(f"`predict_rate` = {predict_rate!r} needs a prediction: give `predict` "
+                             f"({' or '.join(map(repr, PREDICTIONS))}).")
+        return None, None
+    if predict not in PREDICTIONS:
+        raise ValueError(f"`predict` must be None or one of {', '.join(map(repr, PREDICTIONS))}, got {predict!r}.")
+    predict_rate = "measured" if predict_rate is None else predict_rate
+    if predict_rate not in PREDICTION_RATES:
+        raise ValueError(f"`predict_rate` must be one of {', '.join(map(repr, PREDICTION_RATES))}, "
+                         f"got {predict_rate!r}.")
+    sampling[SA_LEAD] = delay + (0.5 * period if predict == "mid-hold" else 0.0)
+    sampling[SA_LEAD_RATE] = LEAD_RATE[predict_rate]
+    return predict, predict_rate
 
 
 def _smoothing(velocity, filter_time, period) -> float:

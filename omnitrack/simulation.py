@@ -541,16 +541,17 @@ def _per_run(value, n, name, batch, default):
     return items
 
 
-def _check_law(law, controller_params, problem_start, reference, batch, on_failure):
-    """Refuse what a law cannot run with, and what it does wrong at t = 0, before any work: its
-    signature, its output and (compiled) what plain Python catches."""
+def _check_law(law, controller_params, problem_start, reference, batch, on_failure, t=0.0):
+    """Refuse what a law cannot run with, and what it does wrong at its first time ``t`` (0, or a
+    sampled run's first sample time plus its prediction's lead), before any work: its signature,
+    its output and (compiled) what plain Python catches."""
     if controller_params is not None:
         raise TypeError("`controller_params` sets the model of a built-in controller; a law of your own "
                         "carries its own model (leave `controller_params` out).")
     q, dq = problem_start
-    law.precheck(0.0, q, dq, reference)
+    law.precheck(t, q, dq, reference)
     try:
-        law.inputs(0.0, q, dq, reference)
+        law.inputs(t, q, dq, reference)
     except LawFailure as failure:
         # a batch that records failures records a non-finite output as the run's failure
         if not failure.output or not batch or on_failure == "raise":

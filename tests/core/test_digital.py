@@ -302,3 +302,201 @@ def test_a_run_too_large_for_the_memory_is_refused_before_any_work():
     with pytest.raises(ValueError, match=r"samples would need about .* `memory_share`"):
         simulate_sampled(BoundedController((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 100.0, rate=1e5,
                          memory_share=1e-6)
+
+
+# ----------------------------------------------------------------------------- delay and prediction
+CENTRED = P.replace(d=0.0)  # no displaced mass: along x at a fixed heading the robot is m x'' = F - c x'
+K_LINEAR = (40.0, 6.0)
+CENTRED_PAR = CENTRED.kernel_vector()
+
+
+def push_along_x(t, q, dq, ref):
+    """A linear law on x alone, F = -kp x - kd x', as wheel inputs (no force along y, no torque)."""
+    kp, kd = K_LINEAR
+    return lawkit.wheel_inputs(q[2], -kp * q[0] - kd * dq[0], 0.0, 0.0, CENTRED_PAR)
+
+
+def delayed_linear_samples(rate, periods, n_samples, z0):
+    """Closed form (matrix exponentials, scipy): the sampled states of m x'' = F - c x' under the
+    linear law F_k = -K z_k computed at t_k and applied from t_k + D, D = (n + f) / rate, no force
+    before the first applies. Over [t_k, t_k+1) the force is F_{k-n-1} until t_k + f T, F_{k-n}
+    after it: z_{k+1} = e^{AT} z_k + e^{A(1-f)T} G(fT) F_{k-n-1} + G((1-f)T) F_{k-n}, with
+    G(s) = integral_0^s e^{Ar} dr B. The mass and the damping come from omnitrack.model."""
+    from scipy.linalg import expm
+
+    from omnitrack import model
+    m = model.mass_matrix(0.0, CENTRED)[0, 0]
+    c = model.gyro_damping_matrix(0.0, 0.0, CENTRED)[0, 0]
+    A = np.array([[0.0, 1.0], [0.0, -c / m]])
+    B = np.array([0.0, 1.0 / m])
+
+    def flow(s):  # (e^{As}, G(s))
+        big = np.zeros((3, 3))
+        big[:2, :2], big[:2, 2] = A * s, B * s
+        E = expm(big)
+        return E[:2, :2], E[:2, 2]
+
+    T = 1.0 / rate
+    n, f = int(np.floor(periods)), periods - np.floor(periods)
+    Phi, G_T = flow(T)
+    Phi_after, G_after = flow((1 - f) * T)
+    _, G_before = flow(f * T)
+    K = np.array(K_LINEAR)
+    z = np.array(z0, dtype=float)
+    Z, F = [z], []
+    for k in range(n_samples):
+        F.append(-K @ z)
+        force = (lambda j: F[j] if j >= 0 else 0.0)
+        if f == 0.0:
+            z = Phi @ z + G_T * force(k - n)
+        else:
+            z = Phi @ z + Phi_after @ G_before * force(k - n - 1) + G_after * force(k - n)
+        Z.append(z)
+    return np.array(Z)
+
+
+@pytest.mark.parametrize("periods", [0.0, 1.0, 0.4, 2.7])
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "compiled"])
+def test_a_delayed_hold_matches_the_closed_form_on_a_linear_plant(periods, compiled):
+    """Closed form: the centred robot pushed along x at a fixed heading is the linear plant
+    m x'' = F - c x'; sampled at 20 Hz with a delay of 0, 1, 0.4 and 2.7 periods, its sampled states
+    agree with the exact discretization (matrix exponentials) to 1e-9, and it never leaves the x-axis
+    nor turns."""
+    law = numba.njit(push_along_x) if compiled else push_along_x
+    run = simulate_sampled(law, (0.5, 0.0, 0.0), (0.2, 0.0, 0.0), 3.0, rate=20.0, velocity="exact",
+                           delay_samples=periods, params=CENTRED, max_step=1e-3)
+    want = delayed_linear_samples(20.0, periods, 60, (0.5, 0.2))
+    np.testing.assert_allclose(run.q[:, 0], want[:, 0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(run.dq[:, 0], want[:, 1], rtol=0, atol=1e-9)
+    assert np.abs(run.q[:, 1:]).max() < 1e-12 and np.abs(run.dq[:, 1:]).max() < 1e-12
+    assert run.delay == pytest.approx(periods / 20.0, rel=1e-15) and run.lead == 0.0
+
+
+def test_a_delay_changes_the_run_as_a_delay_does():
+    """Without the closed form: the delayed plant differs from the undelayed one (the delay is not
+    ignored), and a delay given in seconds is the same run as the same delay in sample periods."""
+    seconds = simulate_sampled(push_along_x, (0.5, 0, 0), (0.2, 0, 0), 3.0, rate=20.0, velocity="exact",
+                               delay=0.135, params=CENTRED)
+    periods = simulate_sampled(push_along_x, (0.5, 0, 0), (0.2, 0, 0), 3.0, rate=20.0, velocity="exact",
+                               delay_samples=2.7, params=CENTRED)
+    none = simulate_sampled(push_along_x, (0.5, 0, 0), (0.2, 0, 0), 3.0, rate=20.0, velocity="exact",
+                            params=CENTRED)
+    np.testing.assert_allclose(seconds.q, periods.q, rtol=0, atol=1e-13)
+    assert np.abs(none.q[:, 0] - seconds.q[:, 0]).max() > 0.05
+    # before the first inputs apply (2.7 periods), the robot coasts: the same as with no law at all
+    np.testing.assert_array_equal(seconds.U[0], push_along_x(0.0, seconds.q_measured[0], seconds.dq[0], None))
+    coast = simulate_sampled(lambda t, q, dq, ref: np.zeros(3), (0.5, 0, 0), (0.2, 0, 0), 0.15, rate=20.0,
+                             velocity="exact", params=CENTRED)
+    np.testing.assert_allclose(seconds.q[:3], coast.q[:3], rtol=0, atol=1e-15)
+
+
+LINE_VELOCITY = np.array([1.5, -0.5, 0.0])
+
+
+def line(t):
+    """A straight line at constant velocity, the heading fixed: (q0, dq0, ddq0) at t, each of shape
+    t.shape + (3,)."""
+    t = np.asarray(t, dtype=float)
+    q = np.array([0.2, 1.0, 0.3]) + LINE_VELOCITY * t[..., None]
+    return q, np.broadcast_to(LINE_VELOCITY, q.shape).copy(), np.zeros_like(q)
+
+
+@pytest.mark.parametrize("predict, predict_rate, velocity", [
+    ("apply", "measured", "exact"), ("mid-hold", "measured", "exact"), ("mid-hold", "measured", "difference"),
+    ("apply", "reference", "difference"), ("mid-hold", "reference", "exact"),
+])
+def test_a_prediction_is_exact_for_a_known_uniform_motion(predict, predict_rate, velocity):
+    """Closed form: without damping (h = 0) and without input, a robot that does not turn moves on a
+    straight line at constant velocity, q(t) = q(0) + v t. Predicting along the measured rate (true or
+    differenced: both are v on a line) or along the reference's rate (a reference on the same line)
+    then gives the pose at t_k + lead exactly (to 1e-12 m), and the law is called at that time with
+    the reference there."""
+    frictionless = P.replace(cv=0.0)
+    assert frictionless.h == 0.0
+    from omnitrack import SampledReference
+    reference = SampledReference.from_function(line, 1.0, step=0.01)
+    seen = []
+
+    def coasting(t, q, dq, ref):
+        seen.append((t, ref[0].copy()))
+        return np.zeros(3)
+
+    q_start = line(0.0)[0]
+    run = simulate_sampled(coasting, q_start, LINE_VELOCITY, 0.5, rate=40.0, velocity=velocity, delay_samples=1.3,
+                           predict=predict, predict_rate=predict_rate, params=frictionless, reference=reference)
+    lead = 1.3 / 40.0 + (0.5 / 40.0 if predict == "mid-hold" else 0.0)
+    assert run.lead == pytest.approx(lead, rel=1e-15) and run.predict == predict
+    assert run.predict_rate == predict_rate
+    t_law = run.t[:-1] + lead
+    truth = line(t_law)[0]
+    np.testing.assert_allclose(run.q, line(run.t)[0], rtol=0, atol=1e-12)  # it does move on the line
+    np.testing.assert_allclose(run.q_predicted, truth, rtol=0, atol=1e-12)
+    assert np.abs(run.q_measured - truth).max() > 0.04  # what the prediction corrects
+    seen = seen[1:]  # the first call is the check before the run
+    np.testing.assert_allclose([s[0] for s in seen], t_law, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.array([s[1] for s in seen]), truth, rtol=0, atol=1e-12)
+
+
+def test_predicting_half_a_hold_ahead_shrinks_the_hold_error():
+    """The purpose of the prediction: on Table 1's set-up at 100 Hz with a one-sample delay, the
+    bounded controller's RMSE(e) over 20 s with the pose predicted to mid-hold along the reference's
+    rate is within 2 % of the undelayed run at 1 kHz, and the uncompensated run's is at least 5 %
+    above it."""
+    setup = dict(rate=100.0, velocity="exact", delay_samples=1)
+    plain = sampled(TABLE1, 20.0, **setup)
+    predicted = sampled(TABLE1, 20.0, predict="mid-hold", predict_rate="reference", **setup)
+    fine = sampled(TABLE1, 20.0, rate=1000.0, velocity="exact")
+    assert abs(predicted.rmse_e / fine.rmse_e - 1) < 0.02
+    assert plain.rmse_e / fine.rmse_e > 1.05
+
+
+def test_a_delayed_predicted_law_approaches_its_continuous_run_at_first_order():
+    """Independent computation: the compiled computed-torque law under simulate (continuous) against
+    the same law sampled with a one-sample delay and the pose predicted to mid-hold, at 1 kHz and
+    10 kHz: the relative differences in ISI and RMSE(e) shrink about tenfold per decade of rate."""
+    continuous = simulate(computed_torque_compiled, TABLE1.q_initial, TABLE1.dq_initial, 5.0, n_points=0)
+    gaps = []
+    for rate in (1000.0, 10000.0):
+        run = sampled_law(computed_torque_compiled, 5.0, rate=rate, velocity="exact", delay_samples=1,
+                          predict="mid-hold")
+        gaps.append([abs(run.isi / continuous.isi - 1), abs(run.rmse_e / continuous.rmse_e - 1)])
+    gaps = np.array(gaps)
+    assert np.all(gaps[1] < 1e-3)
+    assert np.all((gaps[0] / gaps[1] > 5) & (gaps[0] / gaps[1] < 20))
+
+
+@pytest.mark.parametrize("velocity", ["exact", "difference"])
+def test_delay_and_prediction_are_the_same_for_a_law_and_the_builtin(velocity):
+    """Independent computation: computed torque written with lawkit (Python, paused at each sample;
+    compiled, inside the loop) and the built-in controller's kernel, with a delay of 1.5 periods and
+    the pose predicted to mid-hold along the reference's rate: the same run to 1e-12."""
+    options = dict(delay_samples=1.5, predict="mid-hold", predict_rate="reference", velocity=velocity, **NOISY)
+    builtin = sampled_law(CT, **options)
+    assert_runs_close(sampled_law(computed_torque_compiled, **options), builtin, 1e-12)
+    assert_runs_close(sampled_law(computed_torque, **options), builtin, 1e-12)
+    rate = REF.evaluate(builtin.t[:-1])[1]  # numpy's reference, at the sample times
+    np.testing.assert_allclose(builtin.q_predicted, builtin.q_measured + builtin.lead * rate, rtol=1e-13, atol=1e-12)
+
+
+@pytest.mark.parametrize("options, match", [
+    (dict(delay=-0.01), "`delay` must be non-negative"),
+    (dict(delay=float("nan")), "`delay` must be"),
+    (dict(delay_samples=float("inf")), "`delay_samples` must be"),
+    (dict(delay=0.01, delay_samples=1), "give the delay once"),
+    (dict(delay=1.0), r"the delay \(1 s\) must be shorter than `t_final`"),
+    (dict(delay_samples=100), r"must be shorter than `t_final`"),
+    (dict(predict="ahead"), "`predict` must be None or one of 'apply', 'mid-hold'"),
+    (dict(predict_rate="reference"), "`predict_rate` = 'reference' needs a prediction"),
+    (dict(predict="apply", predict_rate="kalman"), "`predict_rate` must be one of 'measured', 'reference'"),
+])
+def test_a_bad_delay_or_prediction_is_refused(options, match):
+    with pytest.raises(ValueError, match=match):
+        simulate_sampled(CylindricalController((32, 32, 1.5)), (0, 0, 0), (0, 0, 0), 1.0, rate=100.0, **options)
+
+
+def test_heading_noise_reaches_only_the_heading():
+    """Pose noise (0, 0, 0.02 rad): the measured x and y are exact, the heading has the stated spread."""
+    run = sampled(TABLE1, 10.0, rate=400.0, pose_noise=(0.0, 0.0, 0.02), seed=9, velocity="exact")
+    error = run.q_measured - run.q[:-1]
+    assert np.abs(error[:, :2]).max() == 0.0
+    assert 0.019 < error[:, 2].std() < 0.021
