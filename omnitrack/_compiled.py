@@ -33,9 +33,9 @@ from numba.extending import register_jitable
 from . import _kernels
 from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_STATE, NONFINITE, OK, P_ALPHA,
                       LEAD_REFERENCE, P_M0D, PHASE_INPUTS, PHASE_MEASURE, REC_ESTIMATE, REC_INPUTS, REC_MEASURED,
-                      REC_PREDICTED, REC_STATE, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL, S_SETTLE_PERIOD,
+                      REC_PREDICTED, REC_PREDICTED_RATE, REC_STATE, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL, S_SETTLE_PERIOD,
                       S_SETTLE_TOL, S_T0, S_T_FINAL, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
-                      SA_LEAD_RATE, SA_PERIOD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
+                      SA_LEAD_RATE, SA_PERIOD, SA_RATE_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
                       SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, ST_NFEV, ST_NREJECTED,
                       ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL,
                       VELOCITY_EXACT, VELOCITY_FILTERED, Y_DQ, Y_E2, Y_Q)
@@ -441,17 +441,27 @@ def builtin_sample_inputs(t, q, v, loop, ref, kind, gains, work, law, u):
 
 
 @register_jitable(error_model="numpy")
-def _predict(q, v, t, ref, lead, lead_rate, p):
-    """The pose handed to the law: the measured pose ``q`` carried ``lead`` seconds ahead along the
-    velocity estimate ``v`` or (LEAD_REFERENCE) the reference's rate at ``t``, into ``p``."""
+def _predict(q, v, t, ref, sampling, p, w):
+    """The state handed to the law, ``sampling[SA_LEAD]`` seconds ahead of the sample time ``t``,
+    into ``p, w``: the measured pose ``q`` carried along the velocity estimate ``v`` (handed over as
+    it is), or (LEAD_REFERENCE) along the reference's rate at ``t``, and then ``v`` along the
+    reference's acceleration by ``sampling[SA_RATE_LEAD]`` (the lead plus the estimate's own lag)."""
+    lead = sampling[SA_LEAD]
     if lead == 0.0:
         for i in range(3):
             p[i] = q[i]
+            w[i] = v[i]
         return
     r = _kernels.reference_at(t, ref)
+    rate_lead = sampling[SA_RATE_LEAD]
+    along_reference = int(sampling[SA_LEAD_RATE]) == LEAD_REFERENCE
     for i in range(3):
-        rate = r[i][1] if lead_rate == LEAD_REFERENCE else v[i]
-        p[i] = q[i] + lead * rate
+        if along_reference:
+            p[i] = q[i] + lead * r[i][1]
+            w[i] = v[i] + rate_lead * r[i][2]
+        else:
+            p[i] = q[i] + lead * v[i]
+            w[i] = v[i]
 
 
 @register_jitable(error_model="numpy")
@@ -495,11 +505,11 @@ def sampled_loop(inputs, law, system, y, sampling, noise, records, stats):
     of the last two measured poses (``VELOCITY_DIFFERENCE``), or that difference through the
     first-order filter ``v <- v + smoothing (difference - v)`` (``VELOCITY_FILTERED``); at ``t_0``
     the estimate is the true initial rate. The law is evaluated at ``t_k + lead`` on the measured
-    pose carried ``lead`` ahead (:func:`_predict`; ``lead = 0``: the measured pose at ``t_k``), and
+    state carried ``lead`` ahead (:func:`_predict`; ``lead = 0``: as measured at ``t_k``), and
     its inputs apply from ``t_k`` plus the delay to the next sample's apply (:func:`_hold_interval`);
     the robot (2.6) and the running integrals are integrated under them by classical Runge-Kutta
     steps. Fills the records (the true augmented state at each sample time, n + 1 rows, the first
-    the caller's; per sample the measurement, the pose handed to the law, the estimate and the
+    the caller's; per sample the measurement, the estimate, the state handed to the law and the
     inputs) and ``stats``. The run starts at sample ``stats[SD_SAMPLES]`` in the phase
     ``stats[SD_PHASE]``, so a paused run resumes: a caller that writes the inputs into the sample's
     row of ``records[REC_INPUTS]`` and sets the phase to PHASE_GIVEN calls again with the same arguments.
@@ -511,13 +521,13 @@ def sampled_loop(inputs, law, system, y, sampling, noise, records, stats):
     velocity = int(sampling[SA_VELOCITY])
     smoothing = sampling[SA_SMOOTHING]
     lead = sampling[SA_LEAD]
-    lead_rate = int(sampling[SA_LEAD_RATE])
-    Y, measured, predicted = records[REC_STATE], records[REC_MEASURED], records[REC_PREDICTED]
-    estimate, computed = records[REC_ESTIMATE], records[REC_INPUTS]
+    Y, measured, estimate = records[REC_STATE], records[REC_MEASURED], records[REC_ESTIMATE]
+    predicted, predicted_rate, computed = records[REC_PREDICTED], records[REC_PREDICTED_RATE], records[REC_INPUTS]
     u = np.empty(3)
-    q = np.empty(3)  # the measured pose, the pose handed to the law and the velocity estimate:
-    p = np.empty(3)  # the last sample's until measured
-    v = np.empty(3)
+    q = np.empty(3)  # the measured pose and the velocity estimate, and what is handed to the law:
+    v = np.empty(3)  # the last sample's until measured
+    p = np.empty(3)
+    w = np.empty(3)
     status = OK
     k = int(stats[SD_SAMPLES])
     phase = stats[SD_PHASE]
@@ -525,21 +535,23 @@ def sampled_loop(inputs, law, system, y, sampling, noise, records, stats):
     if last >= 0:
         for i in range(3):
             q[i] = measured[last, i]
-            p[i] = predicted[last, i]
             v[i] = estimate[last, i]
+            p[i] = predicted[last, i]
+            w[i] = predicted_rate[last, i]
     t = k * period
     while k < n_samples:
         t = k * period
         if phase == PHASE_MEASURE:
             _measure(y, noise[k], period, velocity, smoothing, k == 0, q, v)
-            _predict(q, v, t, ref, lead, lead_rate, p)
+            _predict(q, v, t, ref, sampling, p, w)
             for i in range(3):
                 measured[k, i] = q[i]
-                predicted[k, i] = p[i]
                 estimate[k, i] = v[i]
+                predicted[k, i] = p[i]
+                predicted_rate[k, i] = w[i]
             phase = PHASE_INPUTS
         if phase == PHASE_INPUTS:
-            status = inputs(t + lead, p, v, loop, ref, kind, gains, work, law, u)
+            status = inputs(t + lead, p, w, loop, ref, kind, gains, work, law, u)
             for i in range(3):
                 computed[k, i] = u[i]
             if status != OK:

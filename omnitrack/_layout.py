@@ -120,7 +120,8 @@ W_GAINS = N_WORK
 # gain per sample; the computation delay as whole sample periods and the fraction of one that
 # remains, with the steps before and after that fraction inside an interval (the interval splits
 # where the delayed input takes over); and the prediction: how far ahead of its sample time the pose
-# is predicted (0: not at all) and from which rate (LEAD_*).
+# is predicted (0: not at all), from which rate (LEAD_*), and how far the velocity estimate is
+# carried along the reference's acceleration (the lead plus the estimate's own lag).
 SA_PERIOD = 0
 SA_SAMPLES = 1
 SA_SUBSTEPS = 2
@@ -133,7 +134,8 @@ SA_STEPS_BEFORE = 8
 SA_STEPS_AFTER = 9
 SA_LEAD = 10
 SA_LEAD_RATE = 11
-N_SAMPLING = 12
+SA_RATE_LEAD = 12
+N_SAMPLING = 13
 VELOCITY_EXACT = 0
 VELOCITY_DIFFERENCE = 1
 VELOCITY_FILTERED = 2
@@ -142,14 +144,15 @@ LEAD_MEASURED = 0  # the velocity estimate
 LEAD_REFERENCE = 1  # the reference's rate at the sample time
 LEAD_RATE = {"measured": LEAD_MEASURED, "reference": LEAD_REFERENCE}
 # Its records, the rows of one array each: the true augmented state at the sample times (one row
-# more than samples), and at each sample the measured pose, the pose handed to the law (predicted,
-# or the measured one), the velocity estimate and the inputs computed.
+# more than samples), and at each sample the measured pose, the velocity estimate, the pose and the
+# velocity handed to the law (predicted, or the measured ones) and the inputs computed.
 REC_STATE = 0
 REC_MEASURED = 1
-REC_PREDICTED = 2
-REC_ESTIMATE = 3
-REC_INPUTS = 4
-N_RECORDS = 5
+REC_ESTIMATE = 2
+REC_PREDICTED = 3
+REC_PREDICTED_RATE = 4
+REC_INPUTS = 5
+N_RECORDS = 6
 # Its statistics: its status, end time, the samples done, and where the current sample stands
 # (PHASE_*), so that a run paused for a Python law's inputs (AWAITING_INPUTS, not a run's final
 # status) resumes where it stopped.

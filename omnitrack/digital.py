@@ -32,19 +32,25 @@ measured pose and the reference alone.
 A real controller also needs time to compute: with a computation ``delay`` :math:`D` the inputs of
 the sample :math:`t_k` apply from :math:`t_k + D` to :math:`t_{k+1} + D` (a delay need not be a
 whole number of periods; before the first inputs apply the wheels get none, :math:`U = 0`). The
-hold and the delay make the inputs act on a pose older than the one they are applied to; a
-controller can compensate by predicting the pose, ``predict="apply"`` to the moment its inputs
-apply (:math:`\tau = D`) or ``predict="mid-hold"`` to the middle of their hold
-(:math:`\tau = D + T_s/2`), along the velocity estimate or the reference's rate:
+hold and the delay make the inputs act on a state older than the one they are applied to; a
+controller can compensate by predicting it, ``predict="apply"`` to the moment its inputs apply
+(:math:`\tau = D`) or ``predict="mid-hold"`` to the middle of their hold
+(:math:`\tau = D + T_s/2`), along the velocity estimate (``predict_rate="measured"``) or along the
+reference (``"reference"``):
 
 .. math::
 
     \hat q_k = \tilde q_k + \tau\, \hat{\dot q}_k \quad\text{or}\quad
-    \hat q_k = \tilde q_k + \tau\, \dot q^{(0)}(t_k),
-    \qquad U_k = \kappa\big(t_k + \tau,\; \hat q_k,\; \hat{\dot q}_k\big),
+    \hat q_k = \tilde q_k + \tau\, \dot q^{(0)}(t_k),\;\;
+    \hat v_k = \hat{\dot q}_k + (\tau + \lambda)\, \ddot q^{(0)}(t_k),
+    \qquad U_k = \kappa\big(t_k + \tau,\; \hat q_k,\; \hat v_k\big),
 
-the law then evaluated at :math:`t_k + \tau`, with the reference there. The second needs no
-velocity at all.
+the law then evaluated at :math:`t_k + \tau`, with the reference there. Along the measured rate the
+velocity is handed over as estimated (:math:`\hat v_k = \hat{\dot q}_k`: there is no measured
+acceleration); along the reference it is carried by the reference's acceleration over the lead
+plus the estimate's own lag :math:`\lambda` (0 for the exact velocity, :math:`T_s/2` for the
+backward difference, :math:`T_s/2` plus the time constant when filtered). The reference's
+prediction needs no velocity at all.
 
 A law of your own, :math:`\kappa(t, q, \dot q, \text{ref})` as
 :func:`~omnitrack.simulation.simulate` takes it, is sampled the same way: at :math:`t_k` it receives
@@ -64,8 +70,8 @@ import numpy as np
 from . import _kernels
 from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, LEAD_RATE, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP,
                       N_RECORDS, N_SAMPLED_STATS, N_SAMPLING, N_WORK, OK, PHASE_GIVEN, REC_ESTIMATE, REC_INPUTS,
-                      REC_MEASURED, REC_PREDICTED, REC_STATE, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
-                      SA_LEAD_RATE, SA_PERIOD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
+                      REC_MEASURED, REC_PREDICTED, REC_PREDICTED_RATE, REC_STATE, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
+                      SA_LEAD_RATE, SA_PERIOD, SA_RATE_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
                       SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, VELOCITY, W_AT_DQ,
                       W_AT_Q, W_AT_U, W_DQ, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
 from ._results import STATUS_TEXT, Value, pandas_for, summary
@@ -100,9 +106,9 @@ class SampledRun(Value):
         What the controller read at ``t[k]``, the velocity it estimated, and the wheel inputs
         (N) it computed there (before any ``input_limit``), held over ``[t[k], t[k+1])`` shifted
         by the ``delay``.
-    q_predicted : ndarray, shape (n, 3)
-        The pose the law was given: ``q_measured`` carried ``lead`` seconds ahead, or
-        ``q_measured`` itself without a prediction.
+    q_predicted, dq_predicted : ndarray, shape (n, 3)
+        The pose and the velocity the law was given: ``q_measured`` and ``dq_estimated`` carried
+        ``lead`` seconds ahead (see ``predict_rate``), or themselves without a prediction.
     delay, lead : float
         The computation delay and how far ahead the pose was predicted (0 without), s.
     predict, predict_rate : str or None
@@ -130,6 +136,7 @@ class SampledRun(Value):
     dq_estimated: np.ndarray
     U: np.ndarray
     q_predicted: np.ndarray
+    dq_predicted: np.ndarray
     isi: float
     rmse_e: float
     rmse_de: float
@@ -171,8 +178,9 @@ class SampledRun(Value):
         """The run at its sample times as a pandas DataFrame, one row per sample time.
 
         Columns: ``t`` (s); ``q1, q2, q3`` (m, m, rad), ``dq1, ...``, ``e1, ...``, ``de1, ...`` of the
-        true state; ``q1_measured, ...``, ``q1_predicted, ...`` and ``dq1_estimated, ...``, what the
-        controller read at that sample, the pose its law was given and its velocity estimate;
+        true state; ``q1_measured, ...`` and ``dq1_estimated, ...``, what the controller read at that
+        sample and its velocity estimate; ``q1_predicted, ...`` and ``dq1_predicted, ...``, what its
+        law was given;
         ``U1, U2, U3`` (N), the inputs it computed there. No sample is taken at ``t_final``, so the
         last row has NaN in those columns.
 
@@ -183,14 +191,14 @@ class SampledRun(Value):
         ...                        rate=100.0)
         >>> frame = run.to_frame()
         >>> frame.shape, list(frame.columns[-3:])
-        ((11, 25), ['U1', 'U2', 'U3'])
+        ((11, 28), ['U1', 'U2', 'U3'])
         """
         pd = pandas_for("to_frame")
         last = np.full((1, 3), np.nan)
         columns = {"t": self.t}
         for name, values in (("q", self.q), ("dq", self.dq), ("e", self.e), ("de", self.de),
-                             ("q_measured", self.q_measured), ("q_predicted", self.q_predicted),
-                             ("dq_estimated", self.dq_estimated), ("U", self.U)):
+                             ("q_measured", self.q_measured), ("dq_estimated", self.dq_estimated),
+                             ("q_predicted", self.q_predicted), ("dq_predicted", self.dq_predicted), ("U", self.U)):
             if values.shape[0] < self.t.size:
                 values = np.concatenate([values, last])
             if "_" in name:
@@ -269,12 +277,13 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
         The delay in sample periods instead (``delay = delay_samples / rate``; give one of the two).
         A delay within 1e-9 of a period of a whole number of periods is that number.
     predict : {"apply", "mid-hold"}, optional
-        Compensate the hold and the delay: the law gets the measured pose predicted to the moment
+        Compensate the hold and the delay: the law gets the measured state predicted to the moment
         its inputs apply (``t_k + delay``) or to the middle of their hold (``t_k + delay + T_s/2``)
         and is evaluated at that time, with the reference there (see the module's description).
     predict_rate : {"measured", "reference"}, optional
-        The rate the pose is predicted along: the velocity estimate (the default with ``predict``)
-        or the reference's rate at ``t_k`` (no velocity needed). Only with ``predict``.
+        What the prediction follows: the velocity estimate (the default with ``predict``; the
+        velocity itself handed over as estimated) or the reference's rate and acceleration at
+        ``t_k`` (the pose predicted without any velocity). Only with ``predict``.
     params, reference, input_limit, settle_tol, blowup
         As in :func:`omnitrack.simulation.simulate` (the reference harmonic or sampled).
     max_step : float
@@ -344,7 +353,7 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     sampling[SA_PERIOD], sampling[SA_SAMPLES], sampling[SA_SUBSTEPS] = period, n_samples, substeps
     sampling[SA_BLOWUP], sampling[SA_VELOCITY], sampling[SA_SMOOTHING] = blowup, VELOCITY[velocity], smoothing
     delay = _delay(delay, delay_samples, period, max_step, t_final, sampling)
-    predict, predict_rate = _prediction(predict, predict_rate, delay, period, sampling)
+    predict, predict_rate = _prediction(predict, predict_rate, delay, period, velocity, filter_time, sampling)
     lead = float(sampling[SA_LEAD])
     q_initial = states(q_initial, "q_initial")
     dq_initial = states(dq_initial, "dq_initial")
@@ -356,9 +365,8 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
         raise ValueError(f"the initial state lies beyond the blow-up bound `blowup` = {blowup:g}.")
     noise = _noise(pose_noise, n_samples, seed)
     if law is not None:  # what simulate refuses before any work, on what the law sees at t_0
-        first = q_initial + noise[0]
-        rate0 = dq_initial if sampling[SA_LEAD_RATE] == LEAD_RATE["measured"] else reference.evaluate(0.0)[1]
-        _check_law(law, None, (first + lead * np.asarray(rate0), dq_initial), reference, False, "raise", t=lead)
+        _check_law(law, None, _first_state(q_initial + noise[0], dq_initial, lead, sampling, reference), reference,
+                   False, "raise", t=lead)
     from . import _compiled
 
     loop = np.empty(N_LOOP)
@@ -398,7 +406,8 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     sigma = tuple(float(v) for v in (np.full(3, pose_noise) * [1, 1, 0] if np.isscalar(pose_noise) else pose_noise))
     return SampledRun(t=t, q=Y[:, Y_Q:Y_Q + 3], dq=Y[:, Y_DQ:Y_DQ + 3], e=e, de=Y[:, Y_DQ:Y_DQ + 3] - dq0,
                       q_measured=records[REC_MEASURED], dq_estimated=records[REC_ESTIMATE], U=records[REC_INPUTS],
-                      q_predicted=records[REC_PREDICTED], isi=float(final[Y_ISI]),
+                      q_predicted=records[REC_PREDICTED], dq_predicted=records[REC_PREDICTED_RATE],
+                      isi=float(final[Y_ISI]),
                       rmse_e=float(np.sqrt(final[Y_E2] / t_final)), rmse_de=float(np.sqrt(final[Y_DE2] / t_final)),
                       t_settle=t_settle, settle_tol=settle_tol, rate=rate, noise=sigma, velocity=velocity,
                       delay=delay, lead=lead, predict=predict, predict_rate=predict_rate,
@@ -469,9 +478,9 @@ def _run_compiled_law(law, arguments, period, lead):
                               f"{exc} {when}.") from exc
 
 
-#: What the records of one sample take (the augmented state, the measured and the predicted pose, the
-#: estimate, the inputs, the noise, and the result's arrays derived from them), bytes.
-_BYTES_PER_SAMPLE = 344
+#: What the records of one sample take (the augmented state, the measured pose and the estimate, the
+#: predicted pose and velocity, the inputs, the noise, and the result's arrays derived from them), bytes.
+_BYTES_PER_SAMPLE = 368
 
 
 def _timing(t_final, rate, max_step):
@@ -521,9 +530,20 @@ def _delay(delay, delay_samples, period, max_step, t_final, sampling) -> float:
     return delay
 
 
-def _prediction(predict, predict_rate, delay, period, sampling):
+def _first_state(q, dq, lead, sampling, reference):
+    """What the law is handed at the first sample (the measured pose, the true initial rate), carried
+    ``lead`` ahead as the sampled loop carries it."""
+    if lead and sampling[SA_LEAD_RATE] == LEAD_RATE["reference"]:
+        _, dq0, ddq0 = reference.evaluate(0.0)
+        return q + lead * np.asarray(dq0), dq + sampling[SA_RATE_LEAD] * np.asarray(ddq0)
+    return q + lead * dq, dq
+
+
+def _prediction(predict, predict_rate, delay, period, velocity, filter_time, sampling):
     """``(predict, predict_rate)`` checked (the rate ``"measured"`` by default with a prediction), and
-    how far ahead the pose is predicted and along which rate, into ``sampling``."""
+    how far ahead the pose is predicted and along which rate, into ``sampling``; along the reference,
+    the velocity estimate is carried by the lead plus its own lag (0 for the exact velocity, half a
+    period for the backward difference, and the filter's time constant beside it when filtered)."""
     if predict is None:
         if predict_rate is not None:
             raise ValueError(f"`predict_rate` = {predict_rate!r} needs a prediction: give `predict` "
@@ -537,6 +557,8 @@ def _prediction(predict, predict_rate, delay, period, sampling):
                          f"got {predict_rate!r}.")
     sampling[SA_LEAD] = delay + (0.5 * period if predict == "mid-hold" else 0.0)
     sampling[SA_LEAD_RATE] = LEAD_RATE[predict_rate]
+    lag = 0.0 if velocity == "exact" else 0.5 * period + filter_time
+    sampling[SA_RATE_LEAD] = sampling[SA_LEAD] + lag
     return predict, predict_rate
 
 

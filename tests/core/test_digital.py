@@ -432,9 +432,46 @@ def test_a_prediction_is_exact_for_a_known_uniform_motion(predict, predict_rate,
     np.testing.assert_allclose(run.q, line(run.t)[0], rtol=0, atol=1e-12)  # it does move on the line
     np.testing.assert_allclose(run.q_predicted, truth, rtol=0, atol=1e-12)
     assert np.abs(run.q_measured - truth).max() > 0.04  # what the prediction corrects
+    np.testing.assert_allclose(run.dq_predicted[1:], np.broadcast_to(LINE_VELOCITY, (19, 3)), rtol=0, atol=1e-12)
     seen = seen[1:]  # the first call is the check before the run
     np.testing.assert_allclose([s[0] for s in seen], t_law, rtol=0, atol=1e-15)
     np.testing.assert_allclose(np.array([s[1] for s in seen]), truth, rtol=0, atol=1e-12)
+
+
+PUSH = 2.0  # N along x
+
+
+@pytest.mark.parametrize("velocity", ["exact", "difference"])
+def test_the_velocity_predicted_along_the_reference_is_exact_for_a_uniform_acceleration(velocity):
+    """Closed form: the centred robot without damping under a constant force F along x at a fixed
+    heading accelerates uniformly, x(t) = x0 + v0 t + F t^2 / (2m) (m from omnitrack.model), as does
+    a reference on the same parabola. Predicted to mid-hold along the reference, the velocity handed
+    to the law is the true velocity at t_k + T/2 to 1e-12 (the backward difference is the velocity
+    half a period back, and that lag is carried as well); the pose, predicted to first order, is off
+    by exactly F (T/2)^2 / (2m) along x."""
+    from omnitrack import SampledReference, model
+    plant = P.replace(d=0.0, cv=0.0)
+    par = plant.kernel_vector()
+    a = np.array([PUSH / model.mass_matrix(0.0, plant)[0, 0], 0.0, 0.0])
+    x0, v0 = np.array([0.5, -1.0, 0.2]), np.array([0.3, 0.0, 0.0])
+
+    def parabola(t):
+        t = np.asarray(t, dtype=float)[..., None]
+        return x0 + v0 * t + 0.5 * a * t ** 2, v0 + a * t, np.broadcast_to(a, t.shape[:-1] + (3,)).copy()
+
+    def pushing(t, q, dq, ref):
+        return lawkit.wheel_inputs(q[2], PUSH, 0.0, 0.0, par)
+
+    rate = 40.0
+    run = simulate_sampled(pushing, x0, v0, 0.5, rate=rate, velocity=velocity, predict="mid-hold",
+                           predict_rate="reference", params=plant,
+                           reference=SampledReference.from_function(parabola, 1.0, step=0.01))
+    lead = 0.5 / rate
+    np.testing.assert_allclose(run.q, parabola(run.t)[0], rtol=0, atol=1e-12)  # it does move on the parabola
+    t_law = run.t[1:-1] + lead
+    np.testing.assert_allclose(run.dq_predicted[1:], parabola(t_law)[1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(parabola(t_law)[0] - run.q_predicted[1:], np.broadcast_to(0.5 * a * lead ** 2, (19, 3)),
+                               rtol=0, atol=1e-12)
 
 
 def test_predicting_half_a_hold_ahead_shrinks_the_hold_error():

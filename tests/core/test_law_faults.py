@@ -226,7 +226,7 @@ def test_a_sampled_run_reads_as_every_other_result():
                            rate=100.0)
     assert np.array_equal(run.e_final, run.e[-1]) and np.array_equal(run.q_final, run.q[-1])
     frame = run.to_frame()
-    assert frame.shape == (101, 25) and np.isnan(frame["U1"].iloc[-1]) and frame["U1"].iloc[0] == run.U[0, 0]
+    assert frame.shape == (101, 28) and np.isnan(frame["U1"].iloc[-1]) and frame["U1"].iloc[0] == run.U[0, 0]
     summary = run.summary()
     assert summary["isi"] == run.isi and summary["rate"] == 100.0 and summary["e_final"] == run.e_final.tolist()
 
