@@ -36,7 +36,7 @@ from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_A
                       REC_PREDICTED, REC_PREDICTED_RATE, REC_STATE, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL, S_SETTLE_PERIOD,
                       S_SETTLE_TOL, S_T0, S_T_FINAL, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
                       SA_LEAD_RATE, SA_PERIOD, SA_RATE_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
-                      SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, ST_NFEV, ST_NREJECTED,
+                      SA_STOP, SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, ST_NFEV, ST_NREJECTED,
                       ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL,
                       VELOCITY_EXACT, VELOCITY_FILTERED, Y_DQ, Y_E2, Y_Q)
 from ._stages import dense_coefficients, error_norm, extra_stage_state, solution, stage_state
@@ -513,6 +513,7 @@ def sampled_loop(inputs, law, system, y, sampling, noise, records, stats):
     inputs) and ``stats``. The run starts at sample ``stats[SD_SAMPLES]`` in the phase
     ``stats[SD_PHASE]``, so a paused run resumes: a caller that writes the inputs into the sample's
     row of ``records[REC_INPUTS]`` and sets the phase to PHASE_GIVEN calls again with the same arguments.
+    A call stops at the sample ``sampling[SA_STOP]`` (status OK), and the next goes on from there.
     """
     loop, ref, kind, gains, work = system
     period = sampling[SA_PERIOD]
@@ -538,8 +539,9 @@ def sampled_loop(inputs, law, system, y, sampling, noise, records, stats):
             v[i] = estimate[last, i]
             p[i] = predicted[last, i]
             w[i] = predicted_rate[last, i]
+    stop = min(n_samples, int(sampling[SA_STOP]))
     t = k * period
-    while k < n_samples:
+    while k < stop:
         t = k * period
         if phase == PHASE_MEASURE:
             _measure(y, noise[k], period, velocity, smoothing, k == 0, q, v)

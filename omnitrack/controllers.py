@@ -672,8 +672,11 @@ class ControlLaw:
         return np.array([self.inputs(tk, qk, dqk, reference) for tk, qk, dqk in zip(t_all, q_all, dq_all)]).reshape(-1, 3)
 
     def describe(self) -> dict:
-        """Name and kind as a plain dict (for records and JSON)."""
-        return {"controller": self.name, "equation": "user law (compiled)" if self.compiled else "user law"}
+        """Name and kind, and the gains of a law that has them, as a plain dict (for records and JSON)."""
+        out = {"controller": self.name, "equation": "user law (compiled)" if self.compiled else "user law"}
+        if self.gains is not None:
+            out["gains"] = self.gains.tolist()
+        return out
 
 
 CONTROLLERS = {cls.name: cls for cls in (UnboundedController, BoundedController, PDPlusController,

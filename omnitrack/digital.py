@@ -54,7 +54,10 @@ prediction needs no velocity at all.
 
 A law of your own, :math:`\kappa(t, q, \dot q, \text{ref})` as
 :func:`~omnitrack.simulation.simulate` takes it, is sampled the same way: at :math:`t_k` it receives
-the measured pose, the velocity estimate and the reference :math:`(q_0, \dot q_0, \ddot q_0)(t_k)`.
+the measured pose, the velocity estimate and the reference :math:`(q_0, \dot q_0, \ddot q_0)(t_k)`
+(with a prediction, the predicted state at :math:`t_k + \tau` and the reference there). A Python law
+is called exactly once per sample, so it may keep a state (an integral, a filter); a compiled law is
+also run once before the run, on the first sample's arguments, as a check.
 Compiled with ``numba.njit`` it runs inside the compiled sampled loop (the loop is compiled once,
 into the cache, for every law; a new law costs its adapter's compilation); a Python law is called
 from Python at each sample while compiled code integrates the hold intervals. Its output is checked
@@ -71,7 +74,7 @@ from . import _kernels
 from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, LEAD_RATE, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP,
                       N_RECORDS, N_SAMPLED_STATS, N_SAMPLING, N_WORK, OK, PHASE_GIVEN, REC_ESTIMATE, REC_INPUTS,
                       REC_MEASURED, REC_PREDICTED, REC_PREDICTED_RATE, REC_STATE, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
-                      SA_LEAD_RATE, SA_PERIOD, SA_RATE_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
+                      SA_LEAD_RATE, SA_PERIOD, SA_RATE_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE, SA_STOP,
                       SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, VELOCITY, W_AT_DQ,
                       W_AT_Q, W_AT_U, W_DQ, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
 from ._results import STATUS_TEXT, Value, pandas_for, summary
@@ -217,22 +220,24 @@ class SampledRun(Value):
 
 def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
     try:
-        sigma = np.asarray(pose_noise, dtype=float) if not np.isscalar(pose_noise) else None
+        sigma = np.asarray(pose_noise, dtype=float) if np.ndim(pose_noise) else None
     except (TypeError, ValueError):
         sigma = np.full(1, np.nan)  # refused below, with the argument's name
     if sigma is None:
-        value = nonnegative_float(pose_noise, "pose_noise")
+        value = nonnegative_float(pose_noise[()] if isinstance(pose_noise, np.ndarray) else pose_noise, "pose_noise")
         sigma = np.array([value, value, 0.0])
     elif sigma.shape != (3,) or not np.all(np.isfinite(sigma)) or np.any(sigma < 0):
         raise ValueError("`pose_noise` must be a non-negative number (m, on x and y) or three "
                          f"non-negative standard deviations (m, m, rad), got {pose_noise!r}.")
-    if not np.any(sigma > 0):
-        return np.zeros((n_samples, 3))
-    try:
+    try:  # checked with or without noise: a seed that means nothing is refused as well
+        if isinstance(seed, bool):
+            raise TypeError("a bool is not a seed")
         generator = np.random.default_rng(seed)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"`seed` must be a non-negative integer, a sequence of them or a numpy Generator, "
                          f"got {seed!r} ({exc}).") from None
+    if not np.any(sigma > 0):
+        return np.zeros((n_samples, 3))
     return generator.normal(0.0, 1.0, (n_samples, 3)) * sigma
 
 
@@ -249,16 +254,18 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     controller : BuiltinController, ControlLaw or callable
         One of the built-in controllers, or a law of your own ``law(t, q, dq, ref) -> U`` as
         :func:`~omnitrack.simulation.simulate` takes it (a function or a
-        :class:`~omnitrack.controllers.ControlLaw`). Either is evaluated at the sample times
-        ``t_k`` only, on what the controller sees there: ``q`` the measured pose (with its noise),
-        ``dq`` the velocity estimate, and ``ref = (q0, dq0, ddq0)`` the reference at ``t_k``. A law
+        :class:`~omnitrack.controllers.ControlLaw`). Either is evaluated once per sample ``t_k``,
+        on what the controller sees there: ``q`` the measured pose (with its noise), ``dq`` the
+        velocity estimate, and ``ref = (q0, dq0, ddq0)`` the reference at ``t_k`` (with ``predict``,
+        the predicted state, at ``t_k`` plus the prediction's lead, with the reference there). A law
         compiled with ``numba.njit`` runs inside the compiled sampled integrator, at about the
         built-in controllers' speed; any other is called from Python once per sample (the hold
         intervals still integrated by compiled code).
     q_initial, dq_initial : array_like, shape (3,)
         The true initial state.
     t_final : float
-        Horizon, s; a whole number of sample periods (``t_final * rate`` an integer to 1e-9).
+        Horizon, s; a whole number of sample periods (``t_final * rate`` an integer to a relative
+        1e-9).
     rate : float
         Sampling rate, Hz.
     pose_noise : float or sequence of 3 floats
@@ -285,7 +292,8 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
         velocity itself handed over as estimated) or the reference's rate and acceleration at
         ``t_k`` (the pose predicted without any velocity). Only with ``predict``.
     params, reference, input_limit, settle_tol, blowup
-        As in :func:`omnitrack.simulation.simulate` (the reference harmonic or sampled).
+        As in :func:`omnitrack.simulation.simulate`, for one run: one robot, a harmonic or a
+        sampled reference, one bound (None or ``inf`` for none).
     max_step : float
         Longest Runge-Kutta step inside a hold interval, s.
     memory_share : float
@@ -301,9 +309,11 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     ------
     SimulationError
         When the state becomes non-finite or passes ``blowup``, or a law fails at a sample: it
-        returns anything but three finite numbers or raises. The message names the law, the
-        sample time, what it returned (or raised) and the ``q`` and ``dq`` it was given there (the
-        measured pose and the velocity estimate); a law's exception is the error's cause.
+        returns anything but three finite numbers or raises. The message names the law, the time it
+        was called at (the sample's, plus the prediction's lead with ``predict``), what it returned
+        (or raised) and the ``q`` and ``dq`` it was given there (the measured pose and the velocity
+        estimate, or their predictions); a law's exception is the error's cause. A law is called at
+        every sample, also at those whose inputs would apply only after ``t_final``.
     TypeError, ValueError
         A law of the wrong signature, one whose output is not of shape (3,), one that writes into
         its arguments or (compiled) reads past them, as :func:`~omnitrack.simulation.simulate`
@@ -359,14 +369,15 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     dq_initial = states(dq_initial, "dq_initial")
     if q_initial.shape != (3,) or dq_initial.shape != (3,):
         raise ValueError("`q_initial` and `dq_initial` must have shape (3,): one run at a time.")
-    params, reference = _plant(params, reference, t_final + lead)
-    limit = math.inf if input_limit is None else positive_float(input_limit, "input_limit")
+    params, reference = _plant(params, reference, t_final, (n_samples - 1) * period + lead)
+    limit = math.inf if input_limit is None or _is_inf(input_limit) else positive_float(input_limit, "input_limit")
     if max(np.max(np.abs(q_initial)), np.max(np.abs(dq_initial))) > blowup:
         raise ValueError(f"the initial state lies beyond the blow-up bound `blowup` = {blowup:g}.")
     noise = _noise(pose_noise, n_samples, seed)
-    if law is not None:  # what simulate refuses before any work, on what the law sees at t_0
-        _check_law(law, None, _first_state(q_initial + noise[0], dq_initial, lead, sampling, reference), reference,
-                   False, "raise", t=lead)
+    first = None  # what simulate refuses before any work, on what the law sees at t_0: its inputs there
+    if law is not None:
+        first = _check_law(law, None, _first_state(q_initial + noise[0], dq_initial, lead, sampling, reference),
+                           reference, False, "raise", t=lead)
     from . import _compiled
 
     loop = np.empty(N_LOOP)
@@ -384,11 +395,11 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
               else controller.gains_vector(), work)
     arguments = (system, y, sampling, noise, tuple(records), stats)
     if law is None:
-        _compiled.integrate_sampled(*arguments)
+        _run_in_chunks(_compiled.integrate_sampled, arguments)
     elif law.compiled:
         _run_compiled_law(law, arguments, period, lead)
     else:
-        _run_python_law(law, arguments, period, lead)
+        _run_python_law(law, arguments, period, lead, first)
     status = int(stats[SD_STATUS])
     if status == LAW_OUTPUT:
         failure = LawFailure(law, work[W_T], work[W_AT_Q:W_AT_Q + 3], work[W_AT_DQ:W_AT_DQ + 3],
@@ -403,7 +414,7 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     above = np.flatnonzero(np.linalg.norm(e, axis=1) >= settle_tol)
     t_settle = 0.0 if above.size == 0 else (math.inf if above[-1] == n_samples else float(t[above[-1] + 1]))
     final = Y[-1]
-    sigma = tuple(float(v) for v in (np.full(3, pose_noise) * [1, 1, 0] if np.isscalar(pose_noise) else pose_noise))
+    sigma = tuple(float(v) for v in (np.full(3, pose_noise) * [1, 1, 0] if np.ndim(pose_noise) == 0 else pose_noise))
     return SampledRun(t=t, q=Y[:, Y_Q:Y_Q + 3], dq=Y[:, Y_DQ:Y_DQ + 3], e=e, de=Y[:, Y_DQ:Y_DQ + 3] - dq0,
                       q_measured=records[REC_MEASURED], dq_estimated=records[REC_ESTIMATE], U=records[REC_INPUTS],
                       q_predicted=records[REC_PREDICTED], dq_predicted=records[REC_PREDICTED_RATE],
@@ -414,9 +425,20 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
                       controller=controller if law is None else law, params=params, input_limit=limit)
 
 
+def _is_inf(value) -> bool:
+    """Whether ``value`` is the number +inf (no bound, as :func:`~omnitrack.simulation.simulate` takes it)."""
+    try:
+        return not isinstance(value, (str, bool)) and float(value) == math.inf
+    except (TypeError, ValueError):
+        return False
+
+
 def _controller(controller):
     """``(controller, law)``: a built-in controller and None, or the law as a ControlLaw (checked as
     :func:`~omnitrack.simulation.simulate` checks them)."""
+    if isinstance(controller, type) and issubclass(controller, BuiltinController):
+        raise TypeError(f"`controller` must be a controller, not its class: got {controller.__name__}; build one "
+                        f"with its gains, e.g. {controller.__name__}(gamma=...).")
     if isinstance(controller, (str, bytes)) or not (isinstance(controller, BuiltinController) or callable(controller)):
         raise TypeError("`controller` must be a built-in controller (UnboundedController, BoundedController, "
                         "PDPlusController, CylindricalController or ComputedTorqueController) or a law "
@@ -437,23 +459,25 @@ def _law_arguments(work, compiled: bool):
     return q, dq, tuple(cut(row[s:s + 3]) for s in (W_REF, W_REF_DQ, W_REF_DDQ))
 
 
-def _run_python_law(law, arguments, period, lead):
+def _run_python_law(law, arguments, period, lead, first):
     """The sampled loop of a Python law: at each sample the compiled loop pauses with the law's
     arguments in the work row, the law gives the inputs (checked by ControlLaw.evaluate) for the
-    time ``lead`` after the sample, and the loop goes on from there."""
+    time ``lead`` after the sample, and the loop goes on from there. The first sample's inputs are
+    ``first``, what the law gave when it was checked on the same arguments, so that it is called once
+    per sample (a law that keeps a state counts each sample once)."""
     from . import _compiled_law
 
     system, _, _, _, records, stats = arguments
     work, held = system[4], records[REC_INPUTS]
-    _compiled_law.integrate_sampled_awaiting(*arguments)
+    _run_in_chunks(_compiled_law.integrate_sampled_awaiting, arguments)
     while stats[SD_STATUS] == AWAITING_INPUTS:
         k = int(stats[SD_SAMPLES])
         try:
-            held[k] = law.evaluate(k * period + lead, *_law_arguments(work, False))
+            held[k] = first if k == 0 else law.evaluate(k * period + lead, *_law_arguments(work, False))
         except LawFailure as failure:
             raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
         stats[SD_PHASE] = PHASE_GIVEN
-        _compiled_law.integrate_sampled_awaiting(*arguments)
+        _run_in_chunks(_compiled_law.integrate_sampled_awaiting, arguments)
 
 
 def _run_compiled_law(law, arguments, period, lead):
@@ -464,7 +488,7 @@ def _run_compiled_law(law, arguments, period, lead):
 
     function = _compiled_law.law_function(law.law, law.gains is not None)
     try:
-        _compiled_law.entry(_compiled_law.integrate_sampled)(function, *arguments)
+        _run_in_chunks(_compiled_law.entry(_compiled_law.integrate_sampled), arguments, function)
     except Exception as exc:
         stats, work = arguments[-1], arguments[0][4]
         t = int(stats[SD_SAMPLES]) * period + lead
@@ -478,9 +502,32 @@ def _run_compiled_law(law, arguments, period, lead):
                               f"{exc} {when}.") from exc
 
 
+#: The Runge-Kutta steps of one call into compiled code (about a second's work): between calls the
+#: interpreter runs, so that an interrupt (Ctrl-C) stops a long run.
+_STEPS_PER_CALL = 1_000_000
+#: The most Runge-Kutta steps a run may take (hours of work): a run beyond it is refused before any work.
+_MAX_STEPS = 2_000_000_000
+
+
+def _run_in_chunks(entry, arguments, *law):
+    """``entry(*law, *arguments)``, the sampled loop, run up to :data:`_STEPS_PER_CALL` steps at a time:
+    each call goes on from where the last stopped (``SA_STOP`` moved on), until the run ends or
+    pauses for a Python law's inputs."""
+    sampling, stats = arguments[2], arguments[-1]
+    n_samples = int(sampling[SA_SAMPLES])
+    split = sampling[SA_DELAY_FRACTION] > 0.0
+    steps = sampling[SA_STEPS_BEFORE] + sampling[SA_STEPS_AFTER] if split else sampling[SA_SUBSTEPS]
+    per_call = max(1, _STEPS_PER_CALL // int(steps))
+    while True:
+        sampling[SA_STOP] = min(n_samples, int(stats[SD_SAMPLES]) + per_call)
+        entry(*law, *arguments)
+        if stats[SD_STATUS] != OK or int(stats[SD_SAMPLES]) >= n_samples:
+            return
+
+
 #: What the records of one sample take (the augmented state, the measured pose and the estimate, the
 #: predicted pose and velocity, the inputs, the noise, and the result's arrays derived from them), bytes.
-_BYTES_PER_SAMPLE = 368
+_BYTES_PER_SAMPLE = 400
 
 
 def _timing(t_final, rate, max_step):
@@ -499,7 +546,13 @@ def _timing(t_final, rate, max_step):
     if period / max_step > 50_000_000:
         raise ValueError(f"a sample period of {period:g} s in steps of at most `max_step` = {max_step:g} s takes "
                          f"{period / max_step:.3g} steps; at most 5e7 are allowed (raise `rate` or `max_step`).")
-    return t_final, n_samples, period, max(1, math.ceil(period / max_step - 1e-9))
+    substeps = max(1, math.ceil(period / max_step - 1e-9))
+    if n_samples * substeps > _MAX_STEPS:
+        raise ValueError(f"{n_samples:,} samples of {substeps:,} Runge-Kutta steps each (`t_final` * `rate` samples, "
+                         f"steps of at most `max_step` = {max_step:g} s) are {n_samples * substeps:.3g} steps, more "
+                         f"than the {_MAX_STEPS:.0e} a run may take (hours of work); raise `max_step` or lower "
+                         "`t_final`.")
+    return t_final, n_samples, period, substeps
 
 
 def _delay(delay, delay_samples, period, max_step, t_final, sampling) -> float:
@@ -573,16 +626,23 @@ def _smoothing(velocity, filter_time, period) -> float:
     return period / (filter_time + period)
 
 
-def _plant(params, reference, t_final):
-    """The robot's parameters and the reference (the paper's by default), checked."""
+def _plant(params, reference, t_final, last_law_time):
+    """The robot's parameters and the reference (the paper's by default), checked: a sampled
+    reference must span the run and the law's last time (its last sample's plus the prediction's lead)."""
     if params is None:
         params = RobotParameters.paper()
     if not isinstance(params, RobotParameters):
-        raise TypeError(f"`params` must be a RobotParameters, got {params!r}.")
+        raise TypeError("`params` must be one RobotParameters (a sampled run is one robot; run a batch as one "
+                        f"call per robot), got {type(params).__name__}.")
     if reference is None:
         reference = HarmonicReference.paper()
     if not isinstance(reference, (HarmonicReference, SampledReference)):
         raise TypeError(f"`reference` must be a HarmonicReference or a SampledReference, got {reference!r}.")
-    if isinstance(reference, SampledReference) and not (reference.span[0] <= 0.0 and t_final <= reference.span[1]):
-        raise ValueError(f"`t_final` {t_final!r} lies beyond the sampled reference's span {reference.span}.")
+    if isinstance(reference, SampledReference):
+        start, end = reference.span
+        if start > 0.0 or t_final > end:
+            raise ValueError(f"`t_final` {t_final!r} lies beyond the sampled reference's span {reference.span}.")
+        if last_law_time > end:
+            raise ValueError(f"the law's last time, {last_law_time:g} s (the last sample's time plus the "
+                             f"prediction's lead), lies beyond the sampled reference's span {reference.span}.")
     return params, reference

@@ -551,11 +551,12 @@ def _check_law(law, controller_params, problem_start, reference, batch, on_failu
     q, dq = problem_start
     law.precheck(t, q, dq, reference)
     try:
-        law.inputs(t, q, dq, reference)
+        return law.inputs(t, q, dq, reference)
     except LawFailure as failure:
         # a batch that records failures records a non-finite output as the run's failure
         if not failure.output or not batch or on_failure == "raise":
             raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+    return None
 
 
 def _check_steps(max_steps, max_step, t_final, scipy_path):

@@ -1,5 +1,6 @@
 """Sampled-data control: the hold, the measurements, the velocity estimates, and the approach to the
 continuous closed loop as the sampling rate grows."""
+import math
 import time
 
 import numba
@@ -212,7 +213,7 @@ def test_a_law_is_handed_the_measured_pose_the_estimate_and_the_reference_at_eac
         return computed_torque(t, q, dq, ref)
 
     run = sampled_law(recording, 0.5, velocity="filtered", filter_time=0.05, **NOISY)
-    seen = seen[1:]  # the first call is the check at t_0, before the run
+    # one call per sample: the first, the check at t_0 before the run, gives the first sample's inputs
     assert len(seen) == 50 and [s[0] for s in seen] == pytest.approx(run.t[:-1], rel=0, abs=0)
     np.testing.assert_array_equal(np.array([s[1] for s in seen]), run.q_measured)
     np.testing.assert_array_equal(np.array([s[2] for s in seen]), run.dq_estimated)
@@ -433,7 +434,6 @@ def test_a_prediction_is_exact_for_a_known_uniform_motion(predict, predict_rate,
     np.testing.assert_allclose(run.q_predicted, truth, rtol=0, atol=1e-12)
     assert np.abs(run.q_measured - truth).max() > 0.04  # what the prediction corrects
     np.testing.assert_allclose(run.dq_predicted[1:], np.broadcast_to(LINE_VELOCITY, (19, 3)), rtol=0, atol=1e-12)
-    seen = seen[1:]  # the first call is the check before the run
     np.testing.assert_allclose([s[0] for s in seen], t_law, rtol=0, atol=1e-15)
     np.testing.assert_allclose(np.array([s[1] for s in seen]), truth, rtol=0, atol=1e-12)
 
@@ -537,3 +537,64 @@ def test_heading_noise_reaches_only_the_heading():
     error = run.q_measured - run.q[:-1]
     assert np.abs(error[:, :2]).max() == 0.0
     assert 0.019 < error[:, 2].std() < 0.021
+
+
+def test_a_python_law_with_a_state_is_called_once_per_sample():
+    """A digital PI law keeps its integral in a closure: called once per sample, its first input is
+    its gain on the first error alone and the integral after n samples is the sum of n errors."""
+    calls = []
+
+    def pi(t, q, dq, ref):
+        calls.append(t)
+        e = q - ref[0]
+        pi.integral = getattr(pi, "integral", 0.0) + e / 100.0
+        return -40.0 * e - 10.0 * pi.integral
+
+    run = simulate_sampled(pi, (1.0, -2.0, 0.3), (0.0, 0.0, 0.0), 1.0, rate=100.0, velocity="exact")
+    assert len(calls) == 100 and calls == pytest.approx(run.t[:-1], rel=0, abs=1e-15)
+    e0 = run.q_measured[0] - REF.evaluate(0.0)[0]
+    np.testing.assert_allclose(run.U[0], -40.0 * e0 - 10.0 * e0 / 100.0, rtol=1e-14)
+
+
+def test_a_long_compiled_run_returns_to_the_interpreter_between_chunks(monkeypatch):
+    """A run is cut into calls into compiled code of a bounded work (so that Ctrl-C can stop it):
+    with a tiny chunk the run is the same, sample for sample, as in one call."""
+    import omnitrack.digital as digital
+    whole = sampled(TABLE1, 2.0, rate=100.0, velocity="exact", delay_samples=0.5)
+    monkeypatch.setattr(digital, "_STEPS_PER_CALL", 7)
+    chunked = sampled(TABLE1, 2.0, rate=100.0, velocity="exact", delay_samples=0.5)
+    np.testing.assert_array_equal(chunked.q, whole.q)
+    np.testing.assert_array_equal(chunked.U, whole.U)
+
+
+@pytest.mark.parametrize("options, error, match", [
+    (dict(max_step=1e-9, t_final=100.0), ValueError, "more than the 2e\\+09 a run may take"),
+    (dict(seed="abc"), ValueError, "`seed` must be"),
+    (dict(seed=True), ValueError, "`seed` must be"),
+    (dict(controller=BoundedController), TypeError, "not its class"),
+    (dict(params=[P, P]), TypeError, "`params` must be one RobotParameters"),
+])
+def test_more_bad_input_is_refused(options, error, match):
+    args = dict(controller=CylindricalController((32, 32, 1.5)), q_initial=(0, 0, 0), dq_initial=(0, 0, 0),
+                t_final=1.0, rate=100.0)
+    args.update(options)
+    with pytest.raises(error, match=match):
+        simulate_sampled(args.pop("controller"), args.pop("q_initial"), args.pop("dq_initial"), args.pop("t_final"),
+                         **args)
+
+
+def test_no_bound_may_be_given_as_inf_and_a_zero_dimensional_noise_as_a_number():
+    a = sampled(TABLE1, 1.0, rate=100.0, input_limit=float("inf"), pose_noise=np.array(0.01), seed=3)
+    b = sampled(TABLE1, 1.0, rate=100.0, pose_noise=0.01, seed=3)
+    assert a.input_limit == math.inf and a.noise == b.noise == (0.01, 0.01, 0.0)
+    np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_a_sampled_reference_needs_to_span_the_run_and_the_last_prediction_only():
+    """The law's last time is the last sample's plus the lead: a reference that ends at t_final serves a
+    run predicted half a period ahead, and one that ends before the last prediction is refused by name."""
+    from omnitrack import SampledReference
+    ref = SampledReference.from_function(REF, 1.0, step=0.01)
+    sampled(TABLE1, 1.0, rate=100.0, reference=ref, predict="mid-hold")  # last law time 0.995 s
+    with pytest.raises(ValueError, match="the law's last time, 1.04 s"):
+        sampled(TABLE1, 1.0, rate=100.0, reference=ref, delay_samples=5, predict="apply")
