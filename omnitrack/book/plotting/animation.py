@@ -1,23 +1,29 @@
-r"""The robot, moving: an animation of the platform on its reference, its errors and a phase portrait.
+r"""The robot, moving: an animation of the platform on its reference with its wheel inputs, its errors
+and a phase portrait.
 
 The platform is drawn as in :mod:`omnitrack.model`: wheel :math:`j` at distance :math:`a` from the
 center C, at the angle :math:`q_3 + \theta_j`, :math:`\theta_j = 2\pi(j-1)/3`, rolling along
 :math:`(\sin(q_3+\theta_j), -\cos(q_3+\theta_j))`; the mass center :math:`C_0` lies at distance
 :math:`d` from C at the angle :math:`q_3 + \alpha` (:func:`platform_outline`).
 
-:func:`motion_animation` builds a :class:`MotionAnimation` of one run: on the left the whole path
-with the reference curve, on the right a window of a few metres that follows the robot, with the
-platform and the reference pose drawn to scale. :func:`animation_html` turns it into
+:func:`motion_animation` builds a :class:`MotionAnimation` of one run: at the top the whole path
+with the reference curve, and a window of a few metres that follows the robot, with the platform
+and the reference pose drawn to scale and turned back by the reference angle, so that the robot
+shows its heading error; below, the wheel inputs against time with a cursor, and a bound on them
+with the intervals above it (:func:`above_bound`). Its frames are at the times of
+:func:`heading_clock`, which slows down while the heading error moves (:func:`heading_travel`
+measures how far it moves between frames). :func:`animation_html` turns it into
 self-contained HTML (matplotlib's JavaScript player, as ``FuncAnimation.to_jshtml`` writes it,
 with the frames embedded as palette PNGs and the buttons as text, so that nothing is fetched from
 the network), with an element id that does not change from run to run; :func:`write_animation`
 writes it as an HTML page or as a GIF. :meth:`MotionAnimation.to_funcanimation` gives the same
 frames as a :class:`matplotlib.animation.FuncAnimation` for an interactive backend.
 
-:func:`plot_error_components` draws :math:`e_1, e_2` (m) and :math:`e_3` (rad) against time for
-several runs, :func:`plot_phase_portrait` the angle error in the plane :math:`(e_3, \dot e_3)` with
-the equilibria of the angle term marked, and :func:`entry_time` is the time after which a run
-stays within a position and an angle tolerance.
+:func:`plot_error_components` draws :math:`e_1, e_2` (m), :math:`e_3` (rad) and :math:`\|e\|`
+against time for several runs, with each run's settling time :attr:`SimulationResult.t_settle`,
+and :func:`plot_phase_portrait` the angle error in the plane :math:`(e_3, \dot e_3)` with the
+equilibria of the angle term marked. :func:`entry_time` is the time after which a run stays within
+a position and an angle tolerance, which is not the settling time.
 """
 from __future__ import annotations
 
@@ -36,14 +42,15 @@ from ...parameters import RobotParameters
 from .inline import new_figure as _new_figure
 from .inline import nonempty_mapping
 
-__all__ = ["MOTION_RUNS", "FRAME_DPI", "FRAME_COLORS", "platform_outline", "frame_times", "entry_time", "MotionAnimation",
-           "motion_animation", "animation_html",
+__all__ = ["MOTION_RUNS", "FRAME_DPI", "FRAME_COLORS", "platform_outline", "frame_times", "heading_clock",
+           "heading_travel", "above_bound", "entry_time", "MotionAnimation", "motion_animation", "animation_html",
            "write_animation", "plot_error_components", "plot_phase_portrait"]
 
 #: The runs the book animates: key of ``omnitrack.book.paper.SETUPS`` -> (title, last time shown, s).
-#: The unbounded controller is on its reference within 8 s of its 50 s, so its animation stops at 12 s.
+#: The unbounded controller settles (within 1 cm) in about 14 s of its 50 s, so its animation stops at 20 s;
+#: the two others are shown over the paper's 120 s.
 MOTION_RUNS = {
-    "fig2-4": ("unbounded (3.1)-(3.2), the run of Figs 2-4", 12.0),
+    "fig2-4": ("unbounded (3.1)-(3.2), the run of Figs 2-4", 20.0),
     "fig5-7": ("bounded (3.16)-(3.17), the run of Figs 5-7", 120.0),
     "fig11-12": ("PD+ (4.7) with the gains (4.8), the run of Figs 11-12", 120.0),
 }
@@ -53,6 +60,8 @@ _THETA = 2.0 * np.pi * np.arange(3) / 3.0
 _ROBOT = {"edge": "tab:blue", "face": "#c6dbef", "wheel": "#08306b", "mass": "tab:red", "trail": "tab:blue"}
 _REF = {"edge": "0.45", "face": "0.92", "wheel": "0.55", "mass": "#f4a6a6", "curve": "black"}
 _COMPONENT_COLORS = ("tab:blue", "tab:orange", "tab:green")
+_WHEEL_COLORS = ("#1b9e77", "#d95f02", "#7570b3")
+_BOUND = "tab:red"
 
 
 def _check_result(result, name="result"):
@@ -115,10 +124,11 @@ def platform_outline(pose, params: RobotParameters | None = None) -> dict:
 
 
 def frame_times(t_end: float, n_frames: int, power: float = 2.0) -> np.ndarray:
-    r"""The times of the frames: :math:`t_k = t_\mathrm{end}\,(k/(n-1))^p`, :math:`k = 0, \dots, n-1`.
+    r"""A clock that does not look at the run: :math:`t_k = t_\mathrm{end}\,(k/(n-1))^p`, :math:`k = 0, \dots, n-1`.
 
-    With ``power`` above 1 the clock runs slowly at the start, where the transient is, and faster
-    later; ``power = 1`` spaces the frames evenly.
+    With ``power`` above 1 the clock runs slowly at the start and faster later; ``power = 1``
+    spaces the frames evenly. :func:`motion_animation` uses :func:`heading_clock` unless it is
+    given these times.
 
     Examples
     --------
@@ -135,9 +145,163 @@ def frame_times(t_end: float, n_frames: int, power: float = 2.0) -> np.ndarray:
     return t_end * np.linspace(0.0, 1.0, n_frames) ** power
 
 
+def _t_end(result, t_end):
+    t_end = float(result.t[-1]) if t_end is None else positive_float(t_end, "t_end")
+    if t_end > result.t[-1] + 1e-9:
+        raise ValueError(f"`t_end` must not exceed the run's last output time {result.t[-1]:g} s, got {t_end!r}.")
+    return min(t_end, float(result.t[-1]))
+
+
+def _heading_travel_curve(result, t_end):
+    """The output times up to ``t_end`` (``t_end`` included) and the distance the heading error
+    :math:`e_3` has travelled by each, :math:`\\int_0^t |\\dot e_3|`, on the grid (rad)."""
+    inside = result.t < t_end
+    t = np.append(result.t[inside], t_end)
+    e3 = np.append(result.e[inside, 2], np.interp(t_end, result.t, result.e[:, 2]))
+    return t, np.concatenate([[0.0], np.cumsum(np.abs(np.diff(e3)))])
+
+
+def heading_clock(result, t_end: float | None = None, n_frames: int = 72, share: float = 0.5) -> np.ndarray:
+    r"""Frame times that slow down while the heading error :math:`e_3` moves.
+
+    A step from one frame to the next spends a share of its budget on time and a share on the
+    distance the heading error travels, :math:`\int |\dot e_3|\,dt`: frame :math:`k` is at the
+    time :math:`t_k` where
+
+    .. math:: \frac{1}{\theta}\int_0^{t_k} |\dot e_3|\,dt + \frac{t_k}{\Delta} = k,
+       \qquad \theta = \frac{\int_0^{T} |\dot e_3|\,dt}{s\,(n-1)}, \quad \Delta = \frac{T}{(1-s)\,(n-1)},
+
+    with :math:`T` = ``t_end``, :math:`n` = ``n_frames`` and :math:`s` = ``share``. So between
+    two frames the heading error travels at most :math:`\theta` (rad) and the clock advances at
+    most :math:`\Delta` (s); a share :math:`s` of the steps goes to the heading, the rest to time
+    (:func:`heading_travel` measures what each step got). The travel is summed on the run's
+    output grid, which must be fine enough to follow :math:`e_3` (0.01 s for the book's runs).
+
+    Parameters
+    ----------
+    result : SimulationResult
+    t_end : float, optional
+        Last frame's time, s (default: the run's last output time).
+    n_frames : int
+    share : float
+        Between 0 and 1 (exclusive).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``n_frames`` increasing times from 0 to ``t_end``, s.
+
+    Examples
+    --------
+    >>> from omnitrack.book.figure_runs import figure_simulations
+    >>> run = figure_simulations(["fig2-4"], time_step=0.01)["fig2-4"]
+    >>> t = heading_clock(run, 20.0, 72)
+    >>> float(t[-1]), bool(t[1] < 0.02), bool(t[-1] - t[-2] < 20.0 / 35)
+    (20.0, True, True)
+    """
+    result = _check_result(result)
+    t_end = _t_end(result, t_end)
+    n_frames = integer(n_frames, "n_frames", minimum=2)
+    share = positive_float(share, "share")
+    if share >= 1.0:
+        raise ValueError(f"`share` must lie between 0 and 1, got {share!r}.")
+    t, travel = _heading_travel_curve(result, t_end)
+    steps = n_frames - 1
+    if travel[-1] <= 0.0:                 # the heading error never moves: an even clock
+        return np.linspace(0.0, t_end, n_frames)
+    theta, delta = travel[-1] / (share * steps), t_end / ((1.0 - share) * steps)
+    budget = travel / theta + (t - t[0]) / delta            # increasing, from 0 to `steps`
+    times = np.interp(np.arange(n_frames, dtype=float), budget, t)
+    times[0], times[-1] = 0.0, t_end
+    return times
+
+
+def heading_travel(result, times) -> np.ndarray:
+    r"""How far the heading error :math:`e_3` travels between consecutive frame times, rad.
+
+    :math:`\int_{t_k}^{t_{k+1}} |\dot e_3|\,dt` on the run's output grid (linear between grid
+    points, as the frames interpolate the poses): a bound on how much the robot turns relative to
+    its reference from one frame to the next.
+
+    Examples
+    --------
+    >>> from omnitrack.book.figure_runs import figure_simulations
+    >>> run = figure_simulations(["fig2-4"], time_step=0.01)["fig2-4"]
+    >>> round(float(heading_travel(run, frame_times(20.0, 72)).max()), 2)    # the squared clock
+    0.49
+    >>> round(float(heading_travel(run, heading_clock(run, 20.0, 72)).max()), 2)
+    0.13
+    """
+    result = _check_result(result)
+    times = np.asarray(times, dtype=float)
+    if times.ndim != 1 or times.size < 2 or not np.all(np.diff(times) > 0) or times[0] < result.t[0] - 1e-9:
+        raise ValueError("`times` must be at least two increasing times within the run.")
+    t, travel = _heading_travel_curve(result, _t_end(result, float(times[-1])))
+    return np.diff(np.interp(times, t, travel))
+
+
+def above_bound(result, bound: float, t_end: float | None = None, rtol: float = 1e-9) -> np.ndarray:
+    r"""The time intervals in which the largest wheel input :math:`\max_j |U_j(t)|` is above ``bound``.
+
+    The inputs are the commanded ones (:attr:`SimulationResult.U`) on the run's output grid; each
+    crossing is placed by linear interpolation between the two grid points around it. A value
+    within ``rtol`` of the bound (relatively) counts as on it, not above: a run whose peak *is*
+    the bound (the bounded controller's own run, for the bound taken from it) is never above it,
+    whatever the last bits of the arithmetic.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    bound : float
+        N.
+    t_end : float, optional
+        Only up to this time, s (default: the whole run).
+    rtol : float
+        Relative margin, 0 or more.
+
+    Returns
+    -------
+    numpy.ndarray, shape (k, 2)
+        Start and end of each interval, s; their total length is ``np.ptp(.., axis=1).sum()``.
+
+    Examples
+    --------
+    >>> from omnitrack.book.figure_runs import figure_simulations
+    >>> run = figure_simulations(["fig2-4"], time_step=0.01)["fig2-4"]
+    >>> above_bound(run, 1000.0).round(2).tolist()
+    [[0.0, 0.64]]
+    >>> above_bound(run, 1e4).shape
+    (0, 2)
+    """
+    result = _check_result(result)
+    bound = positive_float(bound, "bound")
+    rtol = finite_float(rtol, "rtol")
+    if rtol < 0:
+        raise ValueError(f"`rtol` must be 0 or more, got {rtol!r}.")
+    t_end = _t_end(result, t_end)
+    shown = result.t <= t_end
+    t = result.t[shown]
+    excess = np.abs(result.U[shown]).max(axis=1) - bound * (1.0 + rtol)
+    if t[-1] < t_end:                                     # the last stretch, to t_end itself
+        t = np.append(t, t_end)
+        excess = np.append(excess, np.interp(t_end, result.t, np.abs(result.U).max(axis=1)) - bound * (1.0 + rtol))
+    above = excess > 0
+    flips = np.flatnonzero(above[1:] != above[:-1])      # a crossing between flips[i] and flips[i] + 1
+    crossings = t[flips] + (t[flips + 1] - t[flips]) * excess[flips] / (excess[flips] - excess[flips + 1])
+    edges = list(crossings)
+    if above[0]:
+        edges.insert(0, float(t[0]))
+    if above[-1]:
+        edges.append(float(t[-1]))
+    return np.asarray(edges, dtype=float).reshape(-1, 2)
+
+
 def entry_time(result, position_tol: float = 1.0, angle_tol: float = 0.1) -> float:
     r"""The first output time from which on :math:`\|(e_1, e_2)\| <` ``position_tol`` and
     :math:`|e_3| <` ``angle_tol`` at every later output time.
+
+    This is not the book's settling time: that is :attr:`SimulationResult.t_settle`, the time
+    after which :math:`\|e\|` stays below ``settle_tol`` (1 cm by default), m and rad together.
 
     Parameters
     ----------
@@ -268,18 +432,27 @@ class MotionAnimation:
         return self.html()
 
 
-def motion_animation(result, *, t_end: float | None = None, n_frames: int = 80, power: float = 2.0,
-                     window: float = 3.0, title: str | None = None, figsize=(7.2, 3.5),
-                     interval: int = 100) -> MotionAnimation:
-    r"""An animation of one run: the whole path (left) and a window that follows the robot (right).
+def motion_animation(result, *, t_end: float | None = None, n_frames: int = 72, times=None, share: float = 0.5,
+                     heading: str = "error", input_bound: float | None = None, window: float = 3.0,
+                     title: str | None = None, figsize=(7.2, 5.4), interval: int = 100) -> MotionAnimation:
+    r"""An animation of one run: the whole path, a window that follows the robot, and the wheel inputs.
 
-    Left: the reference curve over ``[0, t_end]`` (black), the path of C so far (blue, dashed),
-    the robot's center (blue dot) and the reference point (black ring), and the time. Right: a
-    square window of side ``window`` centred on C, in coordinates relative to C, with the platform
-    (the triangle through the wheel centers, the wheels as short bars along their rolling
-    directions, C as a cross, the mass center :math:`C_0` as a red dot) and the reference pose
-    drawn the same way in grey; while the reference is outside the window an arrow points to it,
-    with its distance.
+    Top left: the reference curve over ``[0, t_end]`` (black), the path of C so far (blue,
+    dashed), the robot's center (blue dot) and the reference point (black ring), and the time
+    above it.
+    Top right: a square window of side ``window`` centred on C, in coordinates relative to C,
+    with the platform (the triangle through the wheel centers, the wheels as short bars along
+    their rolling directions, C as a cross, the mass center :math:`C_0` as a red dot) and the
+    reference pose drawn the same way in grey; while the reference is outside the window an arrow
+    points to it, with its distance. With ``heading="error"`` both platforms are drawn turned
+    back by the reference angle :math:`q_3^{(0)}(t)`: the reference always points the same way,
+    and the robot is turned from it by the heading error :math:`e_3`, printed in the corner
+    (the positions stay in the plane's axes). With ``heading="world"`` both are drawn as they
+    are, and at the reference's 10 rad/s a frame step of more than a few hundredths of a second
+    makes the orientation jump. Bottom: the wheel inputs :math:`U_1, U_2, U_3` (N, the commanded
+    ones, :attr:`SimulationResult.U`) against time, with a cursor at the frame's time; with
+    ``input_bound`` also the lines :math:`\pm` bound and a red mark above each interval in which
+    an input is above it (:func:`above_bound`).
 
     Parameters
     ----------
@@ -287,17 +460,24 @@ def motion_animation(result, *, t_end: float | None = None, n_frames: int = 80, 
         The run (the platform's geometry is taken from ``result.params``); its output grid should
         be fine (0.01 s or less), since the poses are interpolated linearly between grid points.
     t_end : float, optional
-        Last time shown, s (default: the run's ``t_final``).
+        Last time shown, s (default: the run's last output time).
     n_frames : int
-        Number of frames, at the times :func:`frame_times` ``(t_end, n_frames, power)``.
-    power : float
-        Exponent of the clock (1: even spacing; 2: slow at the start, faster later).
+        Number of frames, at the times :func:`heading_clock` ``(result, t_end, n_frames, share)``.
+    times : array of floats, optional
+        The frame times instead (e.g. :func:`frame_times`), increasing, from 0 to ``t_end``;
+        ``n_frames`` and ``share`` are then not used.
+    share : float
+        The share of the clock's steps spent on the heading error's travel (:func:`heading_clock`).
+    heading : {"error", "world"}
+        How the window draws the platforms' orientation (see above).
+    input_bound : float, optional
+        A bound on the wheel inputs to draw, N.
     window : float
         Side of the following window, m.
     title : str, optional
-        A title above the two panels.
+        A title above the panels.
     figsize : tuple of 2 floats
-        Inches.
+        Inches; at the book's 80 dpi the default is 576 px wide, as the page shows it.
     interval : int
         Delay between frames when played, ms.
 
@@ -309,33 +489,49 @@ def motion_animation(result, *, t_end: float | None = None, n_frames: int = 80, 
     --------
     >>> from omnitrack.book.figure_runs import figure_simulations
     >>> run = figure_simulations(["fig2-4"], time_step=0.01)["fig2-4"]
-    >>> anim = motion_animation(run, t_end=10.0, n_frames=3)
-    >>> anim, anim.figure.axes[1].get_xlabel()
-    (<MotionAnimation: 3 frames, t = 0 to 10 s>, '$x - x_C$, m')
+    >>> anim = motion_animation(run, t_end=10.0, n_frames=3, input_bound=500.0)
+    >>> anim, [ax.get_xlabel() for ax in anim.figure.axes]
+    (<MotionAnimation: 3 frames, t = 0 to 10 s>, ['x, m', '$x - x_C$, m', 'time, s'])
     """
     result = _check_result(result)
-    t_end = result.t_final if t_end is None else positive_float(t_end, "t_end")
-    if t_end > result.t[-1] + 1e-9:
-        raise ValueError(f"`t_end` must not exceed the run's last output time {result.t[-1]:g} s, got {t_end!r}.")
+    t_end = _t_end(result, t_end)
     window = positive_float(window, "window")
     interval = integer(interval, "interval")
-    times = frame_times(t_end, n_frames, power)
+    if heading not in ("error", "world"):
+        raise ValueError(f"`heading` must be 'error' or 'world', got {heading!r}.")
+    if times is None:
+        times = heading_clock(result, t_end, n_frames, share)
+    else:
+        try:
+            times = np.asarray(times, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"`times` must be numbers, got {times!r}.") from None
+        if (times.ndim != 1 or times.size < 2 or not np.all(np.isfinite(times)) or not np.all(np.diff(times) > 0)
+                or times[0] < 0.0 or times[-1] > t_end + 1e-9):
+            raise ValueError(f"`times` must be at least two increasing times from 0 to `t_end` = {t_end:g} s.")
+    if input_bound is not None:
+        input_bound = positive_float(input_bound, "input_bound")
     params = result.params
     pose = np.stack([np.interp(times, result.t, result.q[:, i]) for i in range(3)], axis=-1)
     ref_pose = result.reference.evaluate(times)[0]
+    e3 = pose[:, 2] - ref_pose[:, 2]
+    if heading == "error":
+        pose, ref_pose = pose.copy(), ref_pose.copy()
+        pose[:, 2], ref_pose[:, 2] = e3, 0.0
     robot, ref = platform_outline(pose, params), platform_outline(ref_pose, params)
 
     fig = Figure(figsize=figsize, layout="constrained")
     if title:
         fig.suptitle(title, fontsize=10)
-    whole, near = fig.subplots(1, 2)
+    top, bottom = fig.subfigures(2, 1, height_ratios=(3.3, 1.9))
+    whole, near = top.subplots(1, 2)
     curve_t = np.linspace(0.0, t_end, max(400, int(t_end * 40)))
     curve = result.reference.evaluate(curve_t)[0]
     whole.plot(curve[:, 0], curve[:, 1], color=_REF["curve"], lw=0.8, label="reference $q^{(0)}$")
-    trail, = whole.plot([], [], color=_ROBOT["trail"], lw=1.0, ls="--", label="path of the robot's center C")
+    trail, = whole.plot([], [], color=_ROBOT["trail"], lw=1.0, ls="--", label="path of C")
     dot, = whole.plot([], [], "o", color=_ROBOT["edge"], ms=5, zorder=5)
     ring, = whole.plot([], [], "o", mfc="none", mec="black", ms=7, zorder=5)
-    clock = whole.text(0.98, 0.02, "", transform=whole.transAxes, ha="right", va="bottom", fontsize=9)
+    clock = whole.text(0.5, 1.02, "", transform=whole.transAxes, ha="center", va="bottom", fontsize=9.5)
     shown = result.t <= t_end + 1e-9
     everything = np.concatenate([curve[:, :2], result.q[shown, :2]])
     low, high = everything.min(axis=0), everything.max(axis=0)
@@ -345,7 +541,6 @@ def motion_animation(result, *, t_end: float | None = None, n_frames: int = 80, 
     whole.set_aspect("equal")
     whole.set_xlabel("x, m")
     whole.set_ylabel("y, m")
-    whole.set_title("whole path", fontsize=9)
 
     half = 0.5 * window
     ref_artists = _draw_platform(near, _REF, 2, label="reference pose")
@@ -355,23 +550,61 @@ def motion_animation(result, *, t_end: float | None = None, n_frames: int = 80, 
     near.set_aspect("equal")
     near.set_xlabel("$x - x_C$, m")
     near.set_ylabel("$y - y_C$, m")
-    near.set_title(f"{window:g} m window following the robot", fontsize=9)
+    if heading == "error":
+        near.set_title(f"{window:g} m around C, turned back by $q_3^{{(0)}}(t)$", fontsize=9.5)
+    else:
+        near.set_title(f"{window:g} m window following the robot", fontsize=9.5)
+    readout = near.text(0.03, 0.97, "", transform=near.transAxes, ha="left", va="top", fontsize=9.5, zorder=6,
+                        bbox=dict(facecolor="white", edgecolor="none", alpha=0.85, pad=1.5))
     from matplotlib.lines import Line2D
 
     handles = [whole.lines[0], trail,
                Line2D([], [], ls="none", marker="o", mfc="none", mec="black", ms=7, label="reference point"),
                robot_artists[0], ref_artists[0],
                Line2D([], [], ls="none", marker="o", color=_ROBOT["mass"], ms=5, label="mass center $C_0$")]
-    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=7, frameon=False)
-    pointer = near.annotate("", xy=(0, 0), xytext=(0, 0), fontsize=7, color="0.3", ha="center", va="center",
+    top.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8.5, frameon=False)
+    pointer = near.annotate("", xy=(0, 0), xytext=(0, 0), fontsize=8.5, color="0.3", ha="center", va="center",
                             arrowprops=dict(arrowstyle="->", color="0.3"))
     k_trail = np.searchsorted(result.t, times, side="right")
+
+    inputs = bottom.subplots()
+    U = result.U[shown]
+    U_frames = np.stack([np.interp(times, result.t, result.U[:, j]) for j in range(3)], axis=-1)
+    for j in range(3):
+        inputs.plot(result.t[shown], U[:, j], color=_WHEEL_COLORS[j], lw=0.6, label=f"$U_{j + 1}$")
+    handles = [Line2D([], [], color=_WHEEL_COLORS[j], lw=1.5, label=f"$U_{j + 1}$") for j in range(3)]
+    peak = float(np.abs(U).max())
+    scale = 1.1 * max(peak, input_bound or 0.0)
+    if input_bound is not None:
+        for sign in (1.0, -1.0):
+            bound_line = inputs.axhline(sign * input_bound, color=_BOUND, ls="--", lw=0.9,
+                                        label=f"bound $\\pm${input_bound:.0f} N")
+        handles.append(bound_line)
+        spans = above_bound(result, input_bound, t_end)
+        if spans.size:
+            from matplotlib.transforms import blended_transform_factory
+
+            marks, = inputs.plot(spans.mean(axis=1), np.full(len(spans), 0.97), "v", color=_BOUND, ms=5,
+                                 transform=blended_transform_factory(inputs.transData, inputs.transAxes),
+                                 label=f"above it ({np.ptp(spans, axis=1).sum():.2f} s in all)")
+            handles.append(marks)
+            scale *= 1.08                 # room for the marks above the curves
+    cursor = inputs.axvline(0.0, color="0.2", lw=0.9)
+    values = inputs.scatter(np.full(3, times[0]), U_frames[0], s=18, c=list(_WHEEL_COLORS), edgecolors="black",
+                            linewidths=0.6, zorder=5)
+    inputs.set_xlim(0.0, t_end)
+    inputs.set_ylim(-scale, scale)
+    inputs.set_xlabel("time, s")
+    inputs.set_ylabel("wheel input, N")
+    bottom.legend(handles=handles, loc="outside upper center", ncols=len(handles), fontsize=8.5, frameon=False,
+                  handlelength=1.5, columnspacing=1.2)
 
     def update(k):
         trail.set_data(result.q[:k_trail[k], 0], result.q[:k_trail[k], 1])
         dot.set_data([pose[k, 0]], [pose[k, 1]])
         ring.set_data([ref_pose[k, 0]], [ref_pose[k, 1]])
-        clock.set_text(f"t = {times[k]:.2f} s")
+        clock.set_text(f"whole path, t = {times[k]:.2f} s")
+        readout.set_text(f"$e_3$ = {e3[k]:+.3f} rad".replace("-", "\u2212") if heading == "error" else "")
         origin = pose[k, :2]
         _update_platform(robot_artists, robot, k, origin)
         _update_platform(ref_artists, ref, k, origin)
@@ -385,6 +618,8 @@ def motion_animation(result, *, t_end: float | None = None, n_frames: int = 80, 
             pointer.set_visible(True)
         else:
             pointer.set_visible(False)
+        cursor.set_xdata([times[k], times[k]])
+        values.set_offsets(np.column_stack([np.full(3, times[k]), U_frames[k]]))
 
     update(0)
     # Lay the figure out once, with the first frame in place, and keep that layout.
@@ -392,7 +627,7 @@ def motion_animation(result, *, t_end: float | None = None, n_frames: int = 80, 
 
     FigureCanvasAgg(fig).draw()
     fig.set_layout_engine("none")
-    animated = [trail, dot, ring, clock, *ref_artists, *robot_artists, pointer]
+    animated = [trail, dot, ring, clock, readout, *ref_artists, *robot_artists, pointer, cursor, values]
     return MotionAnimation(fig, times, update, animated, interval)
 
 
@@ -419,19 +654,52 @@ def _offline_player(html: str) -> str:
 
 #: Resolution (dots per inch) and palette size of the embedded frames.
 FRAME_DPI = 80
-FRAME_COLORS = 32
+FRAME_COLORS = 128
 
 
-def _palette_png(image, colors: int) -> bytes:
-    """``image`` as a PNG with a palette of ``colors`` colours, without dithering."""
+def _palette_png(image, colors: int, unchanged=None) -> bytes:
+    """``image`` as a PNG with a palette of ``colors`` colours, without dithering.
+
+    With ``unchanged`` (a boolean array of the image's height and width), those pixels are made
+    transparent: the PNG is then an overlay, to be shown over the image it was compared with.
+    """
     import io
 
     from PIL import Image
 
-    image = image.quantize(colors=colors, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    if unchanged is None:
+        image = image.quantize(colors=colors, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+        options = {}
+    else:
+        quantized = image.quantize(colors=colors - 1, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+        palette = quantized.getpalette()[:3 * (colors - 1)]
+        palette += [255, 255, 255] * (colors - len(palette) // 3)      # the last entry: transparent
+        indices = np.asarray(quantized).copy()
+        indices[unchanged] = colors - 1
+        image = Image.fromarray(indices, mode="P")
+        image.putpalette(palette)
+        options = {"transparency": colors - 1}
     buffer = io.BytesIO()
-    image.save(buffer, format="png", optimize=True)
+    image.save(buffer, format="png", optimize=True, **options)
     return buffer.getvalue()
+
+
+def _overlay_frames(animation, dpi: int, colors: int):
+    """The frames as PNGs: the first whole, each later one an overlay of what differs from the first."""
+    first = None
+    for image in animation.frames(dpi):
+        pixels = np.asarray(image)
+        if first is None:
+            first = pixels
+            yield _palette_png(image, colors)
+        else:
+            yield _palette_png(image, colors, unchanged=np.all(pixels == first, axis=-1))
+
+
+# The player shows the first frame as the background of its image, under the overlays.
+_BACKGROUND = ('    document.getElementById(img_id).style.background =\n'
+               '        "url(" + frames[0] + ") 0 0 / 100% 100% no-repeat";\n')
+_TIMEOUT = "    /* set a timeout to make sure all the above elements are created before"
 
 
 def _check_animation(animation):
@@ -447,7 +715,10 @@ def animation_html(animation, *, name: str = "motion", embed_limit: float = 3.0,
 
     The player is matplotlib's (:class:`matplotlib.animation.HTMLWriter`, as in
     ``FuncAnimation.to_jshtml``); each frame is a PNG at ``dpi`` with a palette of ``colors``
-    colours (no dithering), about a quarter of the size of a full-colour PNG of a line drawing.
+    colours (no dithering). Only the first frame is whole: every later one is an overlay, its
+    pixels transparent where they equal the first frame's, and the player shows the first frame
+    as the background of its image, set once by a line added to its script. Most of a frame (the
+    axes, the reference, the wheel inputs) does not move, so an overlay is a few kilobytes.
 
     Parameters
     ----------
@@ -463,7 +734,7 @@ def animation_html(animation, *, name: str = "motion", embed_limit: float = 3.0,
     dpi : int
         Resolution of the frames.
     colors : int
-        Palette size of the frames, 2 to 256.
+        Palette size of the frames, 2 to 256 (an overlay uses one of them for its transparent pixels).
 
     Returns
     -------
@@ -504,8 +775,8 @@ def animation_html(animation, *, name: str = "motion", embed_limit: float = 3.0,
         raise ValueError(f"`colors` must be at most 256, got {colors!r}.")
     limit = embed_limit * 1024 * 1024
     frames, total = [], 0
-    for image in animation.frames(dpi):
-        data = base64.encodebytes(_palette_png(image, colors)).decode("ascii")
+    for png in _overlay_frames(animation, dpi, colors):
+        data = base64.encodebytes(png).decode("ascii")
         total += len(data)
         if total >= limit:
             raise ValueError(f"the frames exceed `embed_limit` = {embed_limit:g} MB after {len(frames)} of "
@@ -527,6 +798,9 @@ def animation_html(animation, *, name: str = "motion", embed_limit: float = 3.0,
                 writer.grab_frame()
         html = path.read_text()
     html = _offline_player(html)
+    if html.count(_TIMEOUT) != 1:
+        raise RuntimeError("matplotlib's player has changed: the first frame cannot be set as the background.")
+    html = html.replace(_TIMEOUT, _BACKGROUND + _TIMEOUT)
     found = _ID.search(html)
     if found:
         html = html.replace(found.group(1), hashlib.md5(name.encode()).hexdigest())
@@ -600,21 +874,20 @@ def write_animation(animation, path, *, name: str = "motion", embed_limit: float
     return path
 
 
-def plot_error_components(runs: Mapping, *, tolerances=(1.0, 0.1), figsize=None) -> Figure:
-    r"""The errors :math:`e_1, e_2` (m, top row) and :math:`e_3` (rad, bottom row) against time.
+def plot_error_components(runs: Mapping, *, figsize=None) -> Figure:
+    r"""The errors :math:`e_1, e_2` (m), :math:`e_3` (rad) and :math:`\|e\|` against time, one column per run.
 
-    One column per run; the bands :math:`|e_i| <` ``tolerances`` (position, angle) are shaded and
-    the :func:`entry_time` into them (both at once, :math:`\|(e_1, e_2)\|` for the position) is
-    marked by a dotted line.
+    The bottom row draws :math:`\|e\|` (m and rad together) on a logarithmic scale with each
+    run's settling tolerance ``settle_tol`` as a dashed line; a dotted line in every row marks its
+    settling time :attr:`SimulationResult.t_settle`, after which :math:`\|e\|` stays below the
+    tolerance (none where the run has not settled by its end).
 
     Parameters
     ----------
     runs : mapping of str to SimulationResult
         Column title to run.
-    tolerances : pair of floats
-        Position (m) and angle (rad) tolerance.
     figsize : tuple of 2 floats, optional
-        Inches (default: 3.1 per column by 4.4).
+        Inches (default: 3.1 per column by 6.2).
 
     Returns
     -------
@@ -626,45 +899,46 @@ def plot_error_components(runs: Mapping, *, tolerances=(1.0, 0.1), figsize=None)
     >>> run = figure_simulations(["fig2-4"], time_step=0.05)["fig2-4"]
     >>> fig = plot_error_components({"unbounded": run})
     >>> [ax.get_ylabel() for ax in fig.axes]
-    ['$e_1$, $e_2$, m', '$e_3$, rad']
+    ['$e_1$, $e_2$, m', '$e_3$, rad', '$\\|e\\|$, m and rad']
     """
     runs = nonempty_mapping(runs, "runs", "column titles to runs")
     for label, result in runs.items():
         _check_result(result, f"runs[{label!r}]")
-    try:
-        position_tol, angle_tol = (positive_float(v, "tolerances") for v in tolerances)
-    except TypeError:
-        raise TypeError(f"`tolerances` must be a pair (m, rad), got {tolerances!r}.") from None
+    tolerances = {float(result.settle_tol) for result in runs.values()}
     n = len(runs)
-    fig = _new_figure(figsize or (3.1 * n, 4.4))
-    axes = fig.subplots(2, n, squeeze=False, sharex="col")
+    fig = _new_figure(figsize or (3.1 * n, 6.2))
+    axes = fig.subplots(3, n, squeeze=False, sharex="col")
     for j, (label, result) in enumerate(runs.items()):
-        top, bottom = axes[0, j], axes[1, j]
+        top, middle, bottom = axes[:, j]
         for i in range(2):
             top.plot(result.t, result.e[:, i], color=_COMPONENT_COLORS[i], lw=1.0, label=f"$e_{i + 1}$")
-        bottom.plot(result.t, result.e[:, 2], color=_COMPONENT_COLORS[2], lw=1.0, label="$e_3$")
-        top.axhspan(-position_tol, position_tol, color="0.85", zorder=0)
-        bottom.axhspan(-angle_tol, angle_tol, color="0.85", zorder=0)
-        t_in = entry_time(result, position_tol, angle_tol)
-        for ax in (top, bottom):
+        middle.plot(result.t, result.e[:, 2], color=_COMPONENT_COLORS[2], lw=1.0, label="$e_3$")
+        norm = np.linalg.norm(result.e, axis=1)
+        bottom.semilogy(result.t, np.maximum(norm, 1e-12), color="black", lw=1.0)
+        bottom.axhline(result.settle_tol, color="0.3", ls="--", lw=0.9)
+        for ax in (top, middle):
             ax.axhline(0.0, color="0.5", lw=0.5)
-            if math.isfinite(t_in):
-                ax.axvline(t_in, color="0.3", ls=":", lw=1.0)
+        for ax in (top, middle, bottom):
+            if math.isfinite(result.t_settle):
+                ax.axvline(result.t_settle, color="0.3", ls=":", lw=1.2)
             ax.set_xlim(0.0, result.t[-1])
-        top.set_title(label, fontsize=9)
+        bottom.set_ylim(max(1e-12, 0.3 * float(norm.min())), 3.0 * float(norm.max()))
+        top.set_title(label, fontsize=9.5)
         bottom.set_xlabel("time, s")
         if j == 0:
             top.set_ylabel("$e_1$, $e_2$, m")
-            bottom.set_ylabel("$e_3$, rad")
+            middle.set_ylabel("$e_3$, rad")
+            bottom.set_ylabel(r"$\|e\|$, m and rad")
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
 
+    tol = (f"{tolerances.pop():g}" if len(tolerances) == 1 else "settle_tol")
     handles = [Line2D([], [], color=_COMPONENT_COLORS[0], label="$e_1$"),
                Line2D([], [], color=_COMPONENT_COLORS[1], label="$e_2$"),
                Line2D([], [], color=_COMPONENT_COLORS[2], label="$e_3$"),
-               Patch(color="0.85", label=f"band $\\pm${position_tol:g} m, $\\pm${angle_tol:g} rad"),
-               Line2D([], [], color="0.3", ls=":", label="inside both from here on")]
-    fig.legend(handles=handles, loc="outside lower center", ncols=5, fontsize=8, frameon=False)
+               Line2D([], [], color="black", label=r"$\|e\|$"),
+               Line2D([], [], color="0.3", ls="--", label=rf"$\|e\|$ = {tol}, the settling tolerance"),
+               Line2D([], [], color="0.3", ls=":", label="settled: below it from here on")]
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8.5, frameon=False)
     return fig
 
 
