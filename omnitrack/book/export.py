@@ -6,7 +6,8 @@ tables as CSV with the paper's values beside ours (``table1.csv``, ``table2.csv`
 :func:`omnitrack.book.tables.table1` and :func:`omnitrack.book.tables.table2`), and the animations
 of the chapter "The robot, moving" (:data:`omnitrack.book.plotting.animation.MOTION_RUNS`) as
 self-contained HTML pages (``motion_fig2-4.html``, ...; matplotlib's JavaScript player, no network)
-or, with ``animation_format="gif"``, as GIFs.
+or, with ``animation_format="gif"``, as GIFs; they draw the wheel inputs against the bound
+of the baselines chapter, the bounded controller's peak (:func:`omnitrack.book.studies.protocol.bounded_peak`).
 
 The figures are :class:`matplotlib.figure.Figure` objects saved with ``savefig``: no pyplot
 state and no backend switch, so calling :func:`run` from a notebook leaves its inline backend
@@ -245,10 +246,15 @@ def _write_all(out_dir, first, written, say, figure_runs, plots, matplotlib, tab
             f"{figure_runs.FIGURES[number].controller})")
 
     if motion is not None:
+        from .studies import protocol
+
+        # the wheel-input bound the chapter draws: the bounded controller's peak from Table 1's start
+        bound = protocol.scenario("paper").input_limit
         for key, (title, t_end) in motion.MOTION_RUNS.items():
             name = animation_filename(key, animation_format)
             path = os.path.join(out_dir, name)
-            anim = motion.motion_animation(runs[key], t_end=t_end, n_frames=animation_frames, title=title)
+            anim = motion.motion_animation(runs[key], t_end=t_end, n_frames=animation_frames, title=title,
+                                           input_bound=bound)
             try:
                 motion.write_animation(anim, path, name=key, title=f"omnitrack: {title}")
             except OSError as exc:
