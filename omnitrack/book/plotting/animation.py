@@ -20,10 +20,11 @@ writes it as an HTML page or as a GIF. :meth:`MotionAnimation.to_funcanimation` 
 frames as a :class:`matplotlib.animation.FuncAnimation` for an interactive backend.
 
 :func:`plot_error_components` draws :math:`e_1, e_2` (m), :math:`e_3` (rad) and :math:`\|e\|`
-against time for several runs, with each run's settling time :attr:`SimulationResult.t_settle`,
-and :func:`plot_phase_portrait` the angle error in the plane :math:`(e_3, \dot e_3)` with the
-equilibria of the angle term marked. :func:`entry_time` is the time after which a run stays within
-a position and an angle tolerance, which is not the settling time.
+against time for several runs, with each run's settling time
+:attr:`~omnitrack.simulation.SimulationResult.t_settle`, and :func:`plot_phase_portrait` the angle
+error in the plane :math:`(e_3, \dot e_3)` with the equilibria of the angle term marked.
+:func:`entry_time` is the time after which a run stays within a position and an angle tolerance,
+which is not the settling time.
 """
 from __future__ import annotations
 
@@ -243,7 +244,7 @@ def heading_travel(result, times) -> np.ndarray:
 def above_bound(result, bound: float, t_end: float | None = None, rtol: float = 1e-9) -> np.ndarray:
     r"""The time intervals in which the largest wheel input :math:`\max_j |U_j(t)|` is above ``bound``.
 
-    The inputs are the commanded ones (:attr:`SimulationResult.U`) on the run's output grid; each
+    The inputs are the commanded ones (``SimulationResult.U``) on the run's output grid; each
     crossing is placed by linear interpolation between the two grid points around it. A value
     within ``rtol`` of the bound (relatively) counts as on it, not above: a run whose peak *is*
     the bound (the bounded controller's own run, for the bound taken from it) is never above it,
@@ -300,8 +301,9 @@ def entry_time(result, position_tol: float = 1.0, angle_tol: float = 0.1) -> flo
     r"""The first output time from which on :math:`\|(e_1, e_2)\| <` ``position_tol`` and
     :math:`|e_3| <` ``angle_tol`` at every later output time.
 
-    This is not the book's settling time: that is :attr:`SimulationResult.t_settle`, the time
-    after which :math:`\|e\|` stays below ``settle_tol`` (1 cm by default), m and rad together.
+    This is not the book's settling time: that is
+    :attr:`~omnitrack.simulation.SimulationResult.t_settle`, the time after which :math:`\|e\|`
+    stays below ``settle_tol`` (1 cm by default), m and rad together.
 
     Parameters
     ----------
@@ -450,7 +452,7 @@ def motion_animation(result, *, t_end: float | None = None, n_frames: int = 72, 
     (the positions stay in the plane's axes). With ``heading="world"`` both are drawn as they
     are, and at the reference's 10 rad/s a frame step of more than a few hundredths of a second
     makes the orientation jump. Bottom: the wheel inputs :math:`U_1, U_2, U_3` (N, the commanded
-    ones, :attr:`SimulationResult.U`) against time, with a cursor at the frame's time; with
+    ones, ``SimulationResult.U``) against time, with a cursor at the frame's time; with
     ``input_bound`` also the lines :math:`\pm` bound and a red mark above each interval in which
     an input is above it (:func:`above_bound`).
 
@@ -879,7 +881,7 @@ def plot_error_components(runs: Mapping, *, figsize=None) -> Figure:
 
     The bottom row draws :math:`\|e\|` (m and rad together) on a logarithmic scale with each
     run's settling tolerance ``settle_tol`` as a dashed line; a dotted line in every row marks its
-    settling time :attr:`SimulationResult.t_settle`, after which :math:`\|e\|` stays below the
+    settling time :attr:`~omnitrack.simulation.SimulationResult.t_settle`, after which :math:`\|e\|` stays below the
     tolerance (none where the run has not settled by its end).
 
     Parameters
