@@ -431,3 +431,113 @@ def _effort_claim(efforts: dict, names: dict, labels: dict) -> Claim:
                  "the ISI beyond the feedforward, mean over the starts, every law tuned to the bounded "
                  "controller's mean settling time with the paper's gains: " + "; ".join(parts) + where + ".",
                  key="baseline-effort")
+
+
+#: The error below which a run of the unbounded controller about its breakdown still tracks (m and rad).
+TRACKS_BELOW = 1.0
+
+
+def digital_claims(breakdown, needed, realistic: dict, *, filter_time: float, rate: float) -> dict:
+    r"""The digital chapter's verdicts, by key, from its frames (:mod:`omnitrack.book.studies.digital` and
+    :func:`omnitrack.book.studies.protocol.digital`).
+
+    Parameters
+    ----------
+    breakdown : pandas.DataFrame
+        :func:`~omnitrack.book.studies.digital.breakdown`: the unbounded controller about its lowest
+        stable rate, the velocity exact and differenced.
+    needed : pandas.DataFrame
+        The lowest rate each paper controller needs: ``scenario`` (``"paper"`` among them), ``law``,
+        ``implementation`` (``"hold"`` and ``"reference"`` among them), ``delay`` (samples), ``rate`` (Hz).
+    realistic : dict
+        :func:`~omnitrack.book.studies.protocol.digital_summary` of the realistic digital controller,
+        ``"compensated"`` and ``"uncompensated"``.
+    filter_time, rate : float
+        The realistic controller's velocity filter (s) and sampling rate (Hz), for the evidence.
+
+    Returns
+    -------
+    dict
+        ``"digital-breakdown"``: does the unbounded controller stop tracking at low rates because its
+        velocity is differenced? It does not hold if at every rate run the exact velocity fails exactly
+        where the differenced one does (and one fails), holds if the exact velocity tracks at every
+        rate where the differenced one fails, and is inconclusive otherwise. A run tracks if its late
+        error is below :data:`TRACKS_BELOW`.
+        ``"digital-kilohertz"``: do the paper's controllers need kilohertz rates on the paper's ellipse?
+        It holds if some controller needs 1 kHz or more however it is built, does not hold if with the
+        state predicted along the reference every controller needs less than 1 kHz at every delay run
+        (the kilohertz then belong to the plain hold), and is inconclusive if no controller needs 1 kHz.
+        ``"digital-microcontroller"``: does the realistic digital controller keep the bounded
+        controller settled (within 1 cm over the late window) from every start and seed? It holds if so
+        with and without the hold compensation, holds with a caveat if only with it, and does not hold
+        otherwise.
+        ``"digital-velocity"``: from noisy poses, does the bounded controller (tuned) end closer than every
+        saturated baseline (tuned), which needs a velocity? It holds if its mean late error is below every
+        baseline's with and without the compensation, does not hold if above every baseline's in both,
+        and is inconclusive otherwise.
+    """
+    from .display import plain
+
+    claims = {}
+    table = breakdown.pivot_table(index="rate", columns="velocity", values="late_error")
+    tracks = table < TRACKS_BELOW
+    same = bool((tracks["exact"] == tracks["difference"]).all()) and not bool(tracks["difference"].all())
+    rescued = bool(tracks.loc[~tracks["difference"], "exact"].all()) and not bool(tracks["difference"].all())
+    verdict = FAILS if same else HOLDS if rescued else INCONCLUSIVE
+    ratio = breakdown.groupby("rate").damping_ratio.first()
+
+    def outcome(rate_, velocity):
+        value = table.loc[rate_, velocity]
+        return f"ends {value:.2g} off" if np.isfinite(value) else "blows up"
+
+    evidence = "; ".join(f"at {r:g} Hz (μ₃T/I_s = {ratio[r]:.2f}) the run {outcome(r, 'exact')} with the exact "
+                         f"velocity and {outcome(r, 'difference')} with the differenced one" for r in table.index)
+    claims["digital-breakdown"] = Claim(
+        "The unbounded controller stops tracking at low rates because its velocity is differenced from the "
+        "sampled poses.", "{ref}`digital-breakdown`", verdict,
+        evidence + f" (the largest late error, m and rad together; a run tracks below {TRACKS_BELOW:g}).",
+        key="digital-breakdown")
+
+    paper = needed[needed.scenario == "paper"]
+    hold = paper[paper.implementation == "hold"].rate
+    predicted = paper[paper.implementation == "reference"].rate
+    worst_any = paper.groupby("law").rate.min().max()  # the best build of the slowest law
+    verdict = (HOLDS if worst_any >= 1000.0 else FAILS if hold.max() >= 1000.0 and predicted.max() < 1000.0
+               else INCONCLUSIVE)
+    delays = ", ".join(f"{d:g}" for d in sorted(paper.delay.unique()))
+    claims["digital-kilohertz"] = Claim(
+        "On the paper's ellipse the paper's controllers need kilohertz sampling rates.", "{ref}`digital-delay`",
+        verdict,
+        f"the lowest rate that keeps each within 0.1 m, with delays of {delays} samples: {plain(hold.min(), 2)}-"
+        f"{plain(hold.max(), 2)} Hz with the plain hold, {plain(predicted.min(), 2)}-{plain(predicted.max(), 2)} Hz "
+        "with the state predicted to mid-hold along the reference.", key="digital-kilohertz")
+
+    rows = {k: f[f.law == "bounded"] for k, f in realistic.items()}
+    settled = {k: (int(r.settled.sum()), int(r.runs.sum())) for k, r in rows.items()}
+    all_comp = settled["compensated"][0] == settled["compensated"][1]
+    all_plain = settled["uncompensated"][0] == settled["uncompensated"][1]
+    verdict = HOLDS if all_comp and all_plain else CAVEAT if all_comp else FAILS
+    claims["digital-microcontroller"] = Claim(
+        f"Sampled at {rate:g} Hz with a one-sample delay, from noisy poses, the bounded controller stays within 1 cm "
+        "of the realistic reference.", "{ref}`digital-realistic`", verdict,
+        "settled over the late window in " + " and ".join(
+            f"{n} of {m} runs {'with' if k == 'compensated' else 'without'} the hold compensation"
+            for k, (n, m) in settled.items()) + " (the paper's gains and tuned; four starts, every seed).",
+        key="digital-microcontroller")
+
+    wins, parts = [], []
+    for key, frame in realistic.items():
+        tuned = frame[frame.gains == "tuned"].set_index("law")["mean"]
+        bounded, others = float(tuned["bounded"]), tuned[list(BASELINES)]
+        wins.append(int((bounded < others).sum()))
+        parts.append(f"{'with' if key == 'compensated' else 'without'} the compensation {1000 * bounded:.2g} against "
+                     f"{1000 * others.min():.2g}-{1000 * others.max():.2g}")
+    verdict = (HOLDS if all(w == len(BASELINES) for w in wins) else FAILS if all(w == 0 for w in wins)
+               else INCONCLUSIVE)
+    claims["digital-velocity"] = Claim(
+        "As a digital controller from noisy poses, the bounded controller, which needs no velocity, ends closer to "
+        "the reference than the baselines, which difference it.", "{ref}`digital-realistic`", verdict,
+        f"mean late error ‖e‖ (mm and mrad together) over the realistic runs at {rate:g} Hz, the baselines' "
+        f"velocity differenced and filtered ({1000 * filter_time:g} ms): " + "; ".join(parts) + ".",
+        key="digital-velocity")
+    return claims

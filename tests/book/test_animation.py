@@ -72,22 +72,6 @@ def test_frame_times():
             an.frame_times(**bad)
 
 
-def test_entry_time(run):
-    t_in = an.entry_time(run, 1.0, 0.1)
-    after = run.t >= t_in
-    assert np.all(np.hypot(run.e[after, 0], run.e[after, 1]) < 1.0) and np.all(np.abs(run.e[after, 2]) < 0.1)
-    before = run.t[~after][-1] == run.t[run.t < t_in][-1]
-    k = np.searchsorted(run.t, t_in) - 1
-    assert before and (math.hypot(*run.e[k, :2]) >= 1.0 or abs(run.e[k, 2]) >= 0.1)
-    assert 5.0 < t_in < 10.0                      # the book's chapter: 7.37 s on the grid of 0.01 s
-    assert an.entry_time(run, 1e-30, 0.1) == math.inf
-    assert an.entry_time(run, 1e6, 1e6) == 0.0
-    with pytest.raises(ValueError, match="`angle_tol`"):
-        an.entry_time(run, 1.0, 0.0)
-    with pytest.raises(TypeError, match="`result`"):
-        an.entry_time("run")
-
-
 def _step_run(times):
     """The run of Figs 2-4 on a coarse grid, its heading error replaced by a test signal."""
     res = figure_simulations(["fig2-4"], time_step=0.05)["fig2-4"]

@@ -1,12 +1,15 @@
-"""The digital-controller study of chapter 20: late errors, the lowest tracking rate, the realistic
-reference."""
+"""The digital-controller study of chapter 20: late errors, the horizon rule, the lowest tracking rate,
+the breakdown of the unbounded controller and the noise study."""
 import math
 
 import numpy as np
 import pytest
 
-from omnitrack import HarmonicReference, simulate_sampled
+from omnitrack import HarmonicReference, RobotParameters, simulate_sampled
 from omnitrack.book.studies import digital as D
+from omnitrack.book.studies import units
+
+REAL = units.realistic_reference()
 
 
 def test_start_on_reference_is_the_reference_at_zero():
@@ -14,12 +17,6 @@ def test_start_on_reference_is_the_reference_at_zero():
     q0, dq0 = D.start_on_reference()
     np.testing.assert_allclose(q0, (21.0, 2.0, math.pi / 4), atol=1e-12)
     np.testing.assert_allclose(dq0, (0.0, 30.0, 10.0), atol=1e-12)
-
-
-def test_realistic_reference_speeds():
-    """Closed form: semi-axes 1 and 1.5 m at 1 rad/s give speeds up to 1.5 m/s; the heading turns at 1 rad/s."""
-    bounds = D.realistic_reference().bounds()
-    assert bounds.eta1 == pytest.approx(1.5) and bounds.eta2 == pytest.approx(1.0)
 
 
 def test_late_error_is_the_largest_norm_in_the_window():
@@ -31,34 +28,70 @@ def test_late_error_is_the_largest_norm_in_the_window():
         D.late_error(run, 0.0)
 
 
-def test_steady_errors_fall_with_the_rate_and_match_single_runs():
-    """Each row is the late error of the run simulate_sampled gives for that rate; a faster sampler
-    tracks better (about in proportion to the period)."""
-    frame = D.steady_errors([400, 100], [0.0], names=["bounded"], t_final=4.0, window=2.0,
-                            reference=D.realistic_reference())
-    q0, dq0 = D.start_on_reference(D.realistic_reference())
-    run = simulate_sampled(D.CONTROLLERS["bounded"], q0, dq0, 4.0, rate=100.0, velocity="exact",
-                           reference=D.realistic_reference(), seed=13)
-    slow = frame[frame.rate == 100].late_error.iloc[0]
-    fast = frame[frame.rate == 400].late_error.iloc[0]
-    assert slow == pytest.approx(D.late_error(run, 2.0), rel=1e-12)
-    assert 2.5 < slow / fast < 6
-    with pytest.raises(ValueError, match="`names` must be among"):
-        D.steady_errors([100], [0.0], names=["pid"])
+def test_the_horizon_is_five_time_constants_before_the_window():
+    """The time constant is one over the Floquet decay rate (computed torque with Kp = 4, Kd = 4 on the
+    exact model: a double pole at -2, so 0.5 s); the horizon rounds 10 + 5 tau up to whole 10 s, at
+    least 20 s; a loop that is not stable near the reference is refused."""
+    from omnitrack import ComputedTorqueController, UnboundedController
+    assert D.time_constant(ComputedTorqueController((4, 4, 4), (4, 4, 4))) == pytest.approx(0.5, rel=1e-6)
+    assert D.horizon(ComputedTorqueController((4, 4, 4), (4, 4, 4))) == 20.0
+    tau = D.time_constant(D.CONTROLLERS["pdplus"])
+    assert D.horizon(D.CONTROLLERS["pdplus"]) == 10.0 * math.ceil((D.WINDOW + D.TIME_CONSTANTS * tau) / 10.0)
+    with pytest.raises(ValueError, match="not stable near the reference"):
+        D.time_constant(UnboundedController((25, 25, 20), (0, 0, 0)), params=RobotParameters.paper(h=0.0))
 
 
-def test_lowest_tracking_rate_brackets_the_threshold():
-    """At the rate found the late error is below the threshold, and at 5 % less it is not."""
-    ref = D.realistic_reference()
-    rate = D.lowest_tracking_rate("bounded", 0.02, t_final=4.0, window=2.0, reference=ref, low=5.0, high=400.0)
-    q0, dq0 = D.start_on_reference(ref)
+def test_the_builds_hand_simulate_sampled_their_prediction():
+    """'hold' predicts nothing, 'pose' to mid-hold along the measured rate, 'reference' along the reference;
+    an unknown build is refused."""
+    runs = {k: D.sampled_run(D.CONTROLLERS["bounded"], 50.0, 2.0, implementation=k, delay_samples=1, reference=REAL)
+            for k in D.IMPLEMENTATIONS}
+    assert runs["hold"].lead == 0.0 and runs["hold"].predict is None
+    assert runs["pose"].predict_rate == "measured" and runs["reference"].predict_rate == "reference"
+    assert runs["reference"].lead == pytest.approx(1.5 / 50.0)
+    with pytest.raises(ValueError, match="`implementation` must be one of"):
+        D.sampled_run(D.CONTROLLERS["bounded"], 50.0, 2.0, implementation="kalman")
+
+
+def test_the_needed_rate_brackets_the_threshold():
+    """At the rate found the late error is below the threshold, and at 4 % less it is not; a threshold
+    nothing meets gives inf, one the lowest rate meets gives that rate."""
+    options = dict(reference=REAL, t_final=8.0, window=2.0)
+    rate = D.needed_rate(D.CONTROLLERS["bounded"], 0.02, guess=10.0, rel_tol=0.02, **options)
 
     def error(r):
-        r = max(1, round(r * 4.0)) / 4.0
-        run = simulate_sampled(D.CONTROLLERS["bounded"], q0, dq0, 4.0, rate=r, velocity="exact", reference=ref)
-        return D.late_error(run, 2.0)
+        return D.late_error(D.sampled_run(D.CONTROLLERS["bounded"], r, 8.0, reference=REAL), 2.0)
 
-    assert error(rate) < 0.02 <= error(rate * 0.95)
-    assert D.lowest_tracking_rate("bounded", 1e-9, t_final=2.0, window=1.0, reference=ref, high=50.0) == math.inf
-    with pytest.raises(ValueError, match="`name` must be one of"):
-        D.lowest_tracking_rate("pid", 0.1)
+    assert error(rate) < 0.02 <= error(rate * 0.96)
+    assert D.needed_rate(D.CONTROLLERS["bounded"], 1e-9, high=50.0, **options) == math.inf
+    assert D.needed_rate(D.CONTROLLERS["bounded"], 10.0, low=2.0, **options) == 2.0
+
+
+def test_a_delay_in_seconds_is_a_delay_in_samples_at_its_rate():
+    a = D.sampled_run(D.CONTROLLERS["pdplus"], 40.0, 2.0, delay=0.025, reference=REAL)
+    b = D.sampled_run(D.CONTROLLERS["pdplus"], 40.0, 2.0, delay_samples=1.0, reference=REAL)
+    np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_the_breakdown_runs_both_velocities_and_reports_the_sampled_damping():
+    """mu_3 T / I_s: the unbounded controller's heading gain over the rate and the platform's inertia."""
+    frame = D.breakdown([10.0, 20.0], reference=REAL, t_final=40.0, window=10.0)
+    assert list(frame.velocity) == ["exact", "difference", "exact", "difference"]
+    want = D.CONTROLLERS["unbounded"].mu[2] / (10.0 * RobotParameters.paper().Is)
+    assert frame.damping_ratio.iloc[0] == pytest.approx(want, rel=1e-12)
+    assert not np.isfinite(frame.late_error.iloc[0]) and frame.late_error.iloc[2] < 0.1
+
+
+def test_the_noise_study_reports_each_run():
+    """One row per controller, noise, seed and start; the reference start is always there; the share of
+    samples at the bound is what the run's inputs say."""
+    frame = D.noise_study({"bounded": D.CONTROLLERS["bounded"]}, 50.0, {"1 cm": (0.01, 0.01, 0.0)}, [1, 2],
+                          t_final={"bounded": 4.0}, window=2.0, reference=REAL, input_limit=20.0,
+                          starts={"off": ((1.0, 0.0, 1.0), (0.0, 0.0, 0.0))})
+    assert len(frame) == 4 and set(frame.start) == {"on the reference", "off"}
+    run = D.sampled_run(D.CONTROLLERS["bounded"], 50.0, 4.0, noise=(0.01, 0.01, 0.0), seed=2,
+                        q_initial=(1.0, 0.0, 1.0), dq_initial=(0.0, 0.0, 0.0), reference=REAL, input_limit=20.0)
+    row = frame[(frame.seed == 2) & (frame.start == "off")].iloc[0]
+    assert row.at_bound == pytest.approx(np.mean(np.any(np.abs(run.U) > 20.0, axis=1)))
+    assert row.peak_input == pytest.approx(np.abs(run.U).max())
+    assert row.late_error == pytest.approx(D.late_error(run, 2.0))

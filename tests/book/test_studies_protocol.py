@@ -132,3 +132,32 @@ def test_robustness_reports_each_kind_of_run():
     assert frame.loc["nominal", "late_norm"] < 1e-3 < frame.loc["noisy", "late_norm"]
     with pytest.raises(ValueError, match="`variants` must be among"):
         protocol.robustness(s, tuned, variants=("windy",))
+
+
+# --------------------------------------------------------------------------- the digital controller
+def test_the_digital_runs_are_simulate_sampled_runs_of_each_law():
+    """Every law of the comparison, from every start, once per seed; a row's late error is the late error of
+    the run simulate_sampled gives with the setting's options; ``settled`` is that error within 1 cm;
+    the summary's mean is the mean over the law's runs."""
+    from omnitrack import simulate_sampled
+    s = protocol.scenario("motor")
+    tuned = {k: protocol.Tuned(k, 1.0, math.nan, True) for k in protocol.LAWS}
+    setting = dataclasses.replace(protocol.DIGITAL, seeds=(7,))
+    frame = protocol.digital(s, tuned, setting)
+    paper_laws = sum(law.origin == "paper" for law in protocol.LAWS.values())
+    assert len(frame) == (paper_laws + len(protocol.LAWS)) * s.q_initial.shape[0]
+    row = frame[(frame.law == "slotine_li") & (frame.start == 2)].iloc[0]
+    run = simulate_sampled(protocol.LAWS["slotine_li"].controller(1.0, s.params), *s.start(2), s.horizon,
+                           rate=setting.rate, velocity=setting.velocity, filter_time=setting.filter_time,
+                           pose_noise=setting.pose_noise, seed=7, delay_samples=setting.delay_samples,
+                           predict=setting.predict, predict_rate=setting.predict_rate, params=s.params,
+                           reference=s.reference, input_limit=s.input_limit, max_step=setting.max_step)
+    late = run.t >= s.horizon - setting.window
+    assert row.late_norm == pytest.approx(np.linalg.norm(run.e[late], axis=1).max(), rel=1e-12)
+    assert row.at_bound == pytest.approx(np.mean(np.any(np.abs(run.U) > s.input_limit, axis=1)))
+    assert (frame.settled == (frame.late_norm <= protocol.SETTLE_TOL)).all()
+    summary = protocol.digital_summary(frame).set_index(["law", "gains"])
+    rows = frame[(frame.law == "bounded") & (frame.gains == "tuned")]
+    assert summary.loc[("bounded", "tuned"), "mean"] == pytest.approx(rows.late_norm.mean())
+    assert summary.loc[("bounded", "tuned"), "runs"] == s.q_initial.shape[0]
+    assert setting.uncompensated().predict is None and setting.uncompensated().rate == setting.rate

@@ -23,8 +23,6 @@ frames as a :class:`matplotlib.animation.FuncAnimation` for an interactive backe
 against time for several runs, with each run's settling time
 :attr:`~omnitrack.simulation.SimulationResult.t_settle`, and :func:`plot_phase_portrait` the angle
 error in the plane :math:`(e_3, \dot e_3)` with the equilibria of the angle term marked.
-:func:`entry_time` is the time after which a run stays within a position and an angle tolerance,
-which is not the settling time.
 """
 from __future__ import annotations
 
@@ -44,7 +42,7 @@ from .inline import new_figure as _new_figure
 from .inline import nonempty_mapping
 
 __all__ = ["MOTION_RUNS", "FRAME_DPI", "FRAME_COLORS", "platform_outline", "frame_times", "heading_clock",
-           "heading_travel", "above_bound", "entry_time", "MotionAnimation", "motion_animation", "animation_html",
+           "heading_travel", "above_bound", "MotionAnimation", "motion_animation", "animation_html",
            "write_animation", "plot_error_components", "plot_phase_portrait"]
 
 #: The runs the book animates: key of ``omnitrack.book.paper.SETUPS`` -> (title, last time shown, s).
@@ -295,44 +293,6 @@ def above_bound(result, bound: float, t_end: float | None = None, rtol: float = 
     if above[-1]:
         edges.append(float(t[-1]))
     return np.asarray(edges, dtype=float).reshape(-1, 2)
-
-
-def entry_time(result, position_tol: float = 1.0, angle_tol: float = 0.1) -> float:
-    r"""The first output time from which on :math:`\|(e_1, e_2)\| <` ``position_tol`` and
-    :math:`|e_3| <` ``angle_tol`` at every later output time.
-
-    This is not the book's settling time: that is
-    :attr:`~omnitrack.simulation.SimulationResult.t_settle`, the time after which :math:`\|e\|`
-    stays below ``settle_tol`` (1 cm by default), m and rad together.
-
-    Parameters
-    ----------
-    result : SimulationResult
-    position_tol : float
-        m.
-    angle_tol : float
-        rad.
-
-    Returns
-    -------
-    float
-        s, on the run's output grid; ``inf`` if the run is outside at its last output time.
-
-    Examples
-    --------
-    >>> from omnitrack.book.figure_runs import figure_simulations
-    >>> run = figure_simulations(["fig2-4"], time_step=0.01)["fig2-4"]
-    >>> entry_time(run)
-    7.37
-    """
-    result = _check_result(result)
-    position_tol = positive_float(position_tol, "position_tol")
-    angle_tol = positive_float(angle_tol, "angle_tol")
-    outside = (np.hypot(result.e[:, 0], result.e[:, 1]) >= position_tol) | (np.abs(result.e[:, 2]) >= angle_tol)
-    if not outside.any():
-        return float(result.t[0])
-    last = int(np.nonzero(outside)[0][-1])
-    return float(result.t[last + 1]) if last + 1 < result.t.size else math.inf
 
 
 def _draw_platform(ax, style, zorder, label=None):

@@ -23,6 +23,11 @@ counts as twice that. The search scans
 :data:`SCAN` gains evenly in the logarithm across the law's range, then as many between the best
 one's neighbours, twice.
 
+**The digital controller** (:data:`DIGITAL`, :func:`digital`): the motor scenario as a practitioner
+would build it, every law sampled at a microcontroller's rate with its inputs applied one sample
+late, from poses and headings with noise, its velocity differenced and filtered, and its state
+predicted to the middle of the hold along the reference; several seeds of the noise.
+
 **The measures** (:func:`measure`): settling time, peak applied wheel input, the time spent at the
 bound, the ISI of the applied input beyond the feedforward,
 :math:`\int_0^T \|U - P^{-1}(q_3)U^{(0)}\|^2 dt` (with :math:`U^{(0)}` of (3.2) for the plant, the
@@ -57,7 +62,8 @@ from . import laws, units
 
 __all__ = ["SETTLE_TOL", "SETTLE_HORIZON", "GRID_STEP", "SCAN", "TOLERANCE", "Law", "LAWS", "Scenario", "scenario",
            "bounded_peak", "run", "measure", "tune", "Tuned", "tuned_laws", "comparison", "VARIANTS",
-           "robustness", "sampled", "SAMPLED", "SEED", "ROBUST_BLOWUP", "ROBUST_WINDOW", "SAMPLE_WINDOW", "BASELINE_KEYS", "margins", "match_settling", "equal_settling"]
+           "robustness", "sampled", "SAMPLED", "SEED", "ROBUST_BLOWUP", "ROBUST_WINDOW", "SAMPLE_WINDOW", "BASELINE_KEYS", "margins", "match_settling", "equal_settling",
+           "Digital", "DIGITAL", "digital", "digital_summary"]
 
 #: The band of "settled": ``||e|| <= SETTLE_TOL``, m and rad together (the book's one definition).
 SETTLE_TOL = 0.01
@@ -605,3 +611,125 @@ def _sampled_late(key, gain, s, noise, window):
     size = max(e.shape[0] for e in errors)
     e = np.stack([np.resize(x, (size, 3)) if x.shape[0] != size else x for x in errors])  # a failed run's inf row
     return _late(e, np.array(ok))
+
+
+# ------------------------------------------------------------------------------ the digital controller
+@dataclasses.dataclass(frozen=True)
+class Digital:
+    """How the laws run as a digital controller (:func:`omnitrack.digital.simulate_sampled`).
+
+    Attributes
+    ----------
+    rate : float
+        The sampling rate, Hz.
+    delay_samples : float
+        The computation delay in sample periods.
+    pose_noise : tuple
+        The standard deviations of the measured pose (m, m, rad).
+    predict, predict_rate : str or None
+        The hold compensation.
+    seeds : tuple of int
+        The seeds of the noise, one run each.
+    velocity : str
+        The velocity estimate.
+    filter_time : float
+        Its filter's time constant, s (``velocity="filtered"``).
+    window : float
+        The late window, s (the last part of the scenario's :attr:`~Scenario.horizon`).
+    max_step : float
+        The longest Runge-Kutta step inside a hold, s.
+    """
+
+    rate: float
+    delay_samples: float
+    pose_noise: tuple
+    predict: str | None
+    predict_rate: str | None
+    seeds: tuple
+    velocity: str = "filtered"
+    filter_time: float = 0.02
+    window: float = SAMPLE_WINDOW
+    max_step: float = 0.005
+
+    def uncompensated(self) -> "Digital":
+        """The same controller without the hold compensation."""
+        return dataclasses.replace(self, predict=None, predict_rate=None)
+
+
+#: The realistic digital controller: 100 Hz, the inputs applied one sample (10 ms) late, 1 mm and
+#: 5 mrad (0.29 deg) of noise on the measured pose, the velocity differenced and filtered with a
+#: time constant of two periods (20 ms), the state predicted to the middle of the hold along the
+#: reference, eight seeds.
+DIGITAL = Digital(rate=100.0, delay_samples=1.0, pose_noise=(1e-3, 1e-3, 5e-3), predict="mid-hold",
+                  predict_rate="reference", seeds=tuple(range(2020, 2028)))
+
+
+def digital(where="motor", tuned: dict | None = None, setting: Digital = DIGITAL) -> pd.DataFrame:
+    r"""Every law of :func:`comparison` (the paper's four with the paper's gains and tuned, the baselines
+    tuned) run as the digital controller ``setting`` from every start of the scenario, once per seed,
+    under the scenario's bound, over its :attr:`~Scenario.horizon`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per law, gains, start and seed: ``law``, ``label``, ``origin``, ``gains``, ``gain``,
+        ``start``, ``seed``; over the late window, ``late_norm`` (the largest :math:`\|e\|`, m and
+        rad together), ``late_position`` (m), ``late_heading`` (rad), ``settled`` (``late_norm`` within
+        :data:`SETTLE_TOL`), ``input_noise`` (N, the RMS change of the computed inputs from one sample
+        to the next); over the run, ``peak_input`` (N, the largest computed input) and ``at_bound``
+        (the share of samples at which some computed input exceeds the bound); ``inf`` errors and
+        ``settled`` False for a run that failed.
+    """
+    from ...digital import simulate_sampled
+    from ...simulation import SimulationError
+
+    s = _scenario(where)
+    tuned = tuned_laws(s) if tuned is None else tuned
+    settings = [(k, "paper", 1.0) for k, law in LAWS.items() if law.origin == "paper"]
+    settings += [(k, "tuned", t.gain) for k, t in tuned.items()]
+    rows = []
+    for key, which, gain in settings:
+        law = LAWS[key]
+        controller = law.controller(gain, s.params)
+        limit = s.input_limit if law.saturated else None
+        for i in range(s.q_initial.shape[0]):
+            for seed in setting.seeds:
+                row = {"law": key, "label": law.label, "origin": law.origin, "gains": which, "gain": gain, "start": i,
+                       "seed": seed}
+                try:
+                    one = simulate_sampled(controller, *s.start(i), s.horizon, rate=setting.rate,
+                                           velocity=setting.velocity, filter_time=setting.filter_time,
+                                           pose_noise=setting.pose_noise, seed=seed,
+                                           delay_samples=setting.delay_samples, predict=setting.predict,
+                                           predict_rate=setting.predict_rate, params=s.params,
+                                           reference=s.reference, input_limit=limit, max_step=setting.max_step,
+                                           blowup=ROBUST_BLOWUP)
+                except SimulationError:
+                    rows.append({**row, "late_norm": math.inf, "late_position": math.inf, "late_heading": math.inf,
+                                 "settled": False, "input_noise": math.inf, "peak_input": math.inf, "at_bound": 1.0})
+                    continue
+                late = one.t >= s.horizon - setting.window
+                e = one.e[late]
+                U_late = one.U[late[:-1]]
+                norm = float(np.linalg.norm(e, axis=1).max())
+                rows.append({**row, "late_norm": norm, "late_position": float(np.linalg.norm(e[:, :2], axis=1).max()),
+                             "late_heading": float(np.abs(e[:, 2]).max()), "settled": norm <= SETTLE_TOL,
+                             "input_noise": float(np.sqrt(np.mean(np.sum(np.diff(U_late, axis=0) ** 2, axis=1) / 3))),
+                             "peak_input": float(np.abs(one.U).max()),
+                             "at_bound": float(np.mean(np.any(np.abs(one.U) > s.input_limit, axis=1)))})
+    return pd.DataFrame(rows)
+
+
+def digital_summary(frame: pd.DataFrame) -> pd.DataFrame:
+    """:func:`digital`'s runs, one row per law and gains (in the frame's order): ``law, label, origin,
+    gains, gain``, ``runs`` and ``settled`` (how many), the late error's ``mean``, ``spread`` (standard
+    deviation over the runs) and ``worst`` (m and rad together), the mean ``late_position`` (m) and
+    ``late_heading`` (rad), and the means of ``peak_input`` (N), ``at_bound`` and ``input_noise`` (N)."""
+    keys = ["law", "label", "origin", "gains", "gain"]
+    grouped = frame.groupby(keys, sort=False)
+    out = grouped.agg(runs=("settled", "size"), settled=("settled", "sum"), mean=("late_norm", "mean"),
+                      spread=("late_norm", "std"), worst=("late_norm", "max"),
+                      late_position=("late_position", "mean"), late_heading=("late_heading", "mean"),
+                      peak_input=("peak_input", "mean"), at_bound=("at_bound", "mean"),
+                      input_noise=("input_noise", "mean"))
+    return out.reset_index()
