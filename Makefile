@@ -4,6 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 SETUP  := $(PYTHON) -m venv $(VENV) && $(BIN)/python -m pip install -q -r requirements.txt -e .
 NBVAL  := --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg
+CORES  := -n auto --dist loadfile
 
 .PHONY: setup test book execute bench reproduce clean
 
@@ -11,7 +12,7 @@ setup:
 	$(SETUP)
 
 test: setup
-	$(BIN)/python -m pytest $(NBVAL)
+	$(BIN)/python -m pytest $(CORES) $(NBVAL)
 
 book: setup
 	$(BIN)/jupyter-book build --all -W -n --keep-going .

@@ -32,10 +32,10 @@ from numba.extending import register_jitable
 
 from . import _kernels
 from ._layout import (BLOWUP, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, MAX_STEPS, N_AUG, N_STATE, NONFINITE, OK, P_ALPHA,
-                      LEAD_REFERENCE, P_M0D, PHASE_INPUTS, PHASE_MEASURE, REC_ESTIMATE, REC_INPUTS, REC_MEASURED,
+                      LEAD_NONE, LEAD_REFERENCE, P_M0D, PHASE_INPUTS, PHASE_MEASURE, REC_ESTIMATE, REC_INPUTS, REC_MEASURED,
                       REC_PREDICTED, REC_PREDICTED_RATE, REC_STATE, S_ATOL, S_BLOWUP, S_MAX_STEP, S_MAX_STEPS, S_RTOL, S_SETTLE_PERIOD,
                       S_SETTLE_TOL, S_T0, S_T_FINAL, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
-                      SA_LEAD_RATE, SA_PERIOD, SA_RATE_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
+                      SA_LEAD_SOURCE, SA_PERIOD, SA_VELOCITY_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE,
                       SA_STOP, SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, ST_NFEV, ST_NREJECTED,
                       ST_NSTEPS, ST_STATUS, ST_T_END, ST_T_SETTLE, ST_T_SETTLE_MODULO, STEP_TOO_SMALL,
                       VELOCITY_EXACT, VELOCITY_FILTERED, Y_DQ, Y_E2, Y_Q)
@@ -442,26 +442,24 @@ def builtin_sample_inputs(t, q, v, loop, ref, kind, gains, work, law, u):
 
 @register_jitable(error_model="numpy")
 def _predict(q, v, t, ref, sampling, p, w):
-    """The state handed to the law, ``sampling[SA_LEAD]`` seconds ahead of the sample time ``t``,
-    into ``p, w``: the measured pose ``q`` carried along the velocity estimate ``v`` (handed over as
-    it is), or (LEAD_REFERENCE) along the reference's rate at ``t``, and then ``v`` along the
-    reference's acceleration by ``sampling[SA_RATE_LEAD]`` (the lead plus the estimate's own lag)."""
+    """The state handed to the law, ``sampling[SA_LEAD]`` seconds ahead of the sample time ``t``, into
+    ``p, w``: as measured (LEAD_NONE); the measured pose ``q`` carried along the velocity estimate
+    ``v``, which is handed over as it is (LEAD_MEASURED); or the pose carried along the reference's
+    rate at ``t`` and ``v`` along its acceleration by ``sampling[SA_VELOCITY_LEAD]``, the lead plus
+    the estimate's own lag (LEAD_REFERENCE)."""
+    source = int(sampling[SA_LEAD_SOURCE])
     lead = sampling[SA_LEAD]
-    if lead == 0.0:
+    if source == LEAD_REFERENCE:
+        velocity_lead = sampling[SA_VELOCITY_LEAD]
+        r = _kernels.reference_at(t, ref)
         for i in range(3):
-            p[i] = q[i]
-            w[i] = v[i]
+            _, rate, acceleration = r[i]
+            p[i] = q[i] + lead * rate
+            w[i] = v[i] + velocity_lead * acceleration
         return
-    r = _kernels.reference_at(t, ref)
-    rate_lead = sampling[SA_RATE_LEAD]
-    along_reference = int(sampling[SA_LEAD_RATE]) == LEAD_REFERENCE
     for i in range(3):
-        if along_reference:
-            p[i] = q[i] + lead * r[i][1]
-            w[i] = v[i] + rate_lead * r[i][2]
-        else:
-            p[i] = q[i] + lead * v[i]
-            w[i] = v[i]
+        p[i] = q[i] if source == LEAD_NONE else q[i] + lead * v[i]
+        w[i] = v[i]
 
 
 @register_jitable(error_model="numpy")
@@ -540,7 +538,7 @@ def sampled_loop(inputs, law, system, y, sampling, noise, records, stats):
             p[i] = predicted[last, i]
             w[i] = predicted_rate[last, i]
     stop = min(n_samples, int(sampling[SA_STOP]))
-    t = k * period
+    t = k * period  # the time reached, also when the loop does not run (numba needs it bound on every path)
     while k < stop:
         t = k * period
         if phase == PHASE_MEASURE:

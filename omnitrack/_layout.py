@@ -119,8 +119,8 @@ W_GAINS = N_WORK
 # interval, the blow-up bound; how the controller sees the velocity (VELOCITY_*) and the filter's
 # gain per sample; the computation delay as whole sample periods and the fraction of one that
 # remains, with the steps before and after that fraction inside an interval (the interval splits
-# where the delayed input takes over); and the prediction: how far ahead of its sample time the pose
-# is predicted (0: not at all), from which rate (LEAD_*), and how far the velocity estimate is
+# where the delayed input takes over); and the prediction: how far ahead of its sample time the law
+# is evaluated, what the state is carried along (LEAD_*), and how far the velocity estimate is
 # carried along the reference's acceleration (the lead plus the estimate's own lag).
 SA_PERIOD = 0
 SA_SAMPLES = 1
@@ -133,16 +133,17 @@ SA_DELAY_FRACTION = 7
 SA_STEPS_BEFORE = 8
 SA_STEPS_AFTER = 9
 SA_LEAD = 10
-SA_LEAD_RATE = 11
-SA_RATE_LEAD = 12
+SA_LEAD_SOURCE = 11
+SA_VELOCITY_LEAD = 12
 SA_STOP = 13  # the sample at which this call stops (the run goes on at the next call)
 N_SAMPLING = 14
 VELOCITY_EXACT = 0
 VELOCITY_DIFFERENCE = 1
 VELOCITY_FILTERED = 2
 VELOCITY = {"exact": VELOCITY_EXACT, "difference": VELOCITY_DIFFERENCE, "filtered": VELOCITY_FILTERED}
-LEAD_MEASURED = 0  # the velocity estimate
-LEAD_REFERENCE = 1  # the reference's rate at the sample time
+LEAD_NONE = -1  # no prediction: the law gets the measured pose and the velocity estimate
+LEAD_MEASURED = 0  # the pose carried along the velocity estimate
+LEAD_REFERENCE = 1  # the pose carried along the reference's rate, the velocity along its acceleration
 LEAD_RATE = {"measured": LEAD_MEASURED, "reference": LEAD_REFERENCE}
 # Its records, the rows of one array each: the true augmented state at the sample times (one row
 # more than samples), and at each sample the measured pose, the velocity estimate, the pose and the

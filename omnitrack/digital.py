@@ -57,7 +57,7 @@ A law of your own, :math:`\kappa(t, q, \dot q, \text{ref})` as
 the measured pose, the velocity estimate and the reference :math:`(q_0, \dot q_0, \ddot q_0)(t_k)`
 (with a prediction, the predicted state at :math:`t_k + \tau` and the reference there). A Python law
 is called exactly once per sample, so it may keep a state (an integral, a filter); a compiled law is
-also run once before the run, on the first sample's arguments, as a check.
+also run once as plain Python at the first sample, as a check.
 Compiled with ``numba.njit`` it runs inside the compiled sampled loop (the loop is compiled once,
 into the cache, for every law; a new law costs its adapter's compilation); a Python law is called
 from Python at each sample while compiled code integrates the hold intervals. Its output is checked
@@ -67,14 +67,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from . import _kernels
-from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, LEAD_RATE, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP,
+from ._layout import (AWAITING_INPUTS, LAW_OUTPUT, LEAD_NONE, LEAD_RATE, LOOP_BOUND, LOOP_MODEL, LOOP_PLANT, N_AUG, N_LOOP,
                       N_RECORDS, N_SAMPLED_STATS, N_SAMPLING, N_WORK, OK, PHASE_GIVEN, REC_ESTIMATE, REC_INPUTS,
                       REC_MEASURED, REC_PREDICTED, REC_PREDICTED_RATE, REC_STATE, SA_BLOWUP, SA_DELAY_FRACTION, SA_DELAY_PERIODS, SA_LEAD,
-                      SA_LEAD_RATE, SA_PERIOD, SA_RATE_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE, SA_STOP,
+                      SA_LEAD_SOURCE, SA_PERIOD, SA_VELOCITY_LEAD, SA_SAMPLES, SA_SMOOTHING, SA_STEPS_AFTER, SA_STEPS_BEFORE, SA_STOP,
                       SA_SUBSTEPS, SA_VELOCITY, SD_PHASE, SD_SAMPLES, SD_STATUS, SD_T_END, VELOCITY, W_AT_DQ,
                       W_AT_Q, W_AT_U, W_DQ, W_Q, W_REF, W_REF_DDQ, W_REF_DQ, W_T, Y_DE2, Y_DQ, Y_E2, Y_ISI, Y_Q)
 from ._results import STATUS_TEXT, Value, pandas_for, summary
@@ -83,7 +84,7 @@ from ._validation import memory_share as memory_share_checked
 from .controllers import BuiltinController, ControlLaw, LawFailure, _strided, read_only
 from .parameters import RobotParameters
 from .reference import HarmonicReference, SampledReference
-from .simulation import DEFAULT_BLOWUP, SimulationError, _check_controllers, _check_law
+from .simulation import DEFAULT_BLOWUP, SimulationError, _check_controllers
 
 __all__ = ["SampledRun", "simulate_sampled", "VELOCITY_ESTIMATES", "PREDICTIONS", "PREDICTION_RATES"]
 
@@ -110,8 +111,10 @@ class SampledRun(Value):
         (N) it computed there (before any ``input_limit``), held over ``[t[k], t[k+1])`` shifted
         by the ``delay``.
     q_predicted, dq_predicted : ndarray, shape (n, 3)
-        The pose and the velocity the law was given: ``q_measured`` and ``dq_estimated`` carried
-        ``lead`` seconds ahead (see ``predict_rate``), or themselves without a prediction.
+        The pose and the velocity the law was given: without a prediction ``q_measured`` and
+        ``dq_estimated``; along the measured rate the pose carried ``lead`` seconds along the
+        estimate and the estimate itself; along the reference the pose carried ``lead`` seconds along
+        its rate and the estimate along its acceleration, over the lead plus the estimate's own lag.
     delay, lead : float
         The computation delay and how far ahead the pose was predicted (0 without), s.
     predict, predict_rate : str or None
@@ -218,7 +221,9 @@ class SampledRun(Value):
                        predict=self.predict, predict_rate=self.predict_rate, lead=self.lead)
 
 
-def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
+def _noise(pose_noise, n_samples: int, seed) -> tuple:
+    """``(noise, sigma)``: the measurement noise of every sample, shape (n_samples, 3), and its standard
+    deviations (m, m, rad), from ``pose_noise`` (one number for x and y, or three) and ``seed``."""
     try:
         sigma = np.asarray(pose_noise, dtype=float) if np.ndim(pose_noise) else None
     except (TypeError, ValueError):
@@ -237,8 +242,8 @@ def _noise(pose_noise, n_samples: int, seed) -> np.ndarray:
         raise ValueError(f"`seed` must be a non-negative integer, a sequence of them or a numpy Generator, "
                          f"got {seed!r} ({exc}).") from None
     if not np.any(sigma > 0):
-        return np.zeros((n_samples, 3))
-    return generator.normal(0.0, 1.0, (n_samples, 3)) * sigma
+        return np.zeros((n_samples, 3)), tuple(float(v) for v in sigma)
+    return generator.normal(0.0, 1.0, (n_samples, 3)) * sigma, tuple(float(v) for v in sigma)
 
 
 def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate: float,
@@ -298,8 +303,8 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
         Longest Runge-Kutta step inside a hold interval, s.
     memory_share : float
         The largest share, in ``(0, 1]``, of the machine's physical memory that the records of the
-        samples (about 320 bytes a sample) may take; a run estimated above it is refused before any
-        work, with the estimate.
+        samples (about 400 bytes a sample) may take; a run estimated above it is refused before
+        any work, with the estimate.
 
     Returns
     -------
@@ -355,7 +360,7 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     t_final, n_samples, period, substeps = _timing(t_final, rate, max_step)
     check_memory(n_samples * _BYTES_PER_SAMPLE, memory_share_checked(memory_share),
                  f"`t_final` * `rate` = {n_samples:,} samples", "sample at a lower `rate` or over a shorter `t_final`")
-    rate = positive_float(rate, "rate")
+    rate = float(rate)  # checked by _timing
     smoothing = _smoothing(velocity, filter_time, period)
     settle_tol = positive_float(settle_tol, "settle_tol")
     blowup = positive_float(blowup, "blowup")
@@ -373,11 +378,7 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     limit = math.inf if input_limit is None or _is_inf(input_limit) else positive_float(input_limit, "input_limit")
     if max(np.max(np.abs(q_initial)), np.max(np.abs(dq_initial))) > blowup:
         raise ValueError(f"the initial state lies beyond the blow-up bound `blowup` = {blowup:g}.")
-    noise = _noise(pose_noise, n_samples, seed)
-    first = None  # what simulate refuses before any work, on what the law sees at t_0: its inputs there
-    if law is not None:
-        first = _check_law(law, None, _first_state(q_initial + noise[0], dq_initial, lead, sampling, reference),
-                           reference, False, "raise", t=lead)
+    noise, sigma = _noise(pose_noise, n_samples, seed)
     from . import _compiled
 
     loop = np.empty(N_LOOP)
@@ -393,13 +394,15 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     system = (loop, np.array(reference.kernel_vector()), _kernels.LAW if law is not None else controller.kind,
               (np.zeros(0) if law.gains is None else np.array(law.gains)) if law is not None
               else controller.gains_vector(), work)
-    arguments = (system, y, sampling, noise, tuple(records), stats)
+    run = _Run(system, y, sampling, noise, tuple(records), stats)
     if law is None:
-        _run_in_chunks(_compiled.integrate_sampled, arguments)
-    elif law.compiled:
-        _run_compiled_law(law, arguments, period, lead)
+        _run_in_chunks(_compiled.integrate_sampled, run)
     else:
-        _run_python_law(law, arguments, period, lead, first)
+        _first_sample(law, run, reference, lead)
+        if law.compiled:
+            _run_compiled_law(law, run, period, lead)
+        else:
+            _run_python_law(law, run, period, lead)
     status = int(stats[SD_STATUS])
     if status == LAW_OUTPUT:
         failure = LawFailure(law, work[W_T], work[W_AT_Q:W_AT_Q + 3], work[W_AT_DQ:W_AT_DQ + 3],
@@ -414,7 +417,6 @@ def simulate_sampled(controller, q_initial, dq_initial, t_final: float, *, rate:
     above = np.flatnonzero(np.linalg.norm(e, axis=1) >= settle_tol)
     t_settle = 0.0 if above.size == 0 else (math.inf if above[-1] == n_samples else float(t[above[-1] + 1]))
     final = Y[-1]
-    sigma = tuple(float(v) for v in (np.full(3, pose_noise) * [1, 1, 0] if np.ndim(pose_noise) == 0 else pose_noise))
     return SampledRun(t=t, q=Y[:, Y_Q:Y_Q + 3], dq=Y[:, Y_DQ:Y_DQ + 3], e=e, de=Y[:, Y_DQ:Y_DQ + 3] - dq0,
                       q_measured=records[REC_MEASURED], dq_estimated=records[REC_ESTIMATE], U=records[REC_INPUTS],
                       q_predicted=records[REC_PREDICTED], dq_predicted=records[REC_PREDICTED_RATE],
@@ -459,28 +461,60 @@ def _law_arguments(work, compiled: bool):
     return q, dq, tuple(cut(row[s:s + 3]) for s in (W_REF, W_REF_DQ, W_REF_DDQ))
 
 
-def _run_python_law(law, arguments, period, lead, first):
-    """The sampled loop of a Python law: at each sample the compiled loop pauses with the law's
-    arguments in the work row, the law gives the inputs (checked by ControlLaw.evaluate) for the
-    time ``lead`` after the sample, and the loop goes on from there. The first sample's inputs are
-    ``first``, what the law gave when it was checked on the same arguments, so that it is called once
-    per sample (a law that keeps a state counts each sample once)."""
+class _Run(NamedTuple):
+    """The arrays of one sampled run, as the compiled loop takes them (``_compiled.sampled_loop``):
+    ``system = (loop, ref, kind, gains, work)``, the augmented state, the settings (``SA_*``), the
+    noise of each sample, the records (``REC_*``) and the statistics (``SD_*``)."""
+
+    system: tuple
+    y: np.ndarray
+    sampling: np.ndarray
+    noise: np.ndarray
+    records: tuple
+    stats: np.ndarray
+
+    @property
+    def work(self) -> np.ndarray:
+        return self.system[-1]
+
+
+def _first_sample(law, run: _Run, reference, lead):
+    """Run the loop to its first sample (measured and predicted, no step taken), and check the law there
+    on what it is handed, as :func:`~omnitrack.simulation.simulate` checks a law before any work: its
+    signature, its output, and (compiled) what plain Python catches. Its inputs there become the
+    sample's, so that the law is called once per sample (a law that keeps a state counts each once)."""
     from . import _compiled_law
 
-    system, _, _, _, records, stats = arguments
-    work, held = system[4], records[REC_INPUTS]
-    _run_in_chunks(_compiled_law.integrate_sampled_awaiting, arguments)
+    _run_in_chunks(_compiled_law.integrate_sampled_awaiting, run)  # pauses at sample 0 for its inputs
+    q, dq, ref = _law_arguments(run.work, law.compiled)
+    law.precheck(lead, q, dq, reference)
+    gains = None if law.gains is None or not law.compiled else _strided(law.gains)  # as the loop hands them over
+    try:
+        run.records[REC_INPUTS][0] = law.evaluate(lead, q, dq, ref, gains)
+    except LawFailure as failure:
+        raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
+    run.stats[SD_PHASE] = PHASE_GIVEN
+
+
+def _run_python_law(law, run: _Run, period, lead):
+    """The sampled loop of a Python law, from its first sample's given inputs on: at each sample the
+    compiled loop pauses with the law's arguments in the work row, the law gives the inputs (checked by
+    ControlLaw.evaluate) for the time ``lead`` after the sample, and the loop goes on from there."""
+    from . import _compiled_law
+
+    held, stats = run.records[REC_INPUTS], run.stats
+    _run_in_chunks(_compiled_law.integrate_sampled_awaiting, run)
     while stats[SD_STATUS] == AWAITING_INPUTS:
         k = int(stats[SD_SAMPLES])
         try:
-            held[k] = first if k == 0 else law.evaluate(k * period + lead, *_law_arguments(work, False))
+            held[k] = law.evaluate(k * period + lead, *_law_arguments(run.work, False))
         except LawFailure as failure:
             raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
         stats[SD_PHASE] = PHASE_GIVEN
-        _run_in_chunks(_compiled_law.integrate_sampled_awaiting, arguments)
+        _run_in_chunks(_compiled_law.integrate_sampled_awaiting, run)
 
 
-def _run_compiled_law(law, arguments, period, lead):
+def _run_compiled_law(law, run: _Run, period, lead):
     """The compiled sampled integrator under a compiled law. An exception the law raises leaves the
     sample it was at in the statistics: the law is run once more there from Python, which reports
     it as for a Python law (or, if the law does not raise again, the exception with the time)."""
@@ -488,13 +522,12 @@ def _run_compiled_law(law, arguments, period, lead):
 
     function = _compiled_law.law_function(law.law, law.gains is not None)
     try:
-        _run_in_chunks(_compiled_law.entry(_compiled_law.integrate_sampled), arguments, function)
+        _run_in_chunks(_compiled_law.entry(_compiled_law.integrate_sampled), run, function)
     except Exception as exc:
-        stats, work = arguments[-1], arguments[0][4]
-        t = int(stats[SD_SAMPLES]) * period + lead
+        t = int(run.stats[SD_SAMPLES]) * period + lead
         try:
             # the law's gains as the loop handed them over (a strided copy: the compiled law's own type)
-            law.evaluate(t, *_law_arguments(work, True), None if law.gains is None else _strided(law.gains))
+            law.evaluate(t, *_law_arguments(run.work, True), None if law.gains is None else _strided(law.gains))
         except LawFailure as failure:
             raise SimulationError(f"simulation failed: {failure.text}.") from failure.__cause__
         when = f"at t = {t:.6g} s" + (f" (its sample's time plus the prediction's lead, {lead:g} s)" if lead else "")
@@ -509,18 +542,18 @@ _STEPS_PER_CALL = 1_000_000
 _MAX_STEPS = 2_000_000_000
 
 
-def _run_in_chunks(entry, arguments, *law):
-    """``entry(*law, *arguments)``, the sampled loop, run up to :data:`_STEPS_PER_CALL` steps at a time:
+def _run_in_chunks(entry, run: _Run, *law):
+    """``entry(*law, *run)``, the sampled loop, run up to :data:`_STEPS_PER_CALL` steps at a time:
     each call goes on from where the last stopped (``SA_STOP`` moved on), until the run ends or
     pauses for a Python law's inputs."""
-    sampling, stats = arguments[2], arguments[-1]
+    sampling, stats = run.sampling, run.stats
     n_samples = int(sampling[SA_SAMPLES])
     split = sampling[SA_DELAY_FRACTION] > 0.0
     steps = sampling[SA_STEPS_BEFORE] + sampling[SA_STEPS_AFTER] if split else sampling[SA_SUBSTEPS]
     per_call = max(1, _STEPS_PER_CALL // int(steps))
     while True:
         sampling[SA_STOP] = min(n_samples, int(stats[SD_SAMPLES]) + per_call)
-        entry(*law, *arguments)
+        entry(*law, *run)
         if stats[SD_STATUS] != OK or int(stats[SD_SAMPLES]) >= n_samples:
             return
 
@@ -528,6 +561,11 @@ def _run_in_chunks(entry, arguments, *law):
 #: What the records of one sample take (the augmented state, the measured pose and the estimate, the
 #: predicted pose and velocity, the inputs, the noise, and the result's arrays derived from them), bytes.
 _BYTES_PER_SAMPLE = 400
+
+
+#: The most samples, and Runge-Kutta steps in one sample's hold, a run may have.
+_MAX_SAMPLES = 50_000_000
+_MAX_STEPS_PER_SAMPLE = 50_000_000
 
 
 def _timing(t_final, rate, max_step):
@@ -539,13 +577,14 @@ def _timing(t_final, rate, max_step):
     n_samples = int(round(samples))
     if n_samples < 1 or abs(samples - n_samples) > 1e-9 * max(1.0, samples):
         raise ValueError(f"`t_final` * `rate` must be a whole number of samples, got {t_final!r} s at {rate!r} Hz.")
-    if n_samples > 50_000_000:
-        raise ValueError(f"{n_samples} samples are more than 5e7; lower `rate` or `t_final`.")
+    if n_samples > _MAX_SAMPLES:
+        raise ValueError(f"{n_samples} samples are more than {_MAX_SAMPLES:.0e}; lower `rate` or `t_final`.")
     max_step = positive_float(max_step, "max_step")
     period = 1.0 / rate
-    if period / max_step > 50_000_000:
+    if period / max_step > _MAX_STEPS_PER_SAMPLE:
         raise ValueError(f"a sample period of {period:g} s in steps of at most `max_step` = {max_step:g} s takes "
-                         f"{period / max_step:.3g} steps; at most 5e7 are allowed (raise `rate` or `max_step`).")
+                         f"{period / max_step:.3g} steps; at most {_MAX_STEPS_PER_SAMPLE:.0e} are allowed (raise "
+                         "`rate` or `max_step`).")
     substeps = max(1, math.ceil(period / max_step - 1e-9))
     if n_samples * substeps > _MAX_STEPS:
         raise ValueError(f"{n_samples:,} samples of {substeps:,} Runge-Kutta steps each (`t_final` * `rate` samples, "
@@ -583,15 +622,6 @@ def _delay(delay, delay_samples, period, max_step, t_final, sampling) -> float:
     return delay
 
 
-def _first_state(q, dq, lead, sampling, reference):
-    """What the law is handed at the first sample (the measured pose, the true initial rate), carried
-    ``lead`` ahead as the sampled loop carries it."""
-    if lead and sampling[SA_LEAD_RATE] == LEAD_RATE["reference"]:
-        _, dq0, ddq0 = reference.evaluate(0.0)
-        return q + lead * np.asarray(dq0), dq + sampling[SA_RATE_LEAD] * np.asarray(ddq0)
-    return q + lead * dq, dq
-
-
 def _prediction(predict, predict_rate, delay, period, velocity, filter_time, sampling):
     """``(predict, predict_rate)`` checked (the rate ``"measured"`` by default with a prediction), and
     how far ahead the pose is predicted and along which rate, into ``sampling``; along the reference,
@@ -601,6 +631,7 @@ def _prediction(predict, predict_rate, delay, period, velocity, filter_time, sam
         if predict_rate is not None:
             raise ValueError(f"`predict_rate` = {predict_rate!r} needs a prediction: give `predict` "
                              f"({' or '.join(map(repr, PREDICTIONS))}).")
+        sampling[SA_LEAD_SOURCE] = LEAD_NONE
         return None, None
     if predict not in PREDICTIONS:
         raise ValueError(f"`predict` must be None or one of {', '.join(map(repr, PREDICTIONS))}, got {predict!r}.")
@@ -609,9 +640,9 @@ def _prediction(predict, predict_rate, delay, period, velocity, filter_time, sam
         raise ValueError(f"`predict_rate` must be one of {', '.join(map(repr, PREDICTION_RATES))}, "
                          f"got {predict_rate!r}.")
     sampling[SA_LEAD] = delay + (0.5 * period if predict == "mid-hold" else 0.0)
-    sampling[SA_LEAD_RATE] = LEAD_RATE[predict_rate]
+    sampling[SA_LEAD_SOURCE] = LEAD_RATE[predict_rate]
     lag = 0.0 if velocity == "exact" else 0.5 * period + filter_time
-    sampling[SA_RATE_LEAD] = sampling[SA_LEAD] + lag
+    sampling[SA_VELOCITY_LEAD] = sampling[SA_LEAD] + lag
     return predict, predict_rate
 
 

@@ -21,7 +21,7 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["Claim", "VERDICTS", "paper_claims", "section4_claims", "ClaimTable", "claim_table", "baseline_claims"]
+__all__ = ["Claim", "VERDICTS", "paper_claims", "section4_claims", "ClaimTable", "claim_table", "baseline_claims", "digital_claims", "TRACKS_BELOW", "MARGIN"]
 
 HOLDS = "holds"
 CAVEAT = "holds with a caveat"
@@ -437,7 +437,7 @@ def _effort_claim(efforts: dict, names: dict, labels: dict) -> Claim:
 TRACKS_BELOW = 1.0
 
 
-def digital_claims(breakdown, needed, realistic: dict, *, filter_time: float, rate: float) -> dict:
+def digital_claims(breakdown, needed, realistic: dict, *, setting, threshold: float) -> dict:
     r"""The digital chapter's verdicts, by key, from its frames (:mod:`omnitrack.book.studies.digital` and
     :func:`omnitrack.book.studies.protocol.digital`).
 
@@ -450,94 +450,142 @@ def digital_claims(breakdown, needed, realistic: dict, *, filter_time: float, ra
         The lowest rate each paper controller needs: ``scenario`` (``"paper"`` among them), ``law``,
         ``implementation`` (``"hold"`` and ``"reference"`` among them), ``delay`` (samples), ``rate`` (Hz).
     realistic : dict
-        :func:`~omnitrack.book.studies.protocol.digital_summary` of the realistic digital controller,
-        ``"compensated"`` and ``"uncompensated"``.
-    filter_time, rate : float
-        The realistic controller's velocity filter (s) and sampling rate (Hz), for the evidence.
+        :func:`~omnitrack.book.studies.protocol.digital_summary` of the realistic digital controller
+        ``setting`` (``"compensated"``), without its prediction (``"uncompensated"``) and, optionally,
+        with every gain retuned for it (``"retuned"``) and with the baselines given the true velocity
+        (``"sensor"``).
+    setting : omnitrack.book.studies.protocol.Digital
+        That controller (its rate, delay, filter and seeds, for the evidence).
+    threshold : float
+        The late error that ``needed``'s rates keep on the paper's ellipse, m and rad.
 
     Returns
     -------
     dict
         ``"digital-breakdown"``: does the unbounded controller stop tracking at low rates because its
-        velocity is differenced? It does not hold if at every rate run the exact velocity fails exactly
-        where the differenced one does (and one fails), holds if the exact velocity tracks at every
-        rate where the differenced one fails, and is inconclusive otherwise. A run tracks if its late
+        velocity is differenced? It does not hold if with the exact velocity it stops tracking too, at
+        some rate run, for every delay run; holds if with the exact velocity it tracks at every rate
+        run while the differenced one does not; and is inconclusive otherwise. A run tracks if its late
         error is below :data:`TRACKS_BELOW`.
         ``"digital-kilohertz"``: do the paper's controllers need kilohertz rates on the paper's ellipse?
-        It holds if some controller needs 1 kHz or more however it is built, does not hold if with the
-        state predicted along the reference every controller needs less than 1 kHz at every delay run
-        (the kilohertz then belong to the plain hold), and is inconclusive if no controller needs 1 kHz.
+        It holds if some controller needs 1 kHz or more however it is built; does not hold if with the
+        plain hold some controller needs 1 kHz or more but with the state predicted along the reference
+        every one needs less, at every delay run (the kilohertz then belong to the plain hold); and is
+        inconclusive otherwise.
         ``"digital-microcontroller"``: does the realistic digital controller keep the bounded
         controller settled (within 1 cm over the late window) from every start and seed? It holds if so
         with and without the hold compensation, holds with a caveat if only with it, and does not hold
         otherwise.
         ``"digital-velocity"``: from noisy poses, does the bounded controller (tuned) end closer than every
-        saturated baseline (tuned), which needs a velocity? It holds if its mean late error is below every
-        baseline's with and without the compensation, does not hold if above every baseline's in both,
-        and is inconclusive otherwise.
+        saturated baseline (tuned), which needs a velocity? It holds if every baseline's mean late error is
+        more than :data:`MARGIN` above its own in every variant of ``realistic`` (:data:`DIGITAL_VARIANTS`:
+        as built, without the prediction, every gain retuned for the digital loop, the baselines given
+        the true velocity); does not hold if, retuned for the digital loop, some baseline's is more than
+        :data:`MARGIN` below; and is inconclusive otherwise (a tie, or closer only with the true velocity).
     """
+    return {"digital-breakdown": _breakdown_claim(breakdown),
+            "digital-kilohertz": _kilohertz_claim(needed, threshold),
+            "digital-microcontroller": _microcontroller_claim(realistic, setting),
+            "digital-velocity": _velocity_claim(realistic, setting)}
+
+
+def _breakdown_claim(breakdown) -> Claim:
+    tracks = breakdown.assign(tracks=breakdown.late_error < TRACKS_BELOW)
+    exact_breaks, parts = [], []
+    for delay, rows in tracks.groupby("delay"):
+        by = {v: rows[rows.velocity == v].set_index("rate").tracks for v in ("exact", "difference")}
+        exact_breaks.append(not bool(by["exact"].all()))
+        late = "without delay" if delay == 0 else f"{delay:g} sample{'' if delay == 1 else 's'} late"
+        parts.append(f"{late}: "
+                     + "; ".join(f"with the {'exact' if v == 'exact' else 'differenced'} velocity "
+                                 + _bracket(t) for v, t in by.items()))
+    differenced_breaks = not bool(tracks[tracks.velocity == "difference"].tracks.all())
+    verdict = (FAILS if all(exact_breaks) else HOLDS if differenced_breaks and not any(exact_breaks)
+               else INCONCLUSIVE)
+    return Claim("The unbounded controller stops tracking at low rates because its velocity is differenced from "
+                 "the sampled poses.", "{ref}`digital-breakdown`", verdict,
+                 " — ".join(parts) + f" (a run tracks if its largest late error ‖e‖, m and rad together, is below "
+                 f"{TRACKS_BELOW:g}).", key="digital-breakdown")
+
+
+def _bracket(tracks) -> str:
+    """Where a run about the breakdown stops tracking, in words, from ``tracks`` (by rate)."""
+    failing, tracking = tracks.index[~tracks.to_numpy()], tracks.index[tracks.to_numpy()]
+    if failing.size == 0:
+        return f"it tracks at every rate from {tracks.index.min():g} Hz"
+    if tracking.size == 0:
+        return f"it fails at every rate up to {tracks.index.max():g} Hz"
+    return f"it fails at {failing.max():g} Hz and tracks from {tracking[tracking > failing.max()].min():g} Hz" \
+        if (tracking > failing.max()).any() else f"it fails at {failing.max():g} Hz"
+
+
+def _kilohertz_claim(needed, threshold: float) -> Claim:
     from .display import plain
-
-    claims = {}
-    table = breakdown.pivot_table(index="rate", columns="velocity", values="late_error")
-    tracks = table < TRACKS_BELOW
-    same = bool((tracks["exact"] == tracks["difference"]).all()) and not bool(tracks["difference"].all())
-    rescued = bool(tracks.loc[~tracks["difference"], "exact"].all()) and not bool(tracks["difference"].all())
-    verdict = FAILS if same else HOLDS if rescued else INCONCLUSIVE
-    ratio = breakdown.groupby("rate").damping_ratio.first()
-
-    def outcome(rate_, velocity):
-        value = table.loc[rate_, velocity]
-        return f"ends {value:.2g} off" if np.isfinite(value) else "blows up"
-
-    evidence = "; ".join(f"at {r:g} Hz (μ₃T/I_s = {ratio[r]:.2f}) the run {outcome(r, 'exact')} with the exact "
-                         f"velocity and {outcome(r, 'difference')} with the differenced one" for r in table.index)
-    claims["digital-breakdown"] = Claim(
-        "The unbounded controller stops tracking at low rates because its velocity is differenced from the "
-        "sampled poses.", "{ref}`digital-breakdown`", verdict,
-        evidence + f" (the largest late error, m and rad together; a run tracks below {TRACKS_BELOW:g}).",
-        key="digital-breakdown")
 
     paper = needed[needed.scenario == "paper"]
     hold = paper[paper.implementation == "hold"].rate
     predicted = paper[paper.implementation == "reference"].rate
-    worst_any = paper.groupby("law").rate.min().max()  # the best build of the slowest law
-    verdict = (HOLDS if worst_any >= 1000.0 else FAILS if hold.max() >= 1000.0 and predicted.max() < 1000.0
+    best_of_slowest = paper.groupby("law").rate.min().max()  # the slowest law at its best build
+    verdict = (HOLDS if best_of_slowest >= 1000.0 else FAILS if hold.max() >= 1000.0 and predicted.max() < 1000.0
                else INCONCLUSIVE)
-    delays = ", ".join(f"{d:g}" for d in sorted(paper.delay.unique()))
-    claims["digital-kilohertz"] = Claim(
-        "On the paper's ellipse the paper's controllers need kilohertz sampling rates.", "{ref}`digital-delay`",
-        verdict,
-        f"the lowest rate that keeps each within 0.1 m, with delays of {delays} samples: {plain(hold.min(), 2)}-"
-        f"{plain(hold.max(), 2)} Hz with the plain hold, {plain(predicted.min(), 2)}-{plain(predicted.max(), 2)} Hz "
-        "with the state predicted to mid-hold along the reference.", key="digital-kilohertz")
+    delays = " and ".join(f"{d:g}" for d in sorted(paper.delay.unique()))
+    return Claim("On the paper's ellipse the paper's controllers need kilohertz sampling rates.",
+                 "{ref}`digital-delay`", verdict,
+                 f"the lowest rate that keeps each within {threshold:g} m, with delays of {delays} samples: "
+                 f"{plain(hold.min(), 2)}–{plain(hold.max(), 2)} Hz with the plain hold, {plain(predicted.min(), 2)}–"
+                 f"{plain(predicted.max(), 2)} Hz with the state predicted to mid-hold along the reference.",
+                 key="digital-kilohertz")
 
-    rows = {k: f[f.law == "bounded"] for k, f in realistic.items()}
-    settled = {k: (int(r.settled.sum()), int(r.runs.sum())) for k, r in rows.items()}
-    all_comp = settled["compensated"][0] == settled["compensated"][1]
-    all_plain = settled["uncompensated"][0] == settled["uncompensated"][1]
-    verdict = HOLDS if all_comp and all_plain else CAVEAT if all_comp else FAILS
-    claims["digital-microcontroller"] = Claim(
-        f"Sampled at {rate:g} Hz with a one-sample delay, from noisy poses, the bounded controller stays within 1 cm "
-        "of the realistic reference.", "{ref}`digital-realistic`", verdict,
-        "settled over the late window in " + " and ".join(
-            f"{n} of {m} runs {'with' if k == 'compensated' else 'without'} the hold compensation"
-            for k, (n, m) in settled.items()) + " (the paper's gains and tuned; four starts, every seed).",
-        key="digital-microcontroller")
 
-    wins, parts = [], []
-    for key, frame in realistic.items():
+def _with(key: str) -> str:
+    return "with" if key == "compensated" else "without"
+
+
+def _microcontroller_claim(realistic: dict, setting) -> Claim:
+    rows = {k: realistic[k][realistic[k].law == "bounded"] for k in ("compensated", "uncompensated")}
+    counts = {k: (int(r.settled.sum()), int(r.runs.sum())) for k, r in rows.items()}
+    everywhere = {k: settled == runs for k, (settled, runs) in counts.items()}
+    verdict = HOLDS if all(everywhere.values()) else CAVEAT if everywhere["compensated"] else FAILS
+    starts = int(rows["compensated"].runs.iloc[0]) // len(setting.seeds)
+    delay = f"{setting.delay_samples:g} sample" + ("" if setting.delay_samples == 1 else "s")
+    return Claim(f"Sampled at {setting.rate:g} Hz with a delay of {delay}, from noisy poses, the bounded controller "
+                 "stays within 1 cm of the realistic reference (its model exact).", "{ref}`digital-realistic`",
+                 verdict,
+                 "within 1 cm over the whole late window in " + " and ".join(
+                     f"{n} of {m} runs {_with(k)} the hold compensation" for k, (n, m) in counts.items())
+                 + f" (the paper's gains and tuned; {starts} starts, {len(setting.seeds)} seeds each)"
+                 + ("; the caveat: only with the state predicted to mid-hold" if verdict == CAVEAT else "") + ".",
+                 key="digital-microcontroller")
+
+
+#: The realistic runs the velocity verdict reads, and how its evidence names them.
+DIGITAL_VARIANTS = {"compensated": "as built, every gain tuned for speed",
+                    "uncompensated": "without the prediction",
+                    "retuned": "every gain retuned for the digital loop",
+                    "sensor": "the baselines given the true velocity"}
+
+
+#: How much closer (or farther) a baseline must end than the bounded controller to count as closer (farther)
+#: in the velocity verdict: a tenth of the bounded controller's mean late error; within it, a tie.
+MARGIN = 0.1
+
+
+def _velocity_claim(realistic: dict, setting) -> Claim:
+    closer, near, parts = {}, {}, []
+    for key, words in DIGITAL_VARIANTS.items():
+        if key not in realistic:
+            continue
+        frame = realistic[key]
         tuned = frame[frame.gains == "tuned"].set_index("law")["mean"]
         bounded, others = float(tuned["bounded"]), tuned[list(BASELINES)]
-        wins.append(int((bounded < others).sum()))
-        parts.append(f"{'with' if key == 'compensated' else 'without'} the compensation {1000 * bounded:.2g} against "
-                     f"{1000 * others.min():.2g}-{1000 * others.max():.2g}")
-    verdict = (HOLDS if all(w == len(BASELINES) for w in wins) else FAILS if all(w == 0 for w in wins)
-               else INCONCLUSIVE)
-    claims["digital-velocity"] = Claim(
-        "As a digital controller from noisy poses, the bounded controller, which needs no velocity, ends closer to "
-        "the reference than the baselines, which difference it.", "{ref}`digital-realistic`", verdict,
-        f"mean late error ‖e‖ (mm and mrad together) over the realistic runs at {rate:g} Hz, the baselines' "
-        f"velocity differenced and filtered ({1000 * filter_time:g} ms): " + "; ".join(parts) + ".",
-        key="digital-velocity")
-    return claims
+        closer[key] = int((others < (1 - MARGIN) * bounded).sum())
+        near[key] = int((others <= (1 + MARGIN) * bounded).sum())
+        parts.append(f"{words}: {1000 * bounded:.2g} against {1000 * others.min():.2g}–{1000 * others.max():.2g}"
+                     + (f" ({near[key]} of {len(BASELINES)} within {100 * MARGIN:.0f} % of it or closer)"
+                        if near[key] else ""))
+    verdict = (HOLDS if not any(near.values()) else FAILS if closer.get("retuned") else INCONCLUSIVE)
+    return Claim("As a digital controller from noisy poses, the bounded controller, which needs no velocity, ends "
+                 "closer to the reference than the baselines, which difference it.", "{ref}`digital-realistic`",
+                 verdict, f"mean late error ‖e‖ (mm and mrad together) over the realistic runs at {setting.rate:g} Hz, "
+                 f"the baselines' velocity differenced and filtered ({1000 * setting.filter_time:g} ms) unless "
+                 "given: " + "; ".join(parts) + ".", key="digital-velocity")

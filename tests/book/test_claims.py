@@ -94,52 +94,65 @@ def test_cylindrical_rule_decides_each_way():
 
 
 # --------------------------------------------------------------------------- the digital chapter's verdicts
-def _digital_frames(exact_fails_at, difference_fails_at, hold_rate, predicted_rate, bounded_settled, bounded_mean):
+def _setting():
+    import dataclasses
+    from omnitrack.book.studies import protocol
+    return dataclasses.replace(protocol.DIGITAL, seeds=(1, 2, 3, 4))
+
+
+DIGITAL_SETTING = _setting()
+
+
+def _digital_frames(exact_fails_at, difference_fails_at, hold_rate, predicted_rate, bounded_settled, bounded_mean,
+                    retuned_baseline=0.003, sensor_baseline=0.003):
     import pandas as pd
     from omnitrack.book.claims import BASELINES
     rates = (10.0, 12.0)
-    breakdown = pd.DataFrame([{"rate": r, "velocity": v, "damping_ratio": 22.0 / r,
+    breakdown = pd.DataFrame([{"rate": r, "delay": 0.0, "velocity": v, "damping_ratio": 22.0 / r,
                                "late_error": float("inf") if r in fails else 0.01}
                               for r in rates for v, fails in (("exact", exact_fails_at),
                                                               ("difference", difference_fails_at))])
     needed = pd.DataFrame([{"scenario": "paper", "law": "bounded", "implementation": i, "delay": d, "rate": rate}
                            for i, rate in (("hold", hold_rate), ("reference", predicted_rate)) for d in (0, 1)])
     realistic = {}
-    for key in ("compensated", "uncompensated"):
-        rows = [{"law": "bounded", "gains": g, "runs": 32, "settled": bounded_settled[key], "mean": bounded_mean}
-                for g in ("paper", "tuned")]
-        rows += [{"law": b, "gains": "tuned", "runs": 32, "settled": 32, "mean": 0.003} for b in BASELINES]
+    for key, baseline in (("compensated", 0.003), ("uncompensated", 0.003), ("retuned", retuned_baseline),
+                          ("sensor", sensor_baseline)):
+        rows = [{"law": "bounded", "gains": g, "runs": 32, "settled": bounded_settled.get(key, 32),
+                 "mean": bounded_mean} for g in ("paper", "tuned")]
+        rows += [{"law": b, "gains": "tuned", "runs": 32, "settled": 32, "mean": baseline} for b in BASELINES]
         realistic[key] = pd.DataFrame(rows)
     return breakdown, needed, realistic
 
 
 @pytest.mark.parametrize("exact, difference, verdict", [
-    ((10.0,), (10.0,), "does not hold"), ((), (10.0,), "holds"), ((10.0, 12.0), (10.0,), "inconclusive")])
+    ((10.0,), (10.0,), "does not hold"), ((), (10.0,), "holds"), ((), (), "inconclusive")])
 def test_the_breakdown_verdict_follows_its_rule(exact, difference, verdict):
     from omnitrack.book.claims import digital_claims
-    frames = _digital_frames(exact, difference, 2000.0, 40.0, {"compensated": 32, "uncompensated": 32}, 0.001)
-    claims = digital_claims(*frames, filter_time=0.02, rate=100.0)
+    frames = _digital_frames(exact, difference, 2000.0, 40.0, {}, 0.001)
+    claims = digital_claims(*frames, setting=DIGITAL_SETTING, threshold=0.1)
     assert claims["digital-breakdown"].verdict == verdict
-    assert "blows up" in claims["digital-breakdown"].evidence
+    words = claims["digital-breakdown"].evidence
+    assert ("it fails at 10 Hz and tracks from 12 Hz" in words) == bool(exact or difference)
 
 
 @pytest.mark.parametrize("hold, predicted, verdict", [(2000.0, 40.0, "does not hold"), (2000.0, 1500.0, "holds"),
                                                       (500.0, 40.0, "inconclusive")])
 def test_the_kilohertz_verdict_follows_its_rule(hold, predicted, verdict):
     from omnitrack.book.claims import digital_claims
-    frames = _digital_frames((10.0,), (10.0,), hold, predicted, {"compensated": 32, "uncompensated": 32}, 0.001)
-    assert digital_claims(*frames, filter_time=0.02, rate=100.0)["digital-kilohertz"].verdict == verdict
+    frames = _digital_frames((10.0,), (10.0,), hold, predicted, {}, 0.001)
+    assert digital_claims(*frames, setting=DIGITAL_SETTING, threshold=0.1)["digital-kilohertz"].verdict == verdict
 
 
-@pytest.mark.parametrize("settled, mean, microcontroller, velocity", [
-    ({"compensated": 32, "uncompensated": 32}, 0.001, "holds", "holds"),
-    ({"compensated": 32, "uncompensated": 20}, 0.001, "holds with a caveat", "holds"),
-    ({"compensated": 30, "uncompensated": 20}, 0.01, "does not hold", "does not hold"),
+@pytest.mark.parametrize("settled, mean, retuned, sensor, microcontroller, velocity", [
+    ({}, 0.001, 0.003, 0.003, "holds", "holds"),
+    ({"uncompensated": 20}, 0.001, 0.003, 0.0005, "holds with a caveat", "inconclusive"),
+    ({}, 0.002, 0.0019, 0.003, "holds", "inconclusive"),  # within the margin: a tie
+    ({"compensated": 30, "uncompensated": 20}, 0.002, 0.001, 0.003, "does not hold", "does not hold"),
 ])
-def test_the_realistic_verdicts_follow_their_rules(settled, mean, microcontroller, velocity):
+def test_the_realistic_verdicts_follow_their_rules(settled, mean, retuned, sensor, microcontroller, velocity):
     from omnitrack.book.claims import digital_claims
-    frames = _digital_frames((10.0,), (10.0,), 2000.0, 40.0, settled, mean)
-    claims = digital_claims(*frames, filter_time=0.02, rate=100.0)
+    frames = _digital_frames((10.0,), (10.0,), 2000.0, 40.0, settled, mean, retuned, sensor)
+    claims = digital_claims(*frames, setting=DIGITAL_SETTING, threshold=0.1)
     assert claims["digital-microcontroller"].verdict == microcontroller
     assert claims["digital-velocity"].verdict == velocity
-    assert "20 ms" in claims["digital-velocity"].evidence
+    assert "20 ms" in claims["digital-velocity"].evidence and "8 starts, 4 seeds" in claims["digital-microcontroller"].evidence

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from omnitrack import HarmonicReference, RobotParameters, simulate_sampled
+from omnitrack import RobotParameters, simulate_sampled
 from omnitrack.book.studies import digital as D
 from omnitrack.book.studies import units
 
@@ -92,6 +92,21 @@ def test_the_noise_study_reports_each_run():
     run = D.sampled_run(D.CONTROLLERS["bounded"], 50.0, 4.0, noise=(0.01, 0.01, 0.0), seed=2,
                         q_initial=(1.0, 0.0, 1.0), dq_initial=(0.0, 0.0, 0.0), reference=REAL, input_limit=20.0)
     row = frame[(frame.seed == 2) & (frame.start == "off")].iloc[0]
-    assert row.at_bound == pytest.approx(np.mean(np.any(np.abs(run.U) > 20.0, axis=1)))
-    assert row.peak_input == pytest.approx(np.abs(run.U).max())
-    assert row.late_error == pytest.approx(D.late_error(run, 2.0))
+    want = D.late_measures(run, 2.0, 20.0)
+    assert all(row[k] == pytest.approx(v, rel=1e-12) for k, v in want.items())
+
+
+def test_late_measures_on_a_run_with_known_values():
+    """A made-up run of six sample times, the last three in the window (t >= 3 s): the errors (3, 4, 0),
+    (0, 0, 2) and (0, 1, 0) give the largest norm 5, position 5 and heading 2; the inputs computed at
+    the late samples t = 3 and 4, (0, 0, 0) then (3, 0, 0), change by 3 in one of three components, an
+    RMS of sqrt(3); the peak (40) is over the whole run; one of the two late inputs exceeds a bound of 2."""
+    from types import SimpleNamespace
+    t = np.arange(6.0)
+    e = np.array([[9.0, 9.0, 9.0]] * 3 + [[3.0, 4.0, 0.0], [0.0, 0.0, 2.0], [0.0, 1.0, 0.0]])
+    U = np.array([[40.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    run = SimpleNamespace(t=t, e=e, U=U)
+    got = D.late_measures(run, 2.0, 2.0)
+    assert got["late_error"] == 5.0 and got["late_position"] == 5.0 and got["late_heading"] == 2.0
+    assert got["input_noise"] == pytest.approx(math.sqrt(3.0)) and got["peak_input"] == 40.0
+    assert got["at_bound"] == 0.5 and D.late_measures(run, 2.0)["at_bound"] == 0.0

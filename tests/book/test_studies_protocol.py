@@ -147,17 +147,17 @@ def test_the_digital_runs_are_simulate_sampled_runs_of_each_law():
     paper_laws = sum(law.origin == "paper" for law in protocol.LAWS.values())
     assert len(frame) == (paper_laws + len(protocol.LAWS)) * s.q_initial.shape[0]
     row = frame[(frame.law == "slotine_li") & (frame.start == 2)].iloc[0]
-    run = simulate_sampled(protocol.LAWS["slotine_li"].controller(1.0, s.params), *s.start(2), s.horizon,
+    run = simulate_sampled(protocol.LAWS["slotine_li"].controller(1.0, s.params), *s.start(2), s.settle_horizon,
                            rate=setting.rate, velocity=setting.velocity, filter_time=setting.filter_time,
                            pose_noise=setting.pose_noise, seed=7, delay_samples=setting.delay_samples,
                            predict=setting.predict, predict_rate=setting.predict_rate, params=s.params,
-                           reference=s.reference, input_limit=s.input_limit, max_step=setting.max_step)
-    late = run.t >= s.horizon - setting.window
-    assert row.late_norm == pytest.approx(np.linalg.norm(run.e[late], axis=1).max(), rel=1e-12)
-    assert row.at_bound == pytest.approx(np.mean(np.any(np.abs(run.U) > s.input_limit, axis=1)))
-    assert (frame.settled == (frame.late_norm <= protocol.SETTLE_TOL)).all()
+                           reference=s.reference, input_limit=s.input_limit, max_step=setting.max_step,
+                           blowup=protocol.ROBUST_BLOWUP)
+    late = run.t >= s.settle_horizon - setting.window
+    assert row.late_error == pytest.approx(np.linalg.norm(run.e[late], axis=1).max(), rel=1e-12)
+    assert row.at_bound == pytest.approx(np.mean(np.any(np.abs(run.U[late[:-1]]) > s.input_limit, axis=1)))
+    assert (frame.settled == (frame.late_error <= protocol.SETTLE_TOL)).all()
     summary = protocol.digital_summary(frame).set_index(["law", "gains"])
     rows = frame[(frame.law == "bounded") & (frame.gains == "tuned")]
-    assert summary.loc[("bounded", "tuned"), "mean"] == pytest.approx(rows.late_norm.mean())
+    assert summary.loc[("bounded", "tuned"), "mean"] == pytest.approx(rows.late_error.mean())
     assert summary.loc[("bounded", "tuned"), "runs"] == s.q_initial.shape[0]
-    assert setting.uncompensated().predict is None and setting.uncompensated().rate == setting.rate

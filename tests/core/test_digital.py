@@ -298,8 +298,6 @@ def test_a_python_law_that_writes_into_its_arguments_is_refused():
 
 
 def test_a_run_too_large_for_the_memory_is_refused_before_any_work():
-    from omnitrack import BoundedController, simulate_sampled
-
     with pytest.raises(ValueError, match=r"samples would need about .* `memory_share`"):
         simulate_sampled(BoundedController((32, 32, 1.5)), (101, -98, -2.21), (25, -15, 20), 100.0, rate=1e5,
                          memory_share=1e-6)
@@ -441,6 +439,30 @@ def test_a_prediction_is_exact_for_a_known_uniform_motion(predict, predict_rate,
 PUSH = 2.0  # N along x
 
 
+PUSHED = P.replace(d=0.0, cv=0.0)  # centred, no damping: a constant force accelerates it uniformly
+PUSHED_PAR = PUSHED.kernel_vector()
+X0, V0 = np.array([0.5, -1.0, 0.2]), np.array([0.3, 0.0, 0.0])
+
+
+def parabola(t):
+    """The uniformly accelerated motion under PUSH along x (the acceleration from omnitrack.model): q0, dq0,
+    ddq0 at t, each of shape t.shape + (3,)."""
+    from omnitrack import model
+    a = np.array([PUSH / model.mass_matrix(0.0, PUSHED)[0, 0], 0.0, 0.0])
+    t = np.asarray(t, dtype=float)[..., None]
+    return X0 + V0 * t + 0.5 * a * t ** 2, V0 + a * t, np.broadcast_to(a, t.shape[:-1] + (3,)).copy()
+
+
+def pushing(t, q, dq, ref):
+    return lawkit.wheel_inputs(q[2], PUSH, 0.0, 0.0, PUSHED_PAR)
+
+
+def pushed_run(rate=40.0, **options):
+    from omnitrack import SampledReference
+    return simulate_sampled(pushing, X0, V0, 0.5, rate=rate, params=PUSHED, predict_rate="reference",
+                            reference=SampledReference.from_function(parabola, 1.0, step=0.01), **options)
+
+
 @pytest.mark.parametrize("velocity", ["exact", "difference"])
 def test_the_velocity_predicted_along_the_reference_is_exact_for_a_uniform_acceleration(velocity):
     """Closed form: the centred robot without damping under a constant force F along x at a fixed
@@ -449,29 +471,34 @@ def test_the_velocity_predicted_along_the_reference_is_exact_for_a_uniform_accel
     to the law is the true velocity at t_k + T/2 to 1e-12 (the backward difference is the velocity
     half a period back, and that lag is carried as well); the pose, predicted to first order, is off
     by exactly F (T/2)^2 / (2m) along x."""
-    from omnitrack import SampledReference, model
-    plant = P.replace(d=0.0, cv=0.0)
-    par = plant.kernel_vector()
-    a = np.array([PUSH / model.mass_matrix(0.0, plant)[0, 0], 0.0, 0.0])
-    x0, v0 = np.array([0.5, -1.0, 0.2]), np.array([0.3, 0.0, 0.0])
-
-    def parabola(t):
-        t = np.asarray(t, dtype=float)[..., None]
-        return x0 + v0 * t + 0.5 * a * t ** 2, v0 + a * t, np.broadcast_to(a, t.shape[:-1] + (3,)).copy()
-
-    def pushing(t, q, dq, ref):
-        return lawkit.wheel_inputs(q[2], PUSH, 0.0, 0.0, par)
-
-    rate = 40.0
-    run = simulate_sampled(pushing, x0, v0, 0.5, rate=rate, velocity=velocity, predict="mid-hold",
-                           predict_rate="reference", params=plant,
-                           reference=SampledReference.from_function(parabola, 1.0, step=0.01))
-    lead = 0.5 / rate
+    run = pushed_run(velocity=velocity, predict="mid-hold")
+    lead = 0.5 / 40.0
     np.testing.assert_allclose(run.q, parabola(run.t)[0], rtol=0, atol=1e-12)  # it does move on the parabola
     t_law = run.t[1:-1] + lead
     np.testing.assert_allclose(run.dq_predicted[1:], parabola(t_law)[1], rtol=0, atol=1e-12)
+    a = parabola(0.0)[2]
     np.testing.assert_allclose(parabola(t_law)[0] - run.q_predicted[1:], np.broadcast_to(0.5 * a * lead ** 2, (19, 3)),
                                rtol=0, atol=1e-12)
+
+
+def test_a_prediction_to_the_apply_time_without_delay_still_carries_the_differenced_velocity():
+    """Lead 0 (predict="apply", no delay): the pose is the measured one, and along the reference the
+    differenced velocity is still carried by its own lag of half a period: the true velocity at t_k."""
+    run = pushed_run(velocity="difference", predict="apply")
+    assert run.lead == 0.0
+    np.testing.assert_array_equal(run.q_predicted, run.q_measured)
+    np.testing.assert_allclose(run.dq_predicted[1:], parabola(run.t[1:-1])[1], rtol=0, atol=1e-12)
+    assert np.abs(run.dq_estimated[1:] - run.dq_predicted[1:]).max() > 1e-4  # what it corrects
+
+
+def test_the_filtered_velocity_is_carried_by_its_lag_once_its_start_has_died_out():
+    """A first-order filter with time constant tau on a ramp lags it by tau in its steady state, and the
+    difference by half a period more: predicted along the reference, the filtered velocity is the true
+    velocity at t_k + T/2 once the filter's start (a factor (tau / (tau + T))^k) has died out."""
+    tau = 0.01
+    run = pushed_run(rate=200.0, velocity="filtered", filter_time=tau, predict="mid-hold")
+    late = np.arange(60, 100)  # (tau / (tau + T))^60 = (2/3)^60, below 1e-10
+    np.testing.assert_allclose(run.dq_predicted[late], parabola(run.t[late] + 0.5 / 200.0)[1], rtol=0, atol=1e-10)
 
 
 def test_predicting_half_a_hold_ahead_shrinks_the_hold_error():

@@ -219,3 +219,9 @@ def test_the_slots_of_each_vector_are_distinct_and_inside_it():
     assert slots("RH_") == [L.R_KIND + 1, L.RH_OFFSET, L.RH_RATE, L.RH_FIRST_GROUP] == [1, 2, 5, 8]
     assert slots("RS_") == [1, 2, 3, 4] and L.INTERVAL_SIZE == 3 * L.QUINTIC_SIZE == 18
     assert sorted(L.VELOCITY.values()) == [0, 1, 2]
+    # a sampled run: its settings row, its records and the phases of a sample
+    assert slots("SA_") == list(range(L.N_SAMPLING))
+    assert slots("REC_") == list(range(L.N_RECORDS))
+    assert slots("PHASE_") == [0, 1, 2]
+    assert sorted(L.LEAD_RATE.values()) == [L.LEAD_MEASURED, L.LEAD_REFERENCE] == [0, 1] and L.LEAD_NONE == -1
+    assert len({L.OK, L.AWAITING_INPUTS, L.UNFINISHED, L.LAW_OUTPUT}) == 4 and L.AWAITING_INPUTS < 0 and L.UNFINISHED < 0

@@ -1103,7 +1103,7 @@ def _bad_arguments(t_final, batch, n, law):
     table += [("rtol", v, ("rtol",)) for v in positive + [math.inf, 1e-20, 1e-15]]
     table += [("max_step", v, ("max_step",)) for v in positive if v is not None]
     table += [("settle_period", v, ("settle_period",)) for v in positive + [math.inf] if v is not None]
-    table += [("max_steps", v, ("max_steps",)) for v in (0, -1, 1.5, True, "10", None, 1e3, np.float64(10.0))]
+    table += [("max_steps", v, ("max_steps",)) for v in (0, -1, 1.5, True, "10", 1e3, np.float64(10.0))]  # None: the default
     table += [("on_failure", v, ("on_failure",)) for v in ("ignore", "RAISE", "", None, 1, ["raise"],
                                                            np.array(["raise", "record"]))]
     table += [("memory_share", v, ("memory_share",)) for v in (0.0, -0.5, math.nan, math.inf, 1.5, "half", True)]

@@ -566,7 +566,8 @@ def motion_animation(result, *, t_end: float | None = None, n_frames: int = 72, 
         dot.set_data([pose[k, 0]], [pose[k, 1]])
         ring.set_data([ref_pose[k, 0]], [ref_pose[k, 1]])
         clock.set_text(f"whole path, t = {times[k]:.2f} s")
-        readout.set_text(f"$e_3$ = {e3[k]:+.3f} rad".replace("-", "\u2212") if heading == "error" else "")
+        shown = round(float(e3[k]), 3) + 0.0  # no "-0.000": a rounded zero has no sign
+        readout.set_text(f"$e_3$ = {shown:+.3f} rad".replace("-", "\u2212") if heading == "error" else "")
         origin = pose[k, :2]
         _update_platform(robot_artists, robot, k, origin)
         _update_platform(ref_artists, ref, k, origin)

@@ -11,18 +11,20 @@ which :func:`late_error` takes the largest :math:`\|e\|`.
 
 A digital controller is built one of three ways (:data:`IMPLEMENTATIONS`): ``"hold"``, the law at
 each sample on the pose just measured; ``"pose"``, the pose predicted to the middle of the hold
-along the differenced velocity; ``"reference"``, the state predicted to the middle of the hold along
-the reference (needing no velocity). Every law sees the backward difference of the measured poses
-as its velocity (:data:`ESTIMATE`), as a controller without a velocity sensor does; the bounded, PD+
-and cylindrical controllers do not use it.
+along the velocity estimate; ``"reference"``, the state predicted to the middle of the hold along
+the reference (needing no velocity). By default every law sees the backward difference of the
+measured poses as its velocity (:data:`ESTIMATE`), as a controller without a velocity sensor does;
+the bounded, PD+ and cylindrical controllers do not use it.
 
 :func:`late_errors` tabulates the late error against the rate, :func:`needed_rate` finds the lowest
 rate at which it stays below a threshold, :func:`breakdown` runs the unbounded controller about its
-lowest stable rate with the exact and the differenced velocity, and :func:`noise_study` repeats runs
-over seeds of the pose noise.
+lowest stable rate with the exact and the differenced velocity, :func:`noise_study` repeats runs
+over seeds of the pose noise, and :func:`late_measures` is what every one of them measures at the
+end of a run (:func:`omnitrack.book.studies.protocol.digital` as well).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Sequence
 
@@ -30,23 +32,36 @@ import numpy as np
 import pandas as pd
 
 from omnitrack import HarmonicReference, RobotParameters, SimulationError, simulate_sampled
+from omnitrack._search import bisect_brackets
 from omnitrack._validation import positive_float
 
-from .linear import paper_controllers
+from . import linear
 
-__all__ = ["CONTROLLERS", "ESTIMATE", "IMPLEMENTATIONS", "WINDOW", "TIME_CONSTANTS", "start_on_reference",
-           "late_error", "time_constant", "horizon", "sampled_run", "late_errors", "needed_rate", "breakdown",
-           "noise_study"]
+__all__ = ["CONTROLLERS", "ESTIMATE", "Build", "IMPLEMENTATIONS", "WINDOW", "TIME_CONSTANTS", "start_on_reference",
+           "late_error", "late_measures", "time_constant", "horizon", "sampled_run", "late_errors", "needed_rate",
+           "breakdown", "noise_study"]
 
 #: The paper's four controllers with the paper's gains (the cylindrical one under the book's default reading).
-CONTROLLERS = paper_controllers()
-#: The velocity every law is given: the backward difference of the measured poses.
+CONTROLLERS = linear.paper_controllers()
+#: The velocity every law is given by default: the backward difference of the measured poses.
 ESTIMATE = "difference"
-#: How the controller is built: ``key -> (label, predict, predict_rate)`` of :func:`~omnitrack.digital.simulate_sampled`.
+
+
+@dataclasses.dataclass(frozen=True)
+class Build:
+    """How a digital controller is built: its label, and the ``predict`` and ``predict_rate`` of
+    :func:`~omnitrack.digital.simulate_sampled`."""
+
+    label: str
+    predict: str | None
+    predict_rate: str | None
+
+
+#: The builds, by key.
 IMPLEMENTATIONS = {
-    "hold": ("the law on the pose just measured", None, None),
-    "pose": ("the pose predicted to mid-hold along the differenced velocity", "mid-hold", "measured"),
-    "reference": ("the state predicted to mid-hold along the reference", "mid-hold", "reference"),
+    "hold": Build("plain hold", None, None),
+    "pose": Build("pose predicted", "mid-hold", "measured"),
+    "reference": Build("state predicted", "mid-hold", "reference"),
 }
 #: The late window, s: the last part of a run, over which the largest error is taken.
 WINDOW = 10.0
@@ -63,16 +78,31 @@ def start_on_reference(reference=None) -> tuple:
 
 def late_error(run, window: float = WINDOW) -> float:
     """The largest ``||e||`` (m and rad together) over the last ``window`` seconds of a run."""
+    return late_measures(run, window)["late_error"]
+
+
+def late_measures(run, window: float = WINDOW, input_limit: float | None = None) -> dict:
+    r"""What a sampled run ends with, over its last ``window`` seconds (its sample times from
+    ``t_final - window`` on): the largest ``late_error`` :math:`\|e\|` (m and rad together),
+    ``late_position`` :math:`\|(e_1, e_2)\|` (m) and ``late_heading`` :math:`|e_3|` (rad), the
+    ``input_noise`` (N), the RMS change of a computed input from one sample to the next, and, with
+    ``input_limit``, the share of samples ``at_bound`` at which some computed input exceeds it (0
+    without); over the whole run, the ``peak_input`` (N)."""
     window = positive_float(window, "window")
     late = run.t >= run.t[-1] - window
-    return float(np.linalg.norm(run.e[late], axis=1).max())
+    e = run.e[late]
+    inputs = run.U[late[:-1]]  # the inputs computed at the late samples (none at t_final)
+    exceeds = 0.0 if input_limit is None else float(np.mean(np.any(np.abs(inputs) > input_limit, axis=1)))
+    return {"late_error": float(np.linalg.norm(e, axis=1).max()),
+            "late_position": float(np.linalg.norm(e[:, :2], axis=1).max()),
+            "late_heading": float(np.abs(e[:, 2]).max()),
+            "input_noise": float(np.sqrt(np.mean(np.diff(inputs, axis=0) ** 2))),
+            "peak_input": float(np.abs(run.U).max()), "at_bound": exceeds}
 
 
 def time_constant(controller, reference=None, params: RobotParameters | None = None) -> float:
     """The slowest closed-loop time constant near the reference, s: one over the decay rate of the
     loop linearized along ``reference`` (:func:`omnitrack.book.studies.linear.floquet`)."""
-    from . import linear
-
     rate = linear.floquet(linear.closed_loop(controller, params, reference)).decay_rate
     if not rate > 0:
         raise ValueError(f"the loop of {controller!r} is not stable near the reference (decay rate {rate:.3g} 1/s).")
@@ -101,13 +131,13 @@ def sampled_run(controller, rate: float, t_final: float, *, implementation: str 
     whole number of samples; the delay in samples or in seconds (``delay``)."""
     if implementation not in IMPLEMENTATIONS:
         raise ValueError(f"`implementation` must be one of {', '.join(IMPLEMENTATIONS)}, got {implementation!r}.")
-    _, predict, predict_rate = IMPLEMENTATIONS[implementation]
+    build = IMPLEMENTATIONS[implementation]
     if q_initial is None:
         q_initial, dq_initial = start_on_reference(reference)
     return simulate_sampled(controller, q_initial, dq_initial, t_final, rate=_whole(rate, t_final), velocity=velocity,
                             filter_time=filter_time, pose_noise=noise, seed=seed, delay=delay,
-                            delay_samples=delay_samples, predict=predict,
-                            predict_rate=predict_rate, params=params, reference=reference, input_limit=input_limit,
+                            delay_samples=delay_samples, predict=build.predict,
+                            predict_rate=build.predict_rate, params=params, reference=reference, input_limit=input_limit,
                             max_step=max_step)
 
 
@@ -133,8 +163,8 @@ def needed_rate(controller, threshold: float, *, t_final: float, guess: float = 
                 rel_tol: float = 0.02, low: float = 1.0, high: float = 1e5, **options) -> float:
     """The lowest rate (Hz) at which the late error from the reference stays below ``threshold``,
     assuming a faster sampler does not track worse: from ``guess`` the rate is doubled or halved until
-    the bracket holds, then bisected in its logarithm to ``rel_tol``. ``inf`` if even ``high`` does not
-    track; ``low`` if ``low`` does. ``options`` go to :func:`sampled_run`."""
+    the bracket holds, then bisected in its logarithm to ``rel_tol`` (``omnitrack._search``). ``inf`` if
+    even ``high`` does not track; ``low`` if ``low`` does. ``options`` go to :func:`sampled_run`."""
     threshold = positive_float(threshold, "threshold")
 
     def good(rate):
@@ -153,18 +183,18 @@ def needed_rate(controller, threshold: float, *, t_final: float, guess: float = 
         if hi >= high:
             return math.inf
         lo, hi = hi, hi * 2
-    while hi / lo > 1 + rel_tol:
-        mid = math.sqrt(lo * hi)
-        lo, hi = (lo, mid) if good(mid) else (mid, hi)
-    return _whole(hi, t_final)
+    found = bisect_brackets(lambda rates, index: np.array([good(float(r)) for r in rates]), lo, hi,
+                            midpoint="geometric", rel_tol=rel_tol)
+    return _whole(float(found.hi[0]), t_final)
 
 
-def breakdown(rates: Sequence[float], *, reference, t_final: float = 400.0, window: float = 40.0,
-              error=(1e-3, 1e-3, 1e-3), max_step: float = 0.01) -> pd.DataFrame:
-    """The unbounded controller (3.1) with the paper's gains sampled at each rate, the velocity exact
-    and differenced, from the reference plus ``error`` (m, m, rad), ``t_final`` s long: ``rate,
-    velocity, late_error`` (the largest ``||e||`` over the last ``window`` s; ``inf`` past the blow-up
-    bound) and ``damping_ratio``, the heading's sampled damping :math:`\\mu_3 T_s / I_s`."""
+def breakdown(rates: Sequence[float], *, reference, delay_samples: float = 0.0, t_final: float = 400.0,
+              window: float = 40.0, error=(1e-3, 1e-3, 1e-3), max_step: float = 0.01) -> pd.DataFrame:
+    """The unbounded controller (3.1) with the paper's gains sampled at each rate with the plain hold, the
+    velocity exact and differenced, its inputs ``delay_samples`` late, from the reference plus ``error``
+    (m, m, rad), ``t_final`` s long: ``rate, delay, velocity, late_error`` (the largest ``||e||`` over
+    the last ``window`` s; ``inf`` past the blow-up bound) and ``damping_ratio``, the heading's sampled
+    damping :math:`\\mu_3 T_s / I_s`."""
     q0, dq0 = start_on_reference(reference)
     q_start = np.asarray(q0) + np.asarray(error, dtype=float)
     controller = CONTROLLERS["unbounded"]
@@ -173,8 +203,8 @@ def breakdown(rates: Sequence[float], *, reference, t_final: float = 400.0, wind
     for rate in rates:
         for velocity in ("exact", "difference"):
             late = _late_or_inf(controller, rate, t_final, window, velocity=velocity, reference=reference,
-                                q_initial=q_start, dq_initial=dq0, max_step=max_step)
-            rows.append(dict(rate=float(rate), velocity=velocity, late_error=late,
+                                delay_samples=delay_samples, q_initial=q_start, dq_initial=dq0, max_step=max_step)
+            rows.append(dict(rate=float(rate), delay=float(delay_samples), velocity=velocity, late_error=late,
                              damping_ratio=controller.mu[2] / (rate * inertia)))
     return pd.DataFrame(rows)
 
@@ -183,12 +213,9 @@ def noise_study(controllers: dict, rate: float, noises: dict, seeds: Sequence[in
                 window: float = WINDOW, starts: dict | None = None, **options) -> pd.DataFrame:
     """Each controller sampled at ``rate`` with each pose noise (``noises``: ``label -> (m, m, rad)``)
     and each seed, from the reference and from each of ``starts`` (``label -> (q, dq)``): one row per
-    run, ``controller, noise, seed, start, late_error, late_position, late_heading, peak_input`` (N,
-    the largest computed input), ``at_bound`` (the share of samples at which an input exceeds
-    ``input_limit``, if given) and ``input_noise`` (N, the RMS change of the inputs from one sample to
-    the next over the late window). ``options`` go to :func:`sampled_run`."""
+    run, ``controller, noise, seed, start`` and the columns of :func:`late_measures`. ``options`` go
+    to :func:`sampled_run`."""
     starts = {"on the reference": (None, None), **(starts or {})}
-    limit = options.get("input_limit")
     rows = []
     for name, controller in controllers.items():
         for noise_label, noise in noises.items():
@@ -196,14 +223,6 @@ def noise_study(controllers: dict, rate: float, noises: dict, seeds: Sequence[in
                 for start_label, (q, dq) in starts.items():
                     run = sampled_run(controller, rate, t_final[name], noise=noise, seed=seed, q_initial=q,
                                       dq_initial=dq, **options)
-                    late = run.t[:-1] >= run.t[-1] - window
-                    e = run.e[np.r_[late, True]]
                     rows.append(dict(controller=name, noise=noise_label, seed=int(seed), start=start_label,
-                                     late_error=float(np.linalg.norm(e, axis=1).max()),
-                                     late_position=float(np.linalg.norm(e[:, :2], axis=1).max()),
-                                     late_heading=float(np.abs(e[:, 2]).max()),
-                                     peak_input=float(np.abs(run.U).max()),
-                                     at_bound=(float(np.mean(np.any(np.abs(run.U) > limit, axis=1)))
-                                               if limit is not None else 0.0),
-                                     input_noise=float(np.sqrt(np.mean(np.diff(run.U[late], axis=0) ** 2)))))
+                                     **late_measures(run, window, options.get("input_limit"))))
     return pd.DataFrame(rows)

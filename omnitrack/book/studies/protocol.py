@@ -63,7 +63,7 @@ from . import laws, units
 __all__ = ["SETTLE_TOL", "SETTLE_HORIZON", "GRID_STEP", "SCAN", "TOLERANCE", "Law", "LAWS", "Scenario", "scenario",
            "bounded_peak", "run", "measure", "tune", "Tuned", "tuned_laws", "comparison", "VARIANTS",
            "robustness", "sampled", "SAMPLED", "SEED", "ROBUST_BLOWUP", "ROBUST_WINDOW", "SAMPLE_WINDOW", "BASELINE_KEYS", "margins", "match_settling", "equal_settling",
-           "Digital", "DIGITAL", "digital", "digital_summary"]
+           "Digital", "DIGITAL", "digital", "digital_summary", "digital_tune"]
 
 #: The band of "settled": ``||e|| <= SETTLE_TOL``, m and rad together (the book's one definition).
 SETTLE_TOL = 0.01
@@ -323,10 +323,16 @@ def tune(law, where="paper", *, n: int = SCAN, levels: int = 3) -> Tuned:
     (True, True)
     """
     law, s = _law(law), _scenario(where)
-    n = integer(n, "n", 3)
-    levels = integer(levels, "levels", 1)
     f = _objective(law, s)
-    lo, hi = math.log(law.bounds[0]), math.log(law.bounds[1])
+    best, interior = _grid_minimum(f, law.bounds, integer(n, "n", 3), integer(levels, "levels", 1))
+    return Tuned(law.key, math.exp(best), f(best), interior)
+
+
+def _grid_minimum(f: Callable, bounds, n: int, levels: int) -> tuple:
+    """``(log gain, interior)``: the minimum of ``f`` (of the log gain) over ``n`` points evenly spaced in
+    the logarithm across ``bounds``, then ``levels - 1`` times ``n`` points between the best one's
+    neighbours; whether the first level's best lies inside the range."""
+    lo, hi = math.log(bounds[0]), math.log(bounds[1])
     interior = True
     for level in range(levels):
         grid = np.linspace(lo, hi, n)
@@ -336,7 +342,7 @@ def tune(law, where="paper", *, n: int = SCAN, levels: int = 3) -> Tuned:
             interior = 0 < i < n - 1
         best = float(grid[i])
         lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, n - 1)])
-    return Tuned(law.key, math.exp(best), f(best), interior)
+    return best, interior
 
 
 def tuned_laws(where="paper", keys: Sequence[str] | None = None) -> dict:
@@ -446,6 +452,13 @@ def measure(law, gain: float, where="paper", start: int = 0) -> dict:
             "rms_heading": float(np.sqrt(np.trapezoid(grid.e[:, 2] ** 2, t) / s.horizon))}
 
 
+def _gain_settings(tuned: dict) -> list:
+    """``(law, "paper" or "tuned", gain)``: the paper's four with the paper's gains (the factor 1), then every
+    law of ``tuned`` with its tuned gain."""
+    return ([(k, "paper", 1.0) for k, law in LAWS.items() if law.origin == "paper"]
+            + [(k, "tuned", t.gain) for k, t in tuned.items()])
+
+
 def comparison(where="paper", tuned: dict | None = None) -> pd.DataFrame:
     """Every law under the protocol, from every start of the scenario.
 
@@ -462,9 +475,7 @@ def comparison(where="paper", tuned: dict | None = None) -> pd.DataFrame:
     s = _scenario(where)
     tuned = tuned_laws(s) if tuned is None else tuned
     rows = []
-    settings = [(k, "paper", 1.0) for k, law in LAWS.items() if law.origin == "paper"]
-    settings += [(k, "tuned", t.gain) for k, t in tuned.items()]
-    for key, which, gain in settings:
+    for key, which, gain in _gain_settings(tuned):
         law = LAWS[key]
         for i, label in enumerate(s.start_labels):
             rows.append({"law": key, "label": law.label, "origin": law.origin, "gains": which, "gain": gain,
@@ -649,46 +660,64 @@ class Digital:
     velocity: str = "filtered"
     filter_time: float = 0.02
     window: float = SAMPLE_WINDOW
-    max_step: float = 0.005
+    max_step: float = 0.01
 
     def uncompensated(self) -> "Digital":
         """The same controller without the hold compensation."""
         return dataclasses.replace(self, predict=None, predict_rate=None)
 
+    def with_velocity_sensor(self) -> "Digital":
+        """The same controller given the true velocity (a velocity sensor) instead of the filtered difference."""
+        return dataclasses.replace(self, velocity="exact", filter_time=0.0)
+
+    def simulate(self, controller, where, start: int, seed: int, *, input_limit: float | None):
+        """One run of ``controller`` as this digital controller in the scenario ``where``, from its start
+        ``start``, with the noise's ``seed``, over the scenario's :attr:`~Scenario.settle_horizon` (long
+        enough for the slowest law's start to die out) (:func:`omnitrack.digital.simulate_sampled`)."""
+        from ...digital import simulate_sampled
+
+        s = _scenario(where)
+        return simulate_sampled(controller, *s.start(start), s.settle_horizon, rate=self.rate, velocity=self.velocity,
+                                filter_time=self.filter_time, pose_noise=self.pose_noise, seed=seed,
+                                delay_samples=self.delay_samples, predict=self.predict,
+                                predict_rate=self.predict_rate, params=s.params, reference=s.reference,
+                                input_limit=input_limit, max_step=self.max_step, blowup=ROBUST_BLOWUP)
+
 
 #: The realistic digital controller: 100 Hz, the inputs applied one sample (10 ms) late, 1 mm and
 #: 5 mrad (0.29 deg) of noise on the measured pose, the velocity differenced and filtered with a
-#: time constant of two periods (20 ms), the state predicted to the middle of the hold along the
-#: reference, eight seeds.
+#: time constant of 20 ms, the state predicted to the middle of the hold along the reference, six
+#: seeds; one Runge-Kutta step a hold (its runs agree with four steps a hold to eight digits).
 DIGITAL = Digital(rate=100.0, delay_samples=1.0, pose_noise=(1e-3, 1e-3, 5e-3), predict="mid-hold",
-                  predict_rate="reference", seeds=tuple(range(2020, 2028)))
+                  predict_rate="reference", seeds=tuple(range(2020, 2026)))
 
 
-def digital(where="motor", tuned: dict | None = None, setting: Digital = DIGITAL) -> pd.DataFrame:
+def digital(where="motor", tuned: dict | None = None, setting: Digital = DIGITAL, *,
+            paper_gains: bool = True) -> pd.DataFrame:
     r"""Every law of :func:`comparison` (the paper's four with the paper's gains and tuned, the baselines
-    tuned) run as the digital controller ``setting`` from every start of the scenario, once per seed,
-    under the scenario's bound, over its :attr:`~Scenario.horizon`.
+    tuned; the paper's gains left out with ``paper_gains=False``, and only the laws of ``tuned``) run as
+    the digital controller ``setting`` from every start of the scenario, once per seed, under the
+    scenario's bound (:meth:`Digital.simulate`).
 
     Returns
     -------
     pandas.DataFrame
         One row per law, gains, start and seed: ``law``, ``label``, ``origin``, ``gains``, ``gain``,
-        ``start``, ``seed``; over the late window, ``late_norm`` (the largest :math:`\|e\|`, m and
-        rad together), ``late_position`` (m), ``late_heading`` (rad), ``settled`` (``late_norm`` within
-        :data:`SETTLE_TOL`), ``input_noise`` (N, the RMS change of the computed inputs from one sample
-        to the next); over the run, ``peak_input`` (N, the largest computed input) and ``at_bound``
-        (the share of samples at which some computed input exceeds the bound); ``inf`` errors and
-        ``settled`` False for a run that failed.
+        ``start``, ``seed``, the columns of :func:`omnitrack.book.studies.digital.late_measures` over
+        the setting's late window (``at_bound`` against the scenario's bound, also for computed torque
+        run without it: how often it asks for more than the motor gives), and ``settled``
+        (``late_error`` within :data:`SETTLE_TOL`); ``inf`` errors, ``settled`` False and ``at_bound``
+        1 for a run that failed.
     """
-    from ...digital import simulate_sampled
     from ...simulation import SimulationError
+    from .digital import late_measures
 
     s = _scenario(where)
     tuned = tuned_laws(s) if tuned is None else tuned
-    settings = [(k, "paper", 1.0) for k, law in LAWS.items() if law.origin == "paper"]
-    settings += [(k, "tuned", t.gain) for k, t in tuned.items()]
     rows = []
-    for key, which, gain in settings:
+    for key, which, gain in _gain_settings(tuned):
+        if which == "paper" and (not paper_gains or key not in tuned):
+            continue
         law = LAWS[key]
         controller = law.controller(gain, s.params)
         limit = s.input_limit if law.saturated else None
@@ -697,26 +726,12 @@ def digital(where="motor", tuned: dict | None = None, setting: Digital = DIGITAL
                 row = {"law": key, "label": law.label, "origin": law.origin, "gains": which, "gain": gain, "start": i,
                        "seed": seed}
                 try:
-                    one = simulate_sampled(controller, *s.start(i), s.horizon, rate=setting.rate,
-                                           velocity=setting.velocity, filter_time=setting.filter_time,
-                                           pose_noise=setting.pose_noise, seed=seed,
-                                           delay_samples=setting.delay_samples, predict=setting.predict,
-                                           predict_rate=setting.predict_rate, params=s.params,
-                                           reference=s.reference, input_limit=limit, max_step=setting.max_step,
-                                           blowup=ROBUST_BLOWUP)
+                    one = setting.simulate(controller, s, i, seed, input_limit=limit)
+                    measured = late_measures(one, setting.window, s.input_limit)
                 except SimulationError:
-                    rows.append({**row, "late_norm": math.inf, "late_position": math.inf, "late_heading": math.inf,
-                                 "settled": False, "input_noise": math.inf, "peak_input": math.inf, "at_bound": 1.0})
-                    continue
-                late = one.t >= s.horizon - setting.window
-                e = one.e[late]
-                U_late = one.U[late[:-1]]
-                norm = float(np.linalg.norm(e, axis=1).max())
-                rows.append({**row, "late_norm": norm, "late_position": float(np.linalg.norm(e[:, :2], axis=1).max()),
-                             "late_heading": float(np.abs(e[:, 2]).max()), "settled": norm <= SETTLE_TOL,
-                             "input_noise": float(np.sqrt(np.mean(np.sum(np.diff(U_late, axis=0) ** 2, axis=1) / 3))),
-                             "peak_input": float(np.abs(one.U).max()),
-                             "at_bound": float(np.mean(np.any(np.abs(one.U) > s.input_limit, axis=1)))})
+                    measured = dict.fromkeys(("late_error", "late_position", "late_heading", "input_noise",
+                                              "peak_input"), math.inf) | {"at_bound": 1.0}
+                rows.append({**row, **measured, "settled": measured["late_error"] <= SETTLE_TOL})
     return pd.DataFrame(rows)
 
 
@@ -727,9 +742,42 @@ def digital_summary(frame: pd.DataFrame) -> pd.DataFrame:
     ``late_heading`` (rad), and the means of ``peak_input`` (N), ``at_bound`` and ``input_noise`` (N)."""
     keys = ["law", "label", "origin", "gains", "gain"]
     grouped = frame.groupby(keys, sort=False)
-    out = grouped.agg(runs=("settled", "size"), settled=("settled", "sum"), mean=("late_norm", "mean"),
-                      spread=("late_norm", "std"), worst=("late_norm", "max"),
+    out = grouped.agg(runs=("settled", "size"), settled=("settled", "sum"), mean=("late_error", "mean"),
+                      spread=("late_error", "std"), worst=("late_error", "max"),
                       late_position=("late_position", "mean"), late_heading=("late_heading", "mean"),
                       peak_input=("peak_input", "mean"), at_bound=("at_bound", "mean"),
                       input_noise=("input_noise", "mean"))
     return out.reset_index()
+
+
+def digital_tune(law, where="motor", setting: Digital = DIGITAL, *, n: int = 5, levels: int = 2,
+                 seeds: int = 1) -> Tuned:
+    """The gain of ``law`` that ends closest to the reference as the digital controller ``setting``: the
+    least mean late error :math:`\\|e\\|` over the scenario's starts and the first ``seeds`` seeds of the
+    setting, on the grid of :func:`tune` (``n`` gains across the law's range, refined ``levels - 1``
+    times). A run that fails counts as infinitely far off. ``Tuned.mean_settle`` holds that mean
+    late error (m and rad)."""
+    from ...simulation import SimulationError
+    from .digital import late_error
+
+    law, s = _law(law), _scenario(where)
+    chosen = setting.seeds[:integer(seeds, "seeds", 1)]
+    memo = {}
+
+    def mean_late(log_gain: float) -> float:
+        if log_gain not in memo:
+            controller = law.controller(math.exp(log_gain), s.params)
+            errors = []
+            for i in range(s.q_initial.shape[0]):
+                for seed in chosen:
+                    try:
+                        one = setting.simulate(controller, s, i, seed, input_limit=s.input_limit if law.saturated
+                                               else None)
+                        errors.append(late_error(one, setting.window))
+                    except SimulationError:
+                        errors.append(math.inf)
+            memo[log_gain] = float(np.mean(errors))
+        return memo[log_gain]
+
+    best, interior = _grid_minimum(mean_late, law.bounds, integer(n, "n", 3), integer(levels, "levels", 1))
+    return Tuned(law.key, math.exp(best), mean_late(best), interior)
