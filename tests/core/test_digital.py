@@ -10,6 +10,7 @@ import pytest
 from omnitrack import (BoundedController, ComputedTorqueController, ControlLaw, CylindricalController,
                        HarmonicReference, RobotParameters, SimulationError, UnboundedController, lawkit, simulate,
                        simulate_sampled)
+import laws_by_hand
 from section4 import SETUPS
 
 TABLE1 = SETUPS["fig5-7"]
@@ -125,6 +126,20 @@ def test_a_slow_sampler_can_destabilize_the_unbounded_controller():
     (dict(reference="ellipse"), TypeError, "`reference` must be a HarmonicReference or a SampledReference"),
     (dict(input_limit=0.0), ValueError, "`input_limit` must be positive"),
     (dict(max_step=-1.0), ValueError, "`max_step` must be positive"),
+    (dict(delay=-0.01), ValueError, "`delay` must be non-negative"),
+    (dict(delay=float("nan")), ValueError, "`delay` must be"),
+    (dict(delay_samples=float("inf")), ValueError, "`delay_samples` must be"),
+    (dict(delay=0.01, delay_samples=1), ValueError, "give the delay once"),
+    (dict(delay=1.0), ValueError, r"the delay \(1 s\) must be shorter than `t_final`"),
+    (dict(delay_samples=100), ValueError, r"must be shorter than `t_final`"),
+    (dict(predict="ahead"), ValueError, "`predict` must be None or one of 'apply', 'mid-hold'"),
+    (dict(predict_rate="reference"), ValueError, "`predict_rate` = 'reference' needs a prediction"),
+    (dict(predict="apply", predict_rate="kalman"), ValueError, "`predict_rate` must be one of 'measured', 'reference'"),
+    (dict(max_step=1e-9, t_final=100.0), ValueError, "more than the 2e\\+09 a run may take"),
+    (dict(seed="abc"), ValueError, "`seed` must be"),
+    (dict(seed=True), ValueError, "`seed` must be"),
+    (dict(controller=BoundedController), TypeError, "not its class"),
+    (dict(params=[P, P]), TypeError, "`params` must be one RobotParameters"),
 ])
 def test_bad_input_is_refused(options, error, match):
     args = dict(controller=CylindricalController((32, 32, 1.5)), q_initial=(0, 0, 0), dq_initial=(0, 0, 0),
@@ -155,14 +170,7 @@ PAR = P.kernel_vector()
 KP, KD = 4.0, 4.0
 
 
-def computed_torque(t, q, dq, ref):
-    """Computed torque written from lawkit's pieces: P^-1 [A (ddq0 - Kd de - Kp e) + B(q3, dq3) dq]."""
-    q0, dq0, ddq0 = ref
-    a = lawkit.mass_times(q[2], ddq0[0] - KD * (dq[0] - dq0[0]) - KP * (q[0] - q0[0]),
-                          ddq0[1] - KD * (dq[1] - dq0[1]) - KP * (q[1] - q0[1]),
-                          ddq0[2] - KD * (dq[2] - dq0[2]) - KP * (q[2] - q0[2]), PAR)
-    b = lawkit.gyro_damping_times(q[2], dq[2], dq[0], dq[1], dq[2], PAR)
-    return lawkit.wheel_inputs(q[2], a[0] + b[0], a[1] + b[1], a[2] + b[2], PAR)
+computed_torque = laws_by_hand.computed_torque(KP, KD)  # written from lawkit's pieces
 
 
 computed_torque_compiled = numba.njit(computed_torque)
@@ -542,22 +550,6 @@ def test_delay_and_prediction_are_the_same_for_a_law_and_the_builtin(velocity):
     np.testing.assert_allclose(builtin.q_predicted, builtin.q_measured + builtin.lead * rate, rtol=1e-13, atol=1e-12)
 
 
-@pytest.mark.parametrize("options, match", [
-    (dict(delay=-0.01), "`delay` must be non-negative"),
-    (dict(delay=float("nan")), "`delay` must be"),
-    (dict(delay_samples=float("inf")), "`delay_samples` must be"),
-    (dict(delay=0.01, delay_samples=1), "give the delay once"),
-    (dict(delay=1.0), r"the delay \(1 s\) must be shorter than `t_final`"),
-    (dict(delay_samples=100), r"must be shorter than `t_final`"),
-    (dict(predict="ahead"), "`predict` must be None or one of 'apply', 'mid-hold'"),
-    (dict(predict_rate="reference"), "`predict_rate` = 'reference' needs a prediction"),
-    (dict(predict="apply", predict_rate="kalman"), "`predict_rate` must be one of 'measured', 'reference'"),
-])
-def test_a_bad_delay_or_prediction_is_refused(options, match):
-    with pytest.raises(ValueError, match=match):
-        simulate_sampled(CylindricalController((32, 32, 1.5)), (0, 0, 0), (0, 0, 0), 1.0, rate=100.0, **options)
-
-
 def test_heading_noise_reaches_only_the_heading():
     """Pose noise (0, 0, 0.02 rad): the measured x and y are exact, the heading has the stated spread."""
     run = sampled(TABLE1, 10.0, rate=400.0, pose_noise=(0.0, 0.0, 0.02), seed=9, velocity="exact")
@@ -592,22 +584,6 @@ def test_a_long_compiled_run_returns_to_the_interpreter_between_chunks(monkeypat
     chunked = sampled(TABLE1, 2.0, rate=100.0, velocity="exact", delay_samples=0.5)
     np.testing.assert_array_equal(chunked.q, whole.q)
     np.testing.assert_array_equal(chunked.U, whole.U)
-
-
-@pytest.mark.parametrize("options, error, match", [
-    (dict(max_step=1e-9, t_final=100.0), ValueError, "more than the 2e\\+09 a run may take"),
-    (dict(seed="abc"), ValueError, "`seed` must be"),
-    (dict(seed=True), ValueError, "`seed` must be"),
-    (dict(controller=BoundedController), TypeError, "not its class"),
-    (dict(params=[P, P]), TypeError, "`params` must be one RobotParameters"),
-])
-def test_more_bad_input_is_refused(options, error, match):
-    args = dict(controller=CylindricalController((32, 32, 1.5)), q_initial=(0, 0, 0), dq_initial=(0, 0, 0),
-                t_final=1.0, rate=100.0)
-    args.update(options)
-    with pytest.raises(error, match=match):
-        simulate_sampled(args.pop("controller"), args.pop("q_initial"), args.pop("dq_initial"), args.pop("t_final"),
-                         **args)
 
 
 def test_no_bound_may_be_given_as_inf_and_a_zero_dimensional_noise_as_a_number():

@@ -8,6 +8,7 @@ from scipy.integrate import quad
 from omnitrack import (BoundedController, ComputedTorqueController, ControlLaw, HarmonicReference,
                        RobotParameters, SampledReference, SimulationError, SimulationResult, lawkit,
                        gyro_damping_matrix, input_matrix_inverse, mass_matrix, simulate)
+import laws_by_hand
 from section4 import SETUPS
 
 P = RobotParameters.paper()
@@ -122,15 +123,7 @@ def test_computed_torque_as_a_compiled_law_equals_the_builtin():
     """Computed torque written as a compiled law from lawkit's pieces (A, B at the actual rate,
     P^-1) equals the built-in ComputedTorqueController to 1e-9 in its indices."""
     kp, kd = 4.0, 4.0
-
-    @numba.njit
-    def ct(t, q, dq, ref):
-        q0, dq0, ddq0 = ref
-        a = lawkit.mass_times(q[2], ddq0[0] - kd * (dq[0] - dq0[0]) - kp * (q[0] - q0[0]),
-                              ddq0[1] - kd * (dq[1] - dq0[1]) - kp * (q[1] - q0[1]),
-                              ddq0[2] - kd * (dq[2] - dq0[2]) - kp * (q[2] - q0[2]), PAR)
-        b = lawkit.gyro_damping_times(q[2], dq[2], dq[0], dq[1], dq[2], PAR)
-        return lawkit.wheel_inputs(q[2], a[0] + b[0], a[1] + b[1], a[2] + b[2], PAR)
+    ct = numba.njit(laws_by_hand.computed_torque(kp, kd))
 
     law, builtin = run(ct, 10.0), run(ComputedTorqueController((kp,) * 3, (kd,) * 3), 10.0)
     for name in ("isi", "rmse_e", "rmse_de"):

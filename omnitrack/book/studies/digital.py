@@ -116,11 +116,6 @@ def horizon(controller, reference=None, params: RobotParameters | None = None, *
     return max(20.0, 10.0 * math.ceil(length / 10.0 - 1e-9))
 
 
-def _whole(rate: float, t_final: float) -> float:
-    """The rate nearest ``rate`` with a whole number of samples over ``t_final``."""
-    return max(1, round(rate * t_final)) / t_final
-
-
 def sampled_run(controller, rate: float, t_final: float, *, implementation: str = "hold",
                 delay_samples: float | None = None, delay: float = 0.0, reference=None,
                 params: RobotParameters | None = None, input_limit: float | None = None, velocity: str = ESTIMATE,
@@ -134,10 +129,10 @@ def sampled_run(controller, rate: float, t_final: float, *, implementation: str 
     build = IMPLEMENTATIONS[implementation]
     if q_initial is None:
         q_initial, dq_initial = start_on_reference(reference)
-    return simulate_sampled(controller, q_initial, dq_initial, t_final, rate=_whole(rate, t_final), velocity=velocity,
-                            filter_time=filter_time, pose_noise=noise, seed=seed, delay=delay,
-                            delay_samples=delay_samples, predict=build.predict,
-                            predict_rate=build.predict_rate, params=params, reference=reference, input_limit=input_limit,
+    return simulate_sampled(controller, q_initial, dq_initial, t_final, rate=linear.whole_rate(rate, t_final),
+                            velocity=velocity, filter_time=filter_time, pose_noise=noise, seed=seed, delay=delay,
+                            delay_samples=delay_samples, predict=build.predict, predict_rate=build.predict_rate,
+                            params=params, reference=reference, input_limit=input_limit,
                             max_step=max_step)
 
 
@@ -153,7 +148,7 @@ def late_errors(controllers: dict, rates: Sequence[float], *, t_final: dict, win
     """The late error of each controller (a dict ``name -> controller``) at each rate, from the
     reference, over its own horizon ``t_final[name]``: one row per controller and rate, ``controller,
     rate, late_error`` (``inf`` for a run that blew up). ``options`` go to :func:`sampled_run`."""
-    rows = [dict(controller=name, rate=_whole(rate, t_final[name]),
+    rows = [dict(controller=name, rate=linear.whole_rate(rate, t_final[name]),
                  late_error=_late_or_inf(c, rate, t_final[name], window, **options))
             for name, c in controllers.items() for rate in rates]
     return pd.DataFrame(rows)
@@ -185,7 +180,7 @@ def needed_rate(controller, threshold: float, *, t_final: float, guess: float = 
         lo, hi = hi, hi * 2
     found = bisect_brackets(lambda rates, index: np.array([good(float(r)) for r in rates]), lo, hi,
                             midpoint="geometric", rel_tol=rel_tol)
-    return _whole(float(found.hi[0]), t_final)
+    return linear.whole_rate(float(found.hi[0]), t_final)
 
 
 def breakdown(rates: Sequence[float], *, reference, delay_samples: float = 0.0, t_final: float = 400.0,

@@ -65,7 +65,7 @@ __all__ = ["OMEGA", "PAPER_KEYS", "LABELS", "VELOCITIES", "common_period", "pape
            "qr_exponents", "Floquet", "floquet", "floquet_modes", "measured_decay", "zoh_maps",
            "sampled_matrix", "sampled_exponent", "SampledStability", "SampledPieces", "sampled_pieces",
            "sampled_stability",
-           "lowest_stable_rate", "critical_rate", "simulated_breakdown", "delay_margin", "lti_margins"]
+           "lowest_stable_rate", "critical_rate", "whole_rate", "simulated_breakdown", "delay_margin", "lti_margins"]
 
 #: The one rate (rad/s) of the baselines of :func:`omnitrack.book.studies.laws.family` studied here.
 OMEGA = 2.0
@@ -1038,6 +1038,11 @@ def critical_rate(loop: Loop, *, velocity: str = "exact", low: float = 0.1, high
                               low, high, rel_tol)
 
 
+def whole_rate(rate: float, t_final: float) -> float:
+    """The rate nearest ``rate`` (Hz) with a whole number of samples, at least one, over ``t_final`` s."""
+    return max(1, round(rate * t_final)) / t_final
+
+
 def simulated_breakdown(controller, *, reference=None, velocity: str = "exact",
                         low: float = 2.0, high: float = 100.0, t_final: float = 400.0, window: float = 40.0,
                         error=(1e-3, 1e-3, 1e-3), threshold: float = 1.0, growth: float = 1.1,
@@ -1074,12 +1079,9 @@ def simulated_breakdown(controller, *, reference=None, velocity: str = "exact",
     e0 = np.array(vector3(error, "error"))
     q0, dq0, _ = reference.evaluate(0.0)
 
-    def whole(rate):
-        return max(1, round(rate * t_final)) / t_final
-
     def tracks(rate):
         try:
-            run = simulate_sampled(controller, q0 + e0, dq0, t_final, rate=whole(rate), velocity=velocity,
+            run = simulate_sampled(controller, q0 + e0, dq0, t_final, rate=whole_rate(rate, t_final), velocity=velocity,
                                    reference=reference, max_step=max_step)
         except SimulationError:
             return False
@@ -1092,7 +1094,7 @@ def simulated_breakdown(controller, *, reference=None, velocity: str = "exact",
         raise ValueError(f"the sampled loop does not track even at `high` = {high:g} Hz.")
     found = bisect_brackets(lambda rates, index: np.array([tracks(float(r)) for r in rates]), low, high,
                             midpoint="geometric", rel_tol=positive_float(rel_tol, "rel_tol"))
-    return whole(found.lo[0]), whole(found.hi[0])
+    return whole_rate(found.lo[0], t_final), whole_rate(found.hi[0], t_final)
 
 
 def delay_margin(loop: Loop, rate: float, *, velocity: str = "exact", max_delay: int = 256,
